@@ -1,1 +1,24 @@
+//! Event-based perception under STARE (stream-based latency-aware evaluation).
+//!
+//! Events and their storage, trackers on windows of events, latency models, the STARE
+//! continuous-sampling runner and stereo triangulation. This crate depends on no other member
+//! of the workspace, so it can run on recorded datasets as well as in the closed loop.
 
+pub mod bbox;
+pub mod estimate;
+pub mod event;
+pub mod latency;
+pub mod pinhole;
+pub mod stare;
+pub mod stream;
+pub mod tracker;
+pub mod triangulation;
+
+pub use bbox::BBox;
+pub use estimate::Estimate;
+pub use event::Event;
+pub use pinhole::Pinhole;
+pub use latency::{Latency, LatencyModel};
+pub use stream::{EventStream, StreamError};
+pub use tracker::{CentroidConfig, CentroidTracker, Tracker};
+pub use triangulation::{Triangulated, triangulate};

@@ -1,1 +1,26 @@
+//! The physical world of a table-tennis trial: ball flight and contacts, the ITTF table and
+//! net, the launcher, the arm (URDF -> rapier multibody) with its joint controller, the bat,
+//! the outcome classifier and the virtual event camera.
+//!
+//! Frame: the shipped ball-state frame — origin at the centre of the table-top surface,
+//! z up, the table's length along y; the robot plays at the -y end, balls arrive from +y.
 
+pub mod arm;
+pub mod ball;
+pub mod camera;
+pub mod contact;
+pub mod launcher;
+pub mod outcome;
+pub mod table;
+pub mod world;
+
+pub use ball::{BallModel, BallState};
+
+/// `Ok` if `lo <= value <= hi`, else a message naming the key and the allowed range.
+pub fn check_range(key: &str, value: f64, lo: f64, hi: f64) -> Result<(), String> {
+    if value.is_finite() && value >= lo && value <= hi {
+        Ok(())
+    } else {
+        Err(format!("{key} = {value} is out of range: allowed {lo} ..= {hi}"))
+    }
+}

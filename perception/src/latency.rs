@@ -1,0 +1,220 @@
+//! Perception latency on the virtual clock: how long after sampling a cycle's output appears.
+//!
+//! STARE stamps each output at `t_in + latency`. The latency is either simulated (fixed, or a
+//! seeded normal profile, so runs are reproducible bit for bit) or the measured wall time of
+//! the tracker call scaled by a speed multiplier (to emulate a slower or faster machine).
+
+use std::time::Duration;
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+
+/// How the latency of one perception cycle is obtained.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum LatencyModel {
+    Fixed { latency_us: i64 },
+    /// N(mean, sigma) clipped to [min_us, max_us] (seeded).
+    Profile { mean_us: f64, sigma_us: f64, min_us: i64, max_us: i64 },
+    /// The measured wall time of the call times a speed multiplier (the only model that reads the wall clock).
+    Measured { multiplier: f64 },
+}
+
+impl LatencyModel {
+    /// Checks the parameters; the message names the field and its allowed range.
+    pub fn validate(&self) -> Result<(), String> {
+        match *self {
+            LatencyModel::Fixed { latency_us } if latency_us < 0 => {
+                Err(format!("latency_us must be >= 0, got {latency_us}"))
+            }
+            LatencyModel::Fixed { .. } => Ok(()),
+            LatencyModel::Profile { mean_us, sigma_us, min_us, max_us } => {
+                if !(mean_us.is_finite() && mean_us > 0.0) {
+                    Err(format!("mean_us must be finite and > 0, got {mean_us}"))
+                } else if !(sigma_us.is_finite() && sigma_us >= 0.0) {
+                    Err(format!("sigma_us must be finite and >= 0, got {sigma_us}"))
+                } else if min_us < 1 {
+                    Err(format!("min_us must be >= 1, got {min_us}"))
+                } else if max_us < min_us {
+                    Err(format!("max_us must be >= min_us ({min_us}), got {max_us}"))
+                } else {
+                    Ok(())
+                }
+            }
+            LatencyModel::Measured { multiplier } if !(multiplier.is_finite() && multiplier > 0.0) => {
+                Err(format!("multiplier must be finite and > 0, got {multiplier}"))
+            }
+            LatencyModel::Measured { .. } => Ok(()),
+        }
+    }
+
+    /// The nominal mean latency (us) for reports: the profile's unclipped mean; `None` for a
+    /// measured model, whose mean is only known after the run.
+    pub fn mean_us(&self) -> Option<f64> {
+        match *self {
+            LatencyModel::Fixed { latency_us } => Some(latency_us as f64),
+            LatencyModel::Profile { mean_us, .. } => Some(mean_us),
+            LatencyModel::Measured { .. } => None,
+        }
+    }
+}
+
+/// A latency model with its own random stream, so the latencies of one run do not depend on
+/// how many random numbers any other component drew.
+#[derive(Clone, Debug)]
+pub struct Latency {
+    model: LatencyModel,
+    init_us: i64,
+    rng: ChaCha8Rng,
+}
+
+impl Latency {
+    /// Panics on an invalid model or a negative `init_us`: validate configuration first
+    /// (with [`LatencyModel::validate`] or [`Latency::try_new`]).
+    pub fn new(model: LatencyModel, init_us: i64, seed: u64) -> Self {
+        match Self::try_new(model, init_us, seed) {
+            Ok(l) => l,
+            Err(msg) => panic!("invalid latency model: {msg}"),
+        }
+    }
+
+    /// As [`new`](Self::new), returning the validation message instead of panicking.
+    pub fn try_new(model: LatencyModel, init_us: i64, seed: u64) -> Result<Self, String> {
+        model.validate()?;
+        if init_us < 0 {
+            return Err(format!("init_us must be >= 0, got {init_us}"));
+        }
+        Ok(Self { model, init_us, rng: ChaCha8Rng::seed_from_u64(seed) })
+    }
+
+    pub fn model(&self) -> &LatencyModel {
+        &self.model
+    }
+
+    /// Virtual latency of one cycle in whole microseconds (>= 1), given its measured wall time.
+    /// The one exception is `Fixed { latency_us: 0 }`, a zero-latency oracle, which returns 0;
+    /// the scheduler bounds its rate separately. Only `Measured` reads `measured`.
+    pub fn cycle_us(&mut self, measured: Duration) -> i64 {
+        match self.model {
+            LatencyModel::Fixed { latency_us } => latency_us,
+            LatencyModel::Profile { mean_us, sigma_us, min_us, max_us } => {
+                let z: f64 = self.rng.sample(StandardNormal);
+                let x = (mean_us + sigma_us * z).clamp(min_us as f64, max_us as f64);
+                (x.round() as i64).clamp(min_us, max_us)
+            }
+            LatencyModel::Measured { multiplier } => {
+                ((measured.as_secs_f64() * 1e6 * multiplier).round() as i64).max(1)
+            }
+        }
+    }
+
+    /// The one-off cost of initialising the tracker (us).
+    pub fn init_us(&self) -> i64 {
+        self.init_us
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn profile(mean_us: f64, sigma_us: f64, min_us: i64, max_us: i64) -> LatencyModel {
+        LatencyModel::Profile { mean_us, sigma_us, min_us, max_us }
+    }
+
+    fn draws(model: LatencyModel, seed: u64, n: usize) -> Vec<i64> {
+        let mut l = Latency::new(model, 0, seed);
+        (0..n).map(|_| l.cycle_us(Duration::ZERO)).collect()
+    }
+
+    fn mean_std(v: &[i64]) -> (f64, f64) {
+        let n = v.len() as f64;
+        let m = v.iter().map(|&x| x as f64).sum::<f64>() / n;
+        let var = v.iter().map(|&x| (x as f64 - m).powi(2)).sum::<f64>() / (n - 1.0);
+        (m, var.sqrt())
+    }
+
+    #[test]
+    fn same_seed_same_sequence_different_seed_differs() {
+        let m = profile(15_000.0, 3_000.0, 1, 1_000_000);
+        assert_eq!(draws(m.clone(), 42, 100), draws(m.clone(), 42, 100));
+        let (a, b) = (draws(m.clone(), 42, 100), draws(m, 43, 100));
+        // two independent N(15000, 3000) integer draws coincide with probability ~1e-4 each
+        assert!(a.iter().zip(&b).filter(|(x, y)| x == y).count() < 5);
+    }
+
+    #[test]
+    fn unclipped_profile_has_the_normal_mean_and_std() {
+        // bounds 5 sigma away: the clipped mass is 3e-7, so this is the plain normal
+        let (mu, sigma, n) = (15_000.0, 3_000.0, 20_000);
+        let (m, s) = mean_std(&draws(profile(mu, sigma, 1, 30_000), 1, n));
+        let se_mean = sigma / (n as f64).sqrt(); // 21.2 us
+        let se_std = sigma / (2.0 * n as f64).sqrt(); // 15.0 us
+        assert!((m - mu).abs() < 3.0 * se_mean, "mean {m}");
+        assert!((s - sigma).abs() < 3.0 * se_std, "std {s}");
+    }
+
+    #[test]
+    fn clipped_profile_matches_the_censored_normal() {
+        // clip at mu +- 1 sigma. With Phi(1) = 0.841344746 and phi(1) = 0.241970725 (normal
+        // table), for Y = clip(Z, -1, 1): E[Y] = 0 by symmetry; the mass at each bound is
+        // q = 1 - Phi(1); E[Y^2] = (1 - 2q) - 2 phi(1) + 2q; E[Y^4] = 3 (1 - 2q - 2 phi(1)) - 2 phi(1) + 2q.
+        let (big_phi, small_phi): (f64, f64) = (0.841_344_746_068_543, 0.241_970_724_519_143);
+        let q = 1.0 - big_phi;
+        let inner2 = 1.0 - 2.0 * q - 2.0 * small_phi; // E[Z^2; |Z| < 1]
+        let var_y = inner2 + 2.0 * q;
+        let m4_y = 3.0 * inner2 - 2.0 * small_phi + 2.0 * q;
+        let (mu, sigma, n) = (20_000.0, 4_000.0, 20_000usize);
+        let v = draws(profile(mu, sigma, 16_000, 24_000), 2, n);
+        assert!(v.iter().all(|&x| (16_000..=24_000).contains(&x)), "clip bounds hold");
+        let (m, s) = mean_std(&v);
+        let nf = n as f64;
+        let std_y = var_y.sqrt(); // 0.7184
+        let se_mean = sigma * std_y / nf.sqrt();
+        // delta method: SE(s) = sqrt(mu4 - var^2) / (2 std sqrt(n))
+        let se_std = sigma * (m4_y - var_y * var_y).sqrt() / (2.0 * std_y * nf.sqrt());
+        assert!((m - mu).abs() < 3.0 * se_mean, "mean {m} vs {mu} (se {se_mean})");
+        assert!((s - sigma * std_y).abs() < 3.0 * se_std, "std {s} vs {} (se {se_std})", sigma * std_y);
+        // the mass at each bound is a binomial proportion q = 0.1587
+        let se_q = (q * (1.0 - q) / nf).sqrt();
+        for bound in [16_000, 24_000] {
+            let frac = v.iter().filter(|&&x| x == bound).count() as f64 / nf;
+            assert!((frac - q).abs() < 3.0 * se_q, "mass {frac} at {bound}");
+        }
+    }
+
+    #[test]
+    fn fixed_and_measured_are_exact() {
+        let mut f = Latency::new(LatencyModel::Fixed { latency_us: 15_000 }, 26_000, 0);
+        assert_eq!(f.cycle_us(Duration::from_millis(3)), 15_000);
+        assert_eq!(f.init_us(), 26_000);
+        let mut zero = Latency::new(LatencyModel::Fixed { latency_us: 0 }, 0, 0);
+        assert_eq!(zero.cycle_us(Duration::from_secs(1)), 0);
+        let mut m = Latency::new(LatencyModel::Measured { multiplier: 2.5 }, 0, 0);
+        assert_eq!(m.cycle_us(Duration::from_micros(4_000)), 10_000);
+        assert_eq!(m.cycle_us(Duration::from_nanos(1_234_400)), 3_086); // 3086.0 us
+        assert_eq!(m.cycle_us(Duration::ZERO), 1, "at least one microsecond");
+    }
+
+    #[test]
+    fn validate_names_the_field() {
+        let bad = [
+            (LatencyModel::Fixed { latency_us: -1 }, "latency_us"),
+            (profile(0.0, 1.0, 1, 10), "mean_us"),
+            (profile(5.0, -1.0, 1, 10), "sigma_us"),
+            (profile(5.0, 1.0, 0, 10), "min_us"),
+            (profile(5.0, 1.0, 5, 4), "max_us"),
+            (LatencyModel::Measured { multiplier: 0.0 }, "multiplier"),
+            (LatencyModel::Measured { multiplier: f64::NAN }, "multiplier"),
+        ];
+        for (m, field) in bad {
+            let msg = m.validate().unwrap_err();
+            assert!(msg.starts_with(field), "{msg}");
+        }
+        assert!(profile(5.0, 0.0, 5, 5).validate().is_ok());
+        assert!(Latency::try_new(LatencyModel::Fixed { latency_us: 1 }, -1, 0).is_err());
+        assert_eq!(profile(19_000.0, 0.0, 1, 99_999).mean_us(), Some(19_000.0));
+        assert_eq!(LatencyModel::Measured { multiplier: 1.0 }.mean_us(), None);
+    }
+}

@@ -1,0 +1,288 @@
+//! Trackers: a model that turns a window of events and its last box into a new box.
+//!
+//! The surface is deliberately tiny (init once, then track per cycle) so that the STARE runner
+//! can time any tracker the same way; the latency model, not the tracker, decides when its
+//! output becomes visible.
+
+use crate::{BBox, Event};
+
+/// A single-object tracker on windows of events.
+pub trait Tracker: Send {
+    fn name(&self) -> &'static str;
+    /// Initialise on the first box (e.g. the first ground-truth box of a dataset) and the events of the template window.
+    fn init(&mut self, first: BBox, events: &[Event]);
+    /// One tracking step on a window of events, given the last output box (None when lost or never initialised: then detect over the whole image). Returns None if no target is found.
+    fn track(&mut self, events: &[Event], last: Option<BBox>) -> Option<BBox>;
+}
+
+/// Parameters of [`CentroidTracker`].
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CentroidConfig {
+    /// How far (px) beyond the last box to look for the target's events.
+    pub search_margin_px: f64,
+    /// Fewer events than this in the search region (or the densest block) means "no target".
+    pub min_events: usize,
+    /// Lower bound of the output box's width and height (px).
+    pub min_size_px: f64,
+    /// Side of the detection histogram's square cells (px); the densest 3x3 block is searched.
+    pub cell_px: u16,
+    /// Sensor size (px); events outside it are ignored by detection.
+    pub width: u16,
+    pub height: u16,
+}
+
+impl Default for CentroidConfig {
+    /// A DAVIS346 (346x260) watching a 3-10 px ball: 4 px cells make a 12 px detection block
+    /// that holds the whole ball, and an 8 px margin follows a ball that moves about its own
+    /// width between cycles.
+    fn default() -> Self {
+        Self { search_margin_px: 8.0, min_events: 10, min_size_px: 3.0, cell_px: 4, width: 346, height: 260 }
+    }
+}
+
+/// Weight of the last box's size in the new size: damps the jitter of the spread estimate.
+const SIZE_SMOOTHING: f64 = 0.25;
+/// The output size is this many standard deviations of the events per axis: for a filled
+/// disk of radius R the per-axis std is R/2, so 4 std is its diameter.
+const STDS_PER_SIZE: f64 = 4.0;
+
+/// First and second moments of the events inside a region.
+#[derive(Clone, Copy, Debug)]
+struct Moments {
+    n: usize,
+    cx: f64,
+    cy: f64,
+    sx: f64,
+    sy: f64,
+}
+
+/// An event at pixel (x, y) covers [x, x+1) x [y, y+1) in the continuous image coordinates of
+/// [`Pinhole::project`](crate::Pinhole::project), so it sits at the pixel centre.
+fn position(e: &Event) -> (f64, f64) {
+    (f64::from(e.x) + 0.5, f64::from(e.y) + 0.5)
+}
+
+fn moments(events: &[Event], region: &BBox) -> Moments {
+    let (mut n, mut sx, mut sy, mut sxx, mut syy) = (0usize, 0.0, 0.0, 0.0, 0.0);
+    for (x, y) in events.iter().map(position).filter(|&(x, y)| region.contains(x, y)) {
+        n += 1;
+        sx += x;
+        sy += y;
+        sxx += x * x;
+        syy += y * y;
+    }
+    if n == 0 {
+        return Moments { n, cx: 0.0, cy: 0.0, sx: 0.0, sy: 0.0 };
+    }
+    let k = n as f64;
+    let (cx, cy) = (sx / k, sy / k);
+    let var = |s2: f64, m: f64| (s2 / k - m * m).max(0.0);
+    Moments { n, cx, cy, sx: var(sxx, cx).sqrt(), sy: var(syy, cy).sqrt() }
+}
+
+/// Event-centroid tracker with densest-block detection: the simple, fast baseline for a small
+/// bright ball against sparse background noise. It keeps no state between steps: everything it
+/// needs is the last box, which the caller passes back.
+#[derive(Clone, Debug, Default)]
+pub struct CentroidTracker {
+    pub config: CentroidConfig,
+}
+
+impl CentroidTracker {
+    pub fn new(config: CentroidConfig) -> Self {
+        Self { config }
+    }
+
+    /// Box from moments: centre at the centroid, size from the spread, floored at min size.
+    fn box_from(&self, m: &Moments, last_size: Option<(f64, f64)>) -> BBox {
+        let min = self.config.min_size_px;
+        let mut w = (STDS_PER_SIZE * m.sx).max(min);
+        let mut h = (STDS_PER_SIZE * m.sy).max(min);
+        if let Some((lw, lh)) = last_size {
+            w = (1.0 - SIZE_SMOOTHING) * w + SIZE_SMOOTHING * lw.max(min);
+            h = (1.0 - SIZE_SMOOTHING) * h + SIZE_SMOOTHING * lh.max(min);
+        }
+        BBox::from_center(m.cx, m.cy, w, h)
+    }
+
+    /// Re-centre a region of the given size on the centroid and take the moments again, so the
+    /// background noise that the first, wider region caught is mostly left out.
+    fn refine(&self, events: &[Event], first: Moments, w: f64, h: f64) -> Moments {
+        let region = BBox::from_center(first.cx, first.cy, w, h);
+        let m = moments(events, &region);
+        if m.n >= self.config.min_events { m } else { first }
+    }
+
+    fn follow(&self, events: &[Event], last: BBox) -> Option<BBox> {
+        let m = moments(events, &last.expanded(self.config.search_margin_px));
+        if m.n < self.config.min_events {
+            return None;
+        }
+        // twice the last box's size around the centroid: the whole ball, little else
+        let side = |s: f64| 2.0 * s.max(self.config.min_size_px);
+        let m = self.refine(events, m, side(last.w), side(last.h));
+        Some(self.box_from(&m, Some((last.w, last.h))))
+    }
+
+    fn detect(&self, events: &[Event]) -> Option<BBox> {
+        let c = &self.config;
+        let cell = usize::from(c.cell_px.max(1));
+        let ncx = usize::from(c.width).div_ceil(cell);
+        let ncy = usize::from(c.height).div_ceil(cell);
+        if ncx == 0 || ncy == 0 {
+            return None;
+        }
+        let mut hist = vec![0u32; ncx * ncy];
+        for e in events.iter().filter(|e| e.x < c.width && e.y < c.height) {
+            hist[usize::from(e.y) / cell * ncx + usize::from(e.x) / cell] += 1;
+        }
+        // densest block of (up to) 3x3 cells; row-major scan with a strict `>` keeps the lowest index on ties
+        let (bw, bh) = (ncx.min(3), ncy.min(3));
+        let mut best = (0u32, 0usize, 0usize);
+        for j in 0..=ncy - bh {
+            for i in 0..=ncx - bw {
+                let sum: u32 = (j..j + bh).flat_map(|jj| hist[jj * ncx + i..jj * ncx + i + bw].iter()).sum();
+                if sum > best.0 {
+                    best = (sum, i, j);
+                }
+            }
+        }
+        let (count, i, j) = best;
+        if (count as usize) < c.min_events {
+            return None;
+        }
+        let cellf = cell as f64;
+        let block = BBox { x: i as f64 * cellf, y: j as f64 * cellf, w: bw as f64 * cellf, h: bh as f64 * cellf };
+        // two mean-shift steps with a block-sized window pull a ball that straddled the block edge back into view
+        let mut m = moments(events, &block);
+        for _ in 0..2 {
+            m = self.refine(events, m, block.w, block.h);
+        }
+        Some(self.box_from(&m, None))
+    }
+}
+
+impl Tracker for CentroidTracker {
+    fn name(&self) -> &'static str {
+        "centroid"
+    }
+
+    /// Nothing to learn from the template: the first box comes back as `last` on the first step.
+    fn init(&mut self, _first: BBox, _events: &[Event]) {}
+
+    fn track(&mut self, events: &[Event], last: Option<BBox>) -> Option<BBox> {
+        match last {
+            Some(b) => self.follow(events, b),
+            None => self.detect(events),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// `n` events uniformly over a disk of `radius` px at `(cx, cy)` (pixel-centre coordinates).
+    fn disk(rng: &mut ChaCha8Rng, cx: f64, cy: f64, radius: f64, n: usize, t_us: i64) -> Vec<Event> {
+        let mut out = Vec::with_capacity(n);
+        while out.len() < n {
+            let (dx, dy) = (rng.random_range(-radius..radius), rng.random_range(-radius..radius));
+            if dx * dx + dy * dy <= radius * radius {
+                // the pixel that contains the point
+                let (x, y) = ((cx + dx).floor(), (cy + dy).floor());
+                out.push(Event { t_us, x: x as u16, y: y as u16, on: true });
+            }
+        }
+        out
+    }
+
+    fn noise(rng: &mut ChaCha8Rng, n: usize, t_us: i64) -> Vec<Event> {
+        (0..n)
+            .map(|_| Event { t_us, x: rng.random_range(0..346), y: rng.random_range(0..260), on: rng.random() })
+            .collect()
+    }
+
+    #[test]
+    fn centroid_of_a_noisy_disk_is_within_half_a_pixel() {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let (cx, cy, r) = (120.3, 80.7, 4.0);
+        let mut events = disk(&mut rng, cx, cy, r, 200, 0);
+        events.extend(noise(&mut rng, 300, 0));
+        let mut t = CentroidTracker::default();
+        let last = BBox::from_center(cx + 1.0, cy - 1.0, 2.0 * r, 2.0 * r);
+        let b = t.track(&events, Some(last)).expect("target in view");
+        let (bx, by) = b.center();
+        // 200 disk events: the centroid's standard error is R/2/sqrt(200) = 0.14 px per axis;
+        // pixel quantisation is unbiased with pixel-centre positions, so 0.5 px is > 3 sigma
+        assert!((bx - cx).abs() < 0.5 && (by - cy).abs() < 0.5, "centre {bx},{by} vs {cx},{cy}");
+        // the size estimates the 8 px diameter (4 std of a filled disk), blended 25% with the 8 px last box
+        assert!((b.w - 8.0).abs() < 1.5 && (b.h - 8.0).abs() < 1.5, "size {}x{}", b.w, b.h);
+    }
+
+    #[test]
+    fn detection_finds_the_ball_among_noise() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let (cx, cy) = (251.6, 37.2);
+        let mut events = noise(&mut rng, 2_000, 0);
+        events.extend(disk(&mut rng, cx, cy, 3.0, 60, 0));
+        let mut t = CentroidTracker::default();
+        let b = t.track(&events, None).expect("ball detected");
+        let (bx, by) = b.center();
+        // 2000 noise events over 89,960 px put ~3 in the 144 px block: their pull on the
+        // centroid of 60 ball events is at most 3/63 * 6 px ~ 0.3 px, plus 0.1 px standard error
+        assert!((bx - cx).abs() < 1.0 && (by - cy).abs() < 1.0, "centre {bx},{by} vs {cx},{cy}");
+        // 4 std of a filled 6 px disk is its diameter; pixel quantisation adds 1/12 px^2 of variance (+0.1 px)
+        assert!((b.w - 6.0).abs() < 1.5 && (b.h - 6.0).abs() < 1.5, "size {}x{}", b.w, b.h);
+    }
+
+    #[test]
+    fn detection_rejects_pure_noise() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        // ~0.8 noise events expected per 12x12 block: reaching 10 is vanishingly unlikely
+        let events = noise(&mut rng, 500, 0);
+        assert_eq!(CentroidTracker::default().track(&events, None), None);
+    }
+
+    #[test]
+    fn lost_target_returns_none() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let mut events = disk(&mut rng, 300.0, 200.0, 4.0, 200, 0);
+        events.extend(noise(&mut rng, 200, 0));
+        let mut t = CentroidTracker::default();
+        // the ball is ~240 px away from the last box: its search region holds only noise
+        assert_eq!(t.track(&events, Some(BBox::from_center(60.0, 50.0, 8.0, 8.0))), None);
+        assert_eq!(t.track(&[], Some(BBox::from_center(60.0, 50.0, 8.0, 8.0))), None);
+        assert_eq!(t.track(&[], None), None);
+    }
+
+    #[test]
+    fn follows_a_moving_blob_over_windows() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let mut t = CentroidTracker::default();
+        let (x0, y0, vx, vy) = (40.0, 200.0, 5.0, -3.0); // px per window: within the 8 px margin
+        t.init(BBox::from_center(x0, y0, 8.0, 8.0), &[]);
+        let mut last = Some(BBox::from_center(x0, y0, 8.0, 8.0));
+        for k in 1..=30 {
+            let (cx, cy) = (x0 + vx * k as f64, y0 + vy * k as f64);
+            let mut events = disk(&mut rng, cx, cy, 4.0, 120, k * 1_000);
+            events.extend(noise(&mut rng, 150, k * 1_000));
+            last = t.track(&events, last);
+            let b = last.expect("still tracked");
+            let (bx, by) = b.center();
+            // 120 events: standard error 0.18 px per axis; 0.7 px is ~4 sigma
+            assert!((bx - cx).abs() < 0.7 && (by - cy).abs() < 0.7, "window {k}: {bx},{by} vs {cx},{cy}");
+        }
+    }
+
+    #[test]
+    fn detection_breaks_ties_at_the_lowest_index() {
+        // two identical 12-event blobs: the one earlier in row-major order wins, every time
+        let blob = |x0: u16, y0: u16| (0..12).map(move |i| Event { t_us: 0, x: x0 + i % 4, y: y0 + i / 4, on: true });
+        let events: Vec<Event> = blob(200, 100).chain(blob(20, 100)).collect();
+        let b = CentroidTracker::default().track(&events, None).expect("a blob");
+        // the blob at x 20..24, y 100..103 has its centroid at (22.0, 101.5)
+        assert_eq!(b.center(), (22.0, 101.5));
+    }
+}

@@ -1,0 +1,303 @@
+//! The arm: a URDF robot holding a bat, simulated as a rapier multibody whose revolute joints
+//! are driven by force-based PD motors (the arm's servo loop), within the URDF's position,
+//! velocity and effort limits.
+//!
+//! The joint servos are assumed to compensate gravity exactly (as industrial arms' joint
+//! controllers do), so the multibody is simulated without gravity; inertia, coupling and
+//! torque saturation remain.
+
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use rapier3d::prelude::*;
+use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
+use serde::{Deserialize, Serialize};
+
+/// A malformed or unusable robot description.
+#[derive(Debug, thiserror::Error)]
+pub enum UrdfError {
+    #[error("{file}: cannot parse URDF: {msg}")]
+    Parse { file: String, msg: String },
+    #[error("{file}: joint '{joint}': {msg}")]
+    Joint { file: String, joint: String, msg: String },
+    #[error("{file}: link '{link}': {msg}")]
+    Link { file: String, link: String, msg: String },
+}
+
+/// Limits of one actuated joint, from the URDF `<limit>` element.
+#[derive(Clone, Debug, PartialEq)]
+pub struct JointLimits {
+    pub name: String,
+    pub lower: f64,
+    pub upper: f64,
+    /// rad/s
+    pub velocity: f64,
+    /// N m
+    pub effort: f64,
+}
+
+/// The immutable description of an arm: the parsed URDF, its actuated joints, the bat link
+/// and where the base stands in the table frame.
+#[derive(Clone, Debug)]
+pub struct ArmModel {
+    pub file: String,
+    pub urdf: urdf_rs::Robot,
+    pub joints: Vec<JointLimits>,
+    pub bat_link: String,
+    pub base: Isometry3<f64>,
+}
+
+impl ArmModel {
+    /// Parses `text` (the contents of `file`) and checks what the simulator needs: revolute
+    /// joints with positive velocity and effort limits and lower < upper, and a link `bat_link`.
+    pub fn from_urdf_str(file: &str, text: &str, bat_link: &str, base: Isometry3<f64>) -> Result<Self, UrdfError> {
+        let urdf = urdf_rs::read_from_string(text).map_err(|e| UrdfError::Parse { file: file.into(), msg: e.to_string() })?;
+        let mut joints = Vec::new();
+        for j in &urdf.joints {
+            match j.joint_type {
+                urdf_rs::JointType::Revolute => {}
+                urdf_rs::JointType::Fixed => continue,
+                ref other => {
+                    return Err(UrdfError::Joint {
+                        file: file.into(),
+                        joint: j.name.clone(),
+                        msg: format!("type {other:?} is not supported: allowed revolute or fixed"),
+                    });
+                }
+            }
+            let l = &j.limit;
+            let bad = |msg: String| UrdfError::Joint { file: file.into(), joint: j.name.clone(), msg };
+            if !(l.lower < l.upper) {
+                return Err(bad(format!("<limit> lower {} must be below upper {}", l.lower, l.upper)));
+            }
+            if !(l.velocity > 0.0) || !(l.effort > 0.0) {
+                return Err(bad(format!("<limit> velocity ({}) and effort ({}) must be positive", l.velocity, l.effort)));
+            }
+            if j.axis.xyz.iter().map(|a| a * a).sum::<f64>() < 1e-12 {
+                return Err(bad("<axis> is zero".into()));
+            }
+            joints.push(JointLimits { name: j.name.clone(), lower: l.lower, upper: l.upper, velocity: l.velocity, effort: l.effort });
+        }
+        if joints.is_empty() {
+            return Err(UrdfError::Parse { file: file.into(), msg: "no revolute joint".into() });
+        }
+        if !urdf.links.iter().any(|l| l.name == bat_link) {
+            return Err(UrdfError::Link { file: file.into(), link: bat_link.into(), msg: "the bat link is missing".into() });
+        }
+        for l in &urdf.links {
+            if !(l.inertial.mass.value > 0.0) {
+                return Err(UrdfError::Link { file: file.into(), link: l.name.clone(), msg: "<inertial><mass> must be positive".into() });
+            }
+        }
+        Ok(Self { file: file.into(), urdf, joints, bat_link: bat_link.into(), base })
+    }
+
+    pub fn dof(&self) -> usize {
+        self.joints.len()
+    }
+}
+
+/// Servo gains of the joint motors.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ServoGains {
+    /// N m / rad
+    pub stiffness: f64,
+    /// N m s / rad
+    pub damping: f64,
+}
+
+impl Default for ServoGains {
+    fn default() -> Self {
+        Self { stiffness: 1500.0, damping: 60.0 }
+    }
+}
+
+/// A joint command as the arm's follow interface takes it: positions and velocities at
+/// `t_us`; between commands the servo extrapolates linearly (target = q + qd (t - t_us)).
+#[derive(Clone, Debug, PartialEq)]
+pub struct JointCommand {
+    pub t_us: i64,
+    pub q: Vec<f64>,
+    pub qd: Vec<f64>,
+}
+
+/// The pose and velocity of the bat, in the table frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BatState {
+    pub center: Point3<f64>,
+    /// Unit face normal (the bat link's z axis).
+    pub normal: Vector3<f64>,
+    pub linvel: Vector3<f64>,
+    pub angvel: Vector3<f64>,
+}
+
+/// The mutable state of a simulated arm: its rapier world.
+pub struct Arm {
+    world: PhysicsWorld,
+    /// (multibody joint handle) per actuated joint, in URDF order.
+    joints: Vec<MultibodyJointHandle>,
+    limits: Vec<JointLimits>,
+    bat_body: RigidBodyHandle,
+    bat_collider: ColliderHandle,
+    gains: ServoGains,
+}
+
+fn to_f32(v: &Vector3<f64>) -> Vector {
+    Vector::new(v.x as f32, v.y as f32, v.z as f32)
+}
+fn to_f64(v: Vector) -> Vector3<f64> {
+    Vector3::new(v.x as f64, v.y as f64, v.z as f64)
+}
+
+impl Arm {
+    /// Builds the multibody at joint positions `q0` (clamped into the limits).
+    pub fn new(model: &ArmModel, q0: &[f64], gains: ServoGains, dt: f64) -> Self {
+        assert_eq!(q0.len(), model.dof(), "q0 has the wrong length");
+        let t = model.base.translation.vector;
+        let r = model.base.rotation;
+        let shift = Pose::from_parts(
+            to_f32(&t),
+            Rotation::from_xyzw(r.i as f32, r.j as f32, r.k as f32, r.w as f32),
+        );
+        let options = UrdfLoaderOptions { make_roots_fixed: true, shift, ..Default::default() };
+        let robot = UrdfRobot::from_robot(&model.urdf, options, std::path::Path::new("."));
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::ZERO;
+        world.integration_parameters.dt = dt as f32;
+        let link_names: Vec<String> = robot.links.iter().map(|l| model.urdf.links[l.urdf_link_index].name.clone()).collect();
+        let joint_names: Vec<String> = robot.joints.iter().map(|j| model.urdf.joints[j.source_urdf_joint_index()].name.clone()).collect();
+        let handles = robot.insert_using_multibody_joints(
+            &mut world.bodies,
+            &mut world.colliders,
+            &mut world.multibody_joints,
+            UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
+        );
+        let bat_index = link_names.iter().position(|n| *n == model.bat_link).expect("validated in ArmModel");
+        let bat_body = handles.links[bat_index].body;
+        let bat_collider = handles.links[bat_index].colliders.first().map(|c| c.handle).expect("the bat link has a collision shape");
+        let joints: Vec<MultibodyJointHandle> = model
+            .joints
+            .iter()
+            .map(|l| {
+                let i = joint_names.iter().position(|n| *n == l.name).expect("every revolute joint is loaded");
+                handles.joints[i].joint.expect("a multibody joint")
+            })
+            .collect();
+        let mut arm = Self { world, joints, limits: model.joints.clone(), bat_body, bat_collider, gains };
+        arm.set_q(q0);
+        arm
+    }
+
+    /// Teleports the arm to `q` at rest.
+    pub fn set_q(&mut self, q: &[f64]) {
+        let mb_handle = self.joints[0];
+        let (mb, _) = self.world.multibody_joints.get_mut(mb_handle).expect("arm multibody");
+        let mut disp = vec![0.0f32; mb.ndofs()];
+        for (i, h) in self.joints.iter().enumerate() {
+            let link = self.world.multibody_joints.get(*h).map(|(_, l)| l).expect("joint");
+            let (mb, _) = self.world.multibody_joints.get(*h).expect("joint");
+            let lk = mb.link(link).expect("link");
+            let current = lk.joint().coords()[3] as f64;
+            let target = q[i].clamp(self.limits[i].lower, self.limits[i].upper);
+            disp[lk.assembly_id()] = (target - current) as f32;
+        }
+        let (mb, _) = self.world.multibody_joints.get_mut(mb_handle).expect("arm multibody");
+        mb.apply_displacements(&disp);
+        mb.generalized_velocity_mut().fill(0.0);
+        mb.forward_kinematics(&self.world.bodies, false);
+        mb.update_rigid_bodies(&mut self.world.bodies, false);
+    }
+
+    pub fn dof(&self) -> usize {
+        self.joints.len()
+    }
+    pub fn limits(&self) -> &[JointLimits] {
+        &self.limits
+    }
+
+    /// Joint positions (rad).
+    pub fn q(&self) -> Vec<f64> {
+        self.joints
+            .iter()
+            .map(|h| {
+                let (mb, l) = self.world.multibody_joints.get(*h).expect("joint");
+                mb.link(l).expect("link").joint().coords()[3] as f64
+            })
+            .collect()
+    }
+
+    /// Joint velocities (rad/s).
+    pub fn qd(&self) -> Vec<f64> {
+        self.joints
+            .iter()
+            .map(|h| {
+                let (mb, l) = self.world.multibody_joints.get(*h).expect("joint");
+                mb.joint_velocity(mb.link(l).expect("link"))[0] as f64
+            })
+            .collect()
+    }
+
+    /// Sets the servo targets for the next step; targets are clamped into the position and
+    /// velocity limits, and the motor torque is capped at the effort limit.
+    pub fn set_targets(&mut self, q: &[f64], qd: &[f64]) {
+        for (i, h) in self.joints.iter().enumerate() {
+            let lim = &self.limits[i];
+            let q_t = q[i].clamp(lim.lower, lim.upper);
+            let qd_t = qd[i].clamp(-lim.velocity, lim.velocity);
+            let (mb, l) = self.world.multibody_joints.get_mut(*h).expect("joint");
+            let link = mb.link_mut(l).expect("link");
+            link.joint
+                .data
+                .set_motor_model(JointAxis::AngX, MotorModel::ForceBased)
+                .set_motor(JointAxis::AngX, q_t as f32, qd_t as f32, self.gains.stiffness as f32, self.gains.damping as f32)
+                .set_motor_max_force(JointAxis::AngX, lim.effort as f32);
+        }
+    }
+
+    /// Advances the arm by the world's dt.
+    pub fn step(&mut self) {
+        self.world.step();
+    }
+
+    pub fn bat(&self) -> BatState {
+        let rb = &self.world.bodies[self.bat_body];
+        let pose = rb.position();
+        let c = pose.translation;
+        let n = pose.rotation * Vector::Z;
+        BatState {
+            center: Point3::new(c.x as f64, c.y as f64, c.z as f64),
+            normal: to_f64(n).normalize(),
+            linvel: to_f64(rb.linvel()),
+            angvel: to_f64(rb.angvel()),
+        }
+    }
+
+    /// The first contact of a ball moving linearly from `p0` with velocity `v` over `dt`
+    /// against the bat moving with its current velocity, found by rapier's (parry's) shape
+    /// cast, so no relative speed tunnels through the blade. Returns (fraction of dt, contact
+    /// normal pointing from the bat toward the ball, velocity of the bat at the contact point).
+    pub fn cast_ball(&self, p0: &Vector3<f64>, v: &Vector3<f64>, radius: f64, dt: f64) -> Option<(f64, Vector3<f64>, Vector3<f64>)> {
+        let rb = &self.world.bodies[self.bat_body];
+        let co = &self.world.colliders[self.bat_collider];
+        let ball = Ball::new(radius as f32);
+        let ball_pose = Pose::from_translation(to_f32(p0));
+        let opts = rapier3d::parry::query::ShapeCastOptions { max_time_of_impact: dt as f32, stop_at_penetration: true, ..rapier3d::parry::query::ShapeCastOptions::with_max_time_of_impact(dt as f32) };
+        let hit = rapier3d::parry::query::cast_shapes(&ball_pose, to_f32(v), &ball, co.position(), rb.linvel(), co.shape(), opts).ok()??;
+        let toi = (hit.time_of_impact as f64 / dt).clamp(0.0, 1.0);
+        // normal2 is the bat's outward normal at the contact, in the ball's (unrotated) frame.
+        let n = to_f64(hit.normal2);
+        let n = if n.norm() > 0.5 { n.normalize() } else { to_f64(co.position().rotation * Vector::Z) };
+        let contact_world = to_f32(p0) + to_f32(v) * hit.time_of_impact + hit.witness1;
+        let vel = to_f64(rb.velocity_at_point(contact_world));
+        Some((toi, n, vel))
+    }
+
+    /// The world pose of the bat frame as an nalgebra isometry.
+    pub fn bat_isometry(&self) -> Isometry3<f64> {
+        let p = self.world.bodies[self.bat_body].position();
+        let q = p.rotation;
+        Isometry3::from_parts(
+            Translation3::new(p.translation.x as f64, p.translation.y as f64, p.translation.z as f64),
+            UnitQuaternion::new_normalize(nalgebra::Quaternion::new(q.w as f64, q.x as f64, q.y as f64, q.z as f64)),
+        )
+    }
+}

@@ -1,0 +1,171 @@
+//! The launcher: sends balls from the far (+y) end toward the robot's half.
+//!
+//! A launch is sampled as (origin, bounce point on the robot's half, flight time to the
+//! bounce, spin), each uniform within its configured range, and the launch velocity is solved
+//! by shooting through the full flight model (drag and Magnus), so the ball really bounces at
+//! the sampled point. Launches whose flight would not clear the net by `net_margin` are
+//! resampled from the same seeded stream.
+
+use crate::ball::{BallModel, BallState, RADIUS};
+use crate::table;
+use nalgebra::Vector3;
+use rand::{Rng, RngExt};
+use serde::{Deserialize, Serialize};
+
+/// Uniform ranges `[lo, hi]` of the launch parameters (table frame, SI units).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LauncherConfig {
+    pub origin_x: [f64; 2],
+    pub origin_y: [f64; 2],
+    /// Height above the table surface.
+    pub origin_z: [f64; 2],
+    pub bounce_x: [f64; 2],
+    pub bounce_y: [f64; 2],
+    /// Flight time from launch to the bounce (s).
+    pub flight_time_s: [f64; 2],
+    /// Spin about x (rad/s; positive is topspin for a ball flying toward -y).
+    pub spin_x: [f64; 2],
+    /// Side spin about z (rad/s).
+    pub spin_z: [f64; 2],
+    /// Clearance over the net tape required of every launch (m).
+    pub net_margin: f64,
+}
+
+impl Default for LauncherConfig {
+    /// A ball machine at the far end: 4-6 m/s launches (REFERENCE 4: open-simulator launchers
+    /// shoot 2.5-6.2 m/s) that bounce in the middle of the robot's half.
+    fn default() -> Self {
+        Self {
+            origin_x: [-0.15, 0.15],
+            origin_y: [1.45, 1.55],
+            origin_z: [0.20, 0.30],
+            bounce_x: [-0.30, 0.30],
+            bounce_y: [-0.85, -0.55],
+            flight_time_s: [0.40, 0.50],
+            spin_x: [-30.0, 30.0],
+            spin_z: [-20.0, 20.0],
+            net_margin: 0.02,
+        }
+    }
+}
+
+/// One sampled launch.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Launch {
+    pub state: BallState,
+    pub bounce: Vector3<f64>,
+    pub flight_time_s: f64,
+}
+
+fn uniform<R: Rng>(rng: &mut R, r: [f64; 2]) -> f64 {
+    if r[1] > r[0] { rng.random_range(r[0]..r[1]) } else { r[0] }
+}
+
+impl LauncherConfig {
+    pub fn validate(&self) -> Result<(), String> {
+        let ranges = [
+            ("launcher.origin_x", self.origin_x, -0.76, 0.76),
+            ("launcher.origin_y", self.origin_y, 0.3, 3.0),
+            ("launcher.origin_z", self.origin_z, 0.03, 1.0),
+            ("launcher.bounce_x", self.bounce_x, -0.74, 0.74),
+            ("launcher.bounce_y", self.bounce_y, -1.35, -0.05),
+            ("launcher.flight_time_s", self.flight_time_s, 0.15, 2.0),
+            ("launcher.spin_x", self.spin_x, -1000.0, 1000.0),
+            ("launcher.spin_z", self.spin_z, -1000.0, 1000.0),
+        ];
+        for (key, r, lo, hi) in ranges {
+            if !(r[0] <= r[1]) {
+                return Err(format!("{key} = {r:?}: the range must be [low, high] with low <= high"));
+            }
+            crate::check_range(key, r[0], lo, hi)?;
+            crate::check_range(key, r[1], lo, hi)?;
+        }
+        crate::check_range("launcher.net_margin", self.net_margin, 0.0, 0.5)
+    }
+
+    /// Samples a launch. Deterministic in the rng stream.
+    pub fn sample<R: Rng>(&self, model: &BallModel, rng: &mut R) -> Launch {
+        loop {
+            let p0 = Vector3::new(uniform(rng, self.origin_x), uniform(rng, self.origin_y), uniform(rng, self.origin_z));
+            let bounce = Vector3::new(uniform(rng, self.bounce_x), uniform(rng, self.bounce_y), RADIUS);
+            let t = uniform(rng, self.flight_time_s);
+            let w = Vector3::new(uniform(rng, self.spin_x), 0.0, uniform(rng, self.spin_z));
+            if let Some(v) = solve_launch(model, &p0, &w, &bounce, t) {
+                let state = BallState { p: p0, v, w };
+                if clears_net(model, &state, t, self.net_margin) {
+                    return Launch { state, bounce, flight_time_s: t };
+                }
+            }
+        }
+    }
+}
+
+const SOLVE_DT: f64 = 5e-4;
+
+/// Position after `t` seconds of free flight.
+pub fn fly(model: &BallModel, s: &BallState, t: f64) -> BallState {
+    let n = (t / SOLVE_DT).ceil().max(1.0) as usize;
+    let dt = t / n as f64;
+    (0..n).fold(*s, |s, _| model.step(&s, dt))
+}
+
+/// The launch velocity that reaches `target` after `t` seconds, by fixed-point shooting
+/// (v <- v + miss / t); None if it does not converge to 0.1 mm.
+pub fn solve_launch(model: &BallModel, p0: &Vector3<f64>, w: &Vector3<f64>, target: &Vector3<f64>, t: f64) -> Option<Vector3<f64>> {
+    let g = Vector3::new(0.0, 0.0, -crate::ball::GRAVITY);
+    let mut v = (target - p0 - 0.5 * g * t * t) / t;
+    for _ in 0..30 {
+        let miss = target - fly(model, &BallState { p: *p0, v, w: *w }, t).p;
+        if miss.norm() < 1e-4 {
+            return Some(v);
+        }
+        v += miss / t;
+    }
+    None
+}
+
+/// Whether the flight crosses y = 0 above the net tape with `margin` to spare.
+fn clears_net(model: &BallModel, s: &BallState, t: f64, margin: f64) -> bool {
+    let n = (t / SOLVE_DT).ceil() as usize;
+    let mut s = *s;
+    for _ in 0..n {
+        let next = model.step(&s, SOLVE_DT);
+        if s.p.y > 0.0 && next.p.y <= 0.0 {
+            return next.p.z - RADIUS > table::NET_HEIGHT + margin;
+        }
+        s = next;
+    }
+    true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn launches_bounce_where_sampled_and_clear_the_net() {
+        let m = BallModel::default();
+        let cfg = LauncherConfig::default();
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        for _ in 0..50 {
+            let l = cfg.sample(&m, &mut rng);
+            let end = fly(&m, &l.state, l.flight_time_s);
+            assert!((end.p - l.bounce).norm() < 1e-4);
+            assert!(l.bounce.y >= cfg.bounce_y[0] && l.bounce.y <= cfg.bounce_y[1]);
+            let speed = l.state.v.norm();
+            assert!((3.0..8.0).contains(&speed), "speed {speed}");
+        }
+    }
+
+    #[test]
+    fn same_seed_same_launches() {
+        let m = BallModel::default();
+        let cfg = LauncherConfig::default();
+        let a: Vec<_> = { let mut r = ChaCha8Rng::seed_from_u64(3); (0..5).map(|_| cfg.sample(&m, &mut r)).collect() };
+        let b: Vec<_> = { let mut r = ChaCha8Rng::seed_from_u64(3); (0..5).map(|_| cfg.sample(&m, &mut r)).collect() };
+        assert_eq!(a, b);
+    }
+}

@@ -1,0 +1,154 @@
+//! The referee: classifies a trial from its contacts by the field's definition of a legal
+//! return — one bounce on the robot's side, a bat contact, then a landing on the opponent's
+//! half (REFERENCE 4).
+
+use crate::table::{self, Side};
+use nalgebra::Vector3;
+use serde::Serialize;
+
+/// What the ball touched.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactKind {
+    Table,
+    Bat,
+    Net,
+    Floor,
+}
+
+/// A contact event of the trial record.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Contact {
+    pub kind: ContactKind,
+    pub t_us: i64,
+    pub p: Vector3<f64>,
+}
+
+/// How a trial ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, PartialOrd, Ord, Hash)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    /// Bat contact after one bounce on the robot's side, then a landing on the opponent's half.
+    LegalReturn,
+    /// Hit, but it landed elsewhere (own half, floor), was a volley, or never landed.
+    Out,
+    /// Hit into the net.
+    Net,
+    /// Two bounces on the robot's side before any bat contact.
+    DoubleBounce,
+    /// No bat contact.
+    Miss,
+}
+
+impl Outcome {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Outcome::LegalReturn => "legal_return",
+            Outcome::Out => "out",
+            Outcome::Net => "net",
+            Outcome::DoubleBounce => "double_bounce",
+            Outcome::Miss => "miss",
+        }
+    }
+    pub fn is_hit(&self) -> bool {
+        matches!(self, Outcome::LegalReturn | Outcome::Out | Outcome::Net)
+    }
+}
+
+/// The classifier's running state.
+#[derive(Clone, Debug, Default)]
+pub struct Referee {
+    bounces_before_hit: u32,
+    hit: Option<Contact>,
+    landing: Option<Contact>,
+    outcome: Option<Outcome>,
+}
+
+impl Referee {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Feeds one contact; returns the outcome once it is decided.
+    pub fn on_contact(&mut self, c: &Contact) -> Option<Outcome> {
+        if self.outcome.is_some() {
+            return self.outcome;
+        }
+        let decided = match (self.hit.is_some(), c.kind) {
+            (false, ContactKind::Table) => match table::side(c.p.y) {
+                Side::Robot => {
+                    self.bounces_before_hit += 1;
+                    (self.bounces_before_hit >= 2).then_some(Outcome::DoubleBounce)
+                }
+                // An incoming ball that drops on the launcher's own half never reached the robot.
+                Side::Opponent => Some(Outcome::Miss),
+            },
+            (false, ContactKind::Bat) => {
+                self.hit = Some(*c);
+                None
+            }
+            (false, ContactKind::Net | ContactKind::Floor) => Some(Outcome::Miss),
+            (true, ContactKind::Bat) => None, // a second touch of the same swing
+            (true, ContactKind::Table) => {
+                self.landing = Some(*c);
+                let legal = self.bounces_before_hit == 1 && table::side(c.p.y) == Side::Opponent;
+                Some(if legal { Outcome::LegalReturn } else { Outcome::Out })
+            }
+            (true, ContactKind::Net) => Some(Outcome::Net),
+            (true, ContactKind::Floor) => {
+                self.landing = Some(*c);
+                Some(Outcome::Out)
+            }
+        };
+        self.outcome = decided;
+        decided
+    }
+
+    /// The outcome so far; at the end of a trial an undecided one is a miss (never hit) or
+    /// out (hit but never landed).
+    pub fn finish(&mut self) -> Outcome {
+        *self.outcome.get_or_insert(if self.hit.is_some() { Outcome::Out } else { Outcome::Miss })
+    }
+
+    pub fn outcome(&self) -> Option<Outcome> {
+        self.outcome
+    }
+    pub fn hit(&self) -> Option<&Contact> {
+        self.hit.as_ref()
+    }
+    pub fn landing(&self) -> Option<&Contact> {
+        self.landing.as_ref()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn c(kind: ContactKind, y: f64) -> Contact {
+        Contact { kind, t_us: 0, p: Vector3::new(0.0, y, 0.0) }
+    }
+
+    #[test]
+    fn the_legal_return_and_its_failures() {
+        let run = |seq: &[(ContactKind, f64)]| {
+            let mut r = Referee::new();
+            for &(k, y) in seq {
+                r.on_contact(&c(k, y));
+            }
+            r.finish()
+        };
+        use ContactKind::*;
+        assert_eq!(run(&[(Table, -0.7), (Bat, -1.5), (Table, 0.8)]), Outcome::LegalReturn);
+        assert_eq!(run(&[(Table, -0.7), (Bat, -1.5), (Table, -0.3)]), Outcome::Out);
+        assert_eq!(run(&[(Table, -0.7), (Bat, -1.5), (Floor, 2.0)]), Outcome::Out);
+        assert_eq!(run(&[(Table, -0.7), (Bat, -1.5), (Net, 0.0)]), Outcome::Net);
+        assert_eq!(run(&[(Table, -0.7), (Table, -1.2)]), Outcome::DoubleBounce);
+        assert_eq!(run(&[(Table, -0.7), (Floor, -2.0)]), Outcome::Miss);
+        assert_eq!(run(&[(Table, -0.7)]), Outcome::Miss);
+        // a volley (no bounce before the hit) is not a legal return even if it lands well
+        assert_eq!(run(&[(Bat, -1.2), (Table, 0.8)]), Outcome::Out);
+        // later contacts do not change a decided outcome
+        assert_eq!(run(&[(Table, -0.7), (Bat, -1.5), (Table, 0.8), (Floor, 2.0)]), Outcome::LegalReturn);
+    }
+}

@@ -1,0 +1,34 @@
+//! ITTF table and net geometry (ITTF Handbook, 2.1 and 2.2).
+
+/// Playing surface length along y (m).
+pub const LENGTH: f64 = 2.74;
+/// Playing surface width along x (m).
+pub const WIDTH: f64 = 1.525;
+/// Height of the playing surface above the floor (m); the frame's origin is on the surface.
+pub const HEIGHT: f64 = 0.76;
+/// Net height above the playing surface (m).
+pub const NET_HEIGHT: f64 = 0.1525;
+/// Net length along x, posts included (m).
+pub const NET_LENGTH: f64 = 1.83;
+
+/// z of the floor in the table frame.
+pub const FLOOR_Z: f64 = -HEIGHT;
+
+/// The y of the robot's end line.
+pub const ROBOT_END_Y: f64 = -0.5 * LENGTH;
+
+/// Whether a point's (x, y) lies on the playing surface.
+pub fn on_surface(x: f64, y: f64) -> bool {
+    x.abs() <= 0.5 * WIDTH && y.abs() <= 0.5 * LENGTH
+}
+
+/// Which half of the table a y coordinate is on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Side {
+    Robot,
+    Opponent,
+}
+
+pub fn side(y: f64) -> Side {
+    if y < 0.0 { Side::Robot } else { Side::Opponent }
+}

@@ -1,0 +1,149 @@
+//! One physics step of the whole world: the ball's flight with its contacts (table, net,
+//! floor, bat) and the arm's multibody.
+//!
+//! Contacts inside a step are resolved in time order: the earliest contact time is found
+//! (bisection on the RK4 flight for the table, net and floor; rapier's shape cast for the
+//! bat), the ball is flown to it, the impulse response applied, and the rest of the step
+//! flown from there.
+
+use crate::arm::Arm;
+use crate::ball::{BallModel, BallState, RADIUS};
+use crate::contact::{self, Surface};
+use crate::outcome::{Contact, ContactKind};
+use crate::table;
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+/// The contact parameters of the world.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Surfaces {
+    pub table: Surface,
+    pub bat: Surface,
+}
+
+impl Default for Surfaces {
+    fn default() -> Self {
+        Self { table: Surface::table(), bat: Surface::bat() }
+    }
+}
+
+/// The immutable model of the world (MuJoCo's mjModel): flight and contact parameters.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct WorldModel {
+    pub ball: BallModel,
+    pub surfaces: Surfaces,
+}
+
+const BISECTIONS: usize = 40;
+
+/// Finds the first time in (0, dt] at which `f(flight(tau)) <= 0`, given f(start) > 0 and
+/// f(flight(dt)) <= 0, by bisection; returns (tau, state at tau).
+fn first_crossing(model: &BallModel, s: &BallState, dt: f64, f: impl Fn(&BallState) -> f64) -> (f64, BallState) {
+    let (mut lo, mut hi) = (0.0, dt);
+    for _ in 0..BISECTIONS {
+        let mid = 0.5 * (lo + hi);
+        if f(&model.step(s, mid)) > 0.0 { lo = mid } else { hi = mid }
+    }
+    (hi, model.step(s, hi))
+}
+
+impl WorldModel {
+    /// Advances the ball by `dt` seconds starting at `t_us`, resolving contacts against the
+    /// table, the net, the floor and (if present) the bat, whose motion over the step is its
+    /// current velocity. Contacts are appended to `contacts`. A ball caught by the net or lying
+    /// on the floor stops.
+    pub fn advance_ball(&self, ball: &BallState, dt: f64, t_us: i64, arm: Option<&Arm>, contacts: &mut Vec<Contact>) -> BallState {
+        let mut s = *ball;
+        let mut remaining = dt;
+        let mut elapsed = 0.0;
+        for _ in 0..4 {
+            let s1 = self.ball.step(&s, remaining);
+            let mut best: Option<(f64, BallState, ContactKind, Vector3<f64>, Vector3<f64>)> = None;
+            let mut consider = |tau: f64, at: BallState, kind, n: Vector3<f64>, u: Vector3<f64>| {
+                if best.as_ref().is_none_or(|b| tau < b.0) {
+                    best = Some((tau, at, kind, n, u));
+                }
+            };
+            // Table top: the ball's lowest point reaches the surface while over the table.
+            let above_table = |b: &BallState| b.p.z - RADIUS;
+            if above_table(&s) > -1e-9 && above_table(&s1) < 0.0 && s.v.z < 0.0 {
+                let (tau, at) = first_crossing(&self.ball, &s, remaining, |b| above_table(b));
+                if table::on_surface(at.p.x, at.p.y) {
+                    consider(tau, at, ContactKind::Table, Vector3::z(), Vector3::zeros());
+                }
+            }
+            // Net: crossing the net's plane below the tape, within its length.
+            if s.p.y.signum() != s1.p.y.signum() && s.p.y != 0.0 {
+                let sign = s.p.y.signum();
+                let (tau, at) = first_crossing(&self.ball, &s, remaining, |b| sign * b.p.y);
+                if at.p.z - RADIUS < table::NET_HEIGHT && at.p.z > -RADIUS && at.p.x.abs() < 0.5 * table::NET_LENGTH + RADIUS {
+                    consider(tau, at, ContactKind::Net, Vector3::new(0.0, sign, 0.0), Vector3::zeros());
+                }
+            }
+            // Floor.
+            let above_floor = |b: &BallState| b.p.z - RADIUS - table::FLOOR_Z;
+            if above_floor(&s) > -1e-9 && above_floor(&s1) < 0.0 {
+                let (tau, at) = first_crossing(&self.ball, &s, remaining, above_floor);
+                consider(tau, at, ContactKind::Floor, Vector3::z(), Vector3::zeros());
+            }
+            // Bat: rapier's shape cast along the chord of the flight over the step.
+            if let Some(arm) = arm {
+                let chord = (s1.p - s.p) / remaining;
+                if let Some((frac, n, u)) = arm.cast_ball(&s.p, &chord, RADIUS, remaining) {
+                    let tau = frac * remaining;
+                    let at = self.ball.step(&s, tau);
+                    if (at.v - u).dot(&n) < 0.0 {
+                        consider(tau, at, ContactKind::Bat, n, u);
+                    }
+                }
+            }
+            let Some((tau, at, kind, n, u)) = best else {
+                return s1;
+            };
+            elapsed += tau;
+            let t_c = t_us + (elapsed * 1e6).round() as i64;
+            contacts.push(Contact { kind, t_us: t_c, p: at.p });
+            s = match kind {
+                ContactKind::Table => contact::respond(&at, &n, &u, &self.surfaces.table),
+                ContactKind::Bat => contact::respond(&at, &n, &u, &self.surfaces.bat),
+                // The net and the floor end the rally: the ball stops there.
+                ContactKind::Net | ContactKind::Floor => {
+                    return BallState { p: at.p, v: Vector3::zeros(), w: Vector3::zeros() };
+                }
+            };
+            remaining -= tau;
+            if remaining <= 1e-12 {
+                return s;
+            }
+        }
+        self.ball.step(&s, remaining)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_dropped_ball_bounces_at_the_right_time_and_height() {
+        let m = WorldModel::default();
+        let h = 0.305; // ITTF drop test height
+        let mut s = BallState { p: Vector3::new(0.0, -0.5, RADIUS + h), v: Vector3::zeros(), w: Vector3::zeros() };
+        let mut contacts = Vec::new();
+        let mut apex: f64 = 0.0;
+        for k in 0..1000 {
+            s = m.advance_ball(&s, 1e-3, k * 1000, None, &mut contacts);
+            if !contacts.is_empty() {
+                apex = apex.max(s.p.z - RADIUS);
+            }
+        }
+        let c = contacts[0];
+        assert_eq!(c.kind, ContactKind::Table);
+        // with drag the fall takes slightly longer than sqrt(2h/g) = 249.4 ms
+        let t_vac = (2.0 * h / crate::ball::GRAVITY).sqrt() * 1e6;
+        assert!(c.t_us as f64 > t_vac && (c.t_us as f64) < t_vac + 3_000.0, "{} vs {t_vac}", c.t_us);
+        // ITTF: a 305 mm drop rebounds to 240-260 mm (our e = 0.931 gives ~262 mm less drag)
+        assert!((0.23..0.27).contains(&apex), "apex {apex}");
+    }
+}
