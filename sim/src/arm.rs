@@ -111,15 +111,6 @@ impl Default for ServoGains {
     }
 }
 
-/// A joint command as the arm's follow interface takes it: positions and velocities at
-/// `t_us`; between commands the servo extrapolates linearly (target = q + qd (t - t_us)).
-#[derive(Clone, Debug, PartialEq)]
-pub struct JointCommand {
-    pub t_us: i64,
-    pub q: Vec<f64>,
-    pub qd: Vec<f64>,
-}
-
 /// The pose and velocity of the bat, in the table frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BatState {

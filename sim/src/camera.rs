@@ -536,7 +536,8 @@ mod tests {
 
     /// L(t) = L0 + g t, rendered in uneven segments: the k-th ON crossing is at k C / g
     /// exactly (the interpolation of a linear L is exact), so its timestamp ceil(t_k) is within
-    /// [t_k, t_k + 1) us. Same for darkening and OFF.
+    /// [t_k, t_k + 1] us (the closed end: an integer t_k computed a rounding error above
+    /// itself rounds up to t_k + 1). Same for darkening and OFF.
     #[test]
     fn uniform_log_ramp_fires_at_predicted_times() {
         let (l0, c) = (-1.9, 0.2);
@@ -559,7 +560,7 @@ mod tests {
                 let t_k = (k + 1) as f64 * c / g_per_us.abs();
                 assert_eq!(on, g_per_us > 0.0);
                 let t_us = event_timestamp_us(t, (0, i64::MAX)) as f64;
-                assert!(t_us >= t_k - 1e-6 && t_us < t_k + 1.0, "crossing {k}: {t_us} vs {t_k}");
+                assert!(t_us >= t_k - 1e-6 && t_us <= t_k + 1.0 + 1e-6, "crossing {k}: {t_us} vs {t_k}");
             }
         }
     }

@@ -1,0 +1,112 @@
+//! Ball state estimation from timestamped 3D estimates.
+//!
+//! Each measurement is placed at its capture time `t_in` (not its arrival time `t_out`), so
+//! perception latency is compensated by the model rather than ignored. The state is fitted by
+//! least squares to the measurements of the current flight segment (since the last bounce)
+//! with the nominal acceleration (gravity + drag at the fitted velocity, two passes).
+
+use crate::ballistics::{self, Ball};
+use nalgebra::{Matrix2, Vector2, Vector3};
+use perception::Estimate;
+
+/// One measurement: capture time (s) and position.
+#[derive(Clone, Copy, Debug)]
+struct Measurement {
+    t: f64,
+    p: Vector3<f64>,
+}
+
+#[derive(Clone, Debug)]
+pub struct BallEstimator {
+    segment: Vec<Measurement>,
+    /// The fitted state of the previous segment, flown through the bounce.
+    prior: Option<Ball>,
+    last_t_in_us: Option<i64>,
+    rejected: u32,
+    /// Measurements farther than this from the fitted track are rejected (m).
+    pub gate_m: f64,
+    /// At most this many of the newest measurements are fitted.
+    pub max_points: usize,
+}
+
+impl Default for BallEstimator {
+    fn default() -> Self {
+        Self { segment: Vec::new(), prior: None, last_t_in_us: None, rejected: 0, gate_m: 0.15, max_points: 12 }
+    }
+}
+
+impl BallEstimator {
+    pub fn reset(&mut self) {
+        *self = Self { gate_m: self.gate_m, max_points: self.max_points, ..Default::default() };
+    }
+
+    /// Adds an estimate if it is new; returns whether the state changed.
+    pub fn update(&mut self, e: &Estimate) -> bool {
+        if self.last_t_in_us.is_some_and(|t| e.t_in_us <= t) {
+            return false;
+        }
+        self.last_t_in_us = Some(e.t_in_us);
+        let m = Measurement { t: e.t_in_us as f64 * 1e-6, p: Vector3::from(e.xyz) };
+        if let Some(fit) = self.fit() {
+            let (pred, bounced) = ballistics::fly_to(&fit, m.t, 1e-3);
+            if (pred.p - m.p).norm() > self.gate_m && self.rejected < 3 {
+                self.rejected += 1;
+                return false; // an outlier: a noise cluster or a wrong stereo match
+            }
+            if bounced || self.rejected >= 3 {
+                // A new flight segment: the bounce (or a lost track) invalidates the old fit.
+                self.prior = bounced.then_some(pred);
+                self.segment.clear();
+            }
+        }
+        self.rejected = 0;
+        self.segment.push(m);
+        if self.segment.len() > self.max_points {
+            self.segment.remove(0);
+        }
+        true
+    }
+
+    /// The fitted state at the newest measurement's capture time, if there is one.
+    pub fn fit(&self) -> Option<Ball> {
+        let n = self.segment.len();
+        if n < 3 {
+            return match (self.prior, self.segment.last()) {
+                // Too few points since the bounce: the prior's velocity, the newest position.
+                (Some(prior), Some(last)) => {
+                    let (pred, _) = ballistics::fly_to(&prior, last.t, 1e-3);
+                    Some(Ball { p: last.p, ..pred })
+                }
+                (Some(prior), None) => Some(prior),
+                (None, _) if n == 2 => {
+                    let (a, b) = (self.segment[0], self.segment[1]);
+                    Some(Ball { t: b.t, p: b.p, v: (b.p - a.p) / (b.t - a.t) })
+                }
+                _ => None,
+            };
+        }
+        let t_ref = self.segment[n - 1].t;
+        let mut a = Vector3::new(0.0, 0.0, -9.81);
+        let mut ball = None;
+        for _ in 0..2 {
+            // p_i - 0.5 a dt_i^2 = p0 + v0 dt_i, per axis, least squares in (p0, v0).
+            let mut ata = Matrix2::zeros();
+            let mut atb = [Vector2::zeros(); 3];
+            for m in &self.segment {
+                let dt = m.t - t_ref;
+                let row = Vector2::new(1.0, dt);
+                ata += row * row.transpose();
+                for k in 0..3 {
+                    atb[k] += row * (m.p[k] - 0.5 * a[k] * dt * dt);
+                }
+            }
+            let inv = ata.try_inverse()?;
+            let sol: Vec<Vector2<f64>> = atb.iter().map(|b| inv * b).collect();
+            let p = Vector3::new(sol[0][0], sol[1][0], sol[2][0]);
+            let v = Vector3::new(sol[0][1], sol[1][1], sol[2][1]);
+            a = ballistics::acceleration(&v);
+            ball = Some(Ball { t: t_ref, p, v });
+        }
+        ball
+    }
+}

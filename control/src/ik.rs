@@ -1,0 +1,77 @@
+//! Inverse kinematics of the bat: a pose (bat centre + face normal; the roll about the normal
+//! is free) and the joint velocities that give the bat a linear velocity at that pose.
+//!
+//! Damped least squares (Levenberg-Marquardt) on the geometric Jacobian with joint-limit
+//! clamping. (The clarabel QP with limits as constraints replaces it in the hitting stack.)
+
+use crate::kinematics::Chain;
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+
+/// Why a target could not be reached.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Unreachable {
+    pub position_error_m: f64,
+    pub normal_error_rad: f64,
+}
+
+/// Joint limits used by the solver.
+#[derive(Clone, Debug)]
+pub struct Limits {
+    pub lower: Vec<f64>,
+    pub upper: Vec<f64>,
+    pub velocity: Vec<f64>,
+}
+
+/// The bat's face normal in the tip frame.
+const TIP_NORMAL: Vector3<f64> = Vector3::new(0.0, 0.0, 1.0);
+
+/// The Jacobian with its angular rows projected off the normal (roll about it is free).
+fn task_jacobian(chain: &Chain, q: &[f64]) -> (Vector3<f64>, Vector3<f64>, DMatrix<f64>) {
+    let (tip, mut j) = chain.jacobian(q);
+    let n = tip.rotation * TIP_NORMAL;
+    let proj = Matrix3::identity() - n * n.transpose();
+    let ang = proj * j.fixed_rows::<3>(3);
+    j.fixed_rows_mut::<3>(3).copy_from(&ang);
+    (tip.translation.vector, n, j)
+}
+
+fn dls(j: &DMatrix<f64>, e: &DVector<f64>, lambda: f64) -> DVector<f64> {
+    let jjt = j * j.transpose() + DMatrix::identity(j.nrows(), j.nrows()) * (lambda * lambda);
+    let y = jjt.lu().solve(e).unwrap_or_else(|| DVector::zeros(j.nrows()));
+    j.transpose() * y
+}
+
+/// Solves for joint positions putting the bat centre at `p` with face normal `n`, starting
+/// from `q0`. Converged when within 1 mm and 0.5 degrees.
+pub fn solve_pose(chain: &Chain, limits: &Limits, q0: &[f64], p: &Vector3<f64>, n: &Vector3<f64>) -> Result<Vec<f64>, (Vec<f64>, Unreachable)> {
+    let n = n.normalize();
+    let mut q = q0.to_vec();
+    let mut err = Unreachable { position_error_m: f64::INFINITY, normal_error_rad: f64::INFINITY };
+    for _ in 0..60 {
+        let (pc, nc, j) = task_jacobian(chain, &q);
+        let ep = p - pc;
+        let en = nc.cross(&n); // rotation vector (sin of the angle) taking nc onto n
+        err = Unreachable { position_error_m: ep.norm(), normal_error_rad: nc.dot(&n).clamp(-1.0, 1.0).acos() };
+        if err.position_error_m < 1e-3 && err.normal_error_rad < 0.5f64.to_radians() {
+            return Ok(q);
+        }
+        let e = DVector::from_iterator(6, ep.iter().chain(en.iter()).copied());
+        let dq = dls(&j, &e, 0.05);
+        for (i, qi) in q.iter_mut().enumerate() {
+            *qi = (*qi + dq[i].clamp(-0.3, 0.3)).clamp(limits.lower[i], limits.upper[i]);
+        }
+    }
+    Err((q, err))
+}
+
+/// Joint velocities giving the bat centre the linear velocity `v` with no rotation of the
+/// face normal; scaled down uniformly if any joint would exceed its velocity limit.
+/// Returns the velocities and the scale applied (1 when within limits).
+pub fn solve_velocity(chain: &Chain, limits: &Limits, q: &[f64], v: &Vector3<f64>) -> (Vec<f64>, f64) {
+    let (_, _, j) = task_jacobian(chain, q);
+    let e = DVector::from_iterator(6, v.iter().copied().chain([0.0; 3]));
+    let qd = dls(&j, &e, 0.01);
+    let worst = qd.iter().zip(&limits.velocity).map(|(w, l)| w.abs() / l).fold(0.0, f64::max);
+    let scale = if worst > 1.0 { 1.0 / worst } else { 1.0 };
+    (qd.iter().map(|w| w * scale).collect(), scale)
+}

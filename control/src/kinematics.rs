@@ -1,0 +1,100 @@
+//! Forward kinematics and the geometric Jacobian of a serial chain read from a URDF.
+
+use nalgebra::{DMatrix, Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
+
+/// One revolute joint: its fixed origin in the parent frame and its axis.
+#[derive(Clone, Debug)]
+struct Revolute {
+    origin: Isometry3<f64>,
+    axis: Unit<Vector3<f64>>,
+}
+
+/// A serial chain from the URDF root to a tip link.
+#[derive(Clone, Debug)]
+pub struct Chain {
+    base: Isometry3<f64>,
+    joints: Vec<Revolute>,
+    /// Fixed transforms folded in after the last revolute joint (e.g. the bat mount).
+    tip: Isometry3<f64>,
+    /// Fixed transforms between revolute joints, `pre[i]` applied before joint i's origin.
+    pre: Vec<Isometry3<f64>>,
+}
+
+fn origin_of(o: &urdf_rs::Pose) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::new(o.xyz[0], o.xyz[1], o.xyz[2]),
+        UnitQuaternion::from_euler_angles(o.rpy[0], o.rpy[1], o.rpy[2]),
+    )
+}
+
+impl Chain {
+    /// The chain from the root link to `tip_link`, with the robot's base placed at `base`.
+    /// Errors name the link that cannot be reached.
+    pub fn from_urdf(robot: &urdf_rs::Robot, tip_link: &str, base: Isometry3<f64>) -> Result<Self, String> {
+        // Walk from the tip up to the root, then reverse.
+        let mut path = Vec::new();
+        let mut link = tip_link.to_string();
+        while let Some(j) = robot.joints.iter().find(|j| j.child.link == link) {
+            path.push(j);
+            link = j.parent.link.clone();
+            if path.len() > robot.joints.len() {
+                return Err(format!("joint loop above link '{tip_link}'"));
+            }
+        }
+        if path.is_empty() && !robot.links.iter().any(|l| l.name == tip_link) {
+            return Err(format!("link '{tip_link}' is not in the URDF"));
+        }
+        path.reverse();
+        let mut joints = Vec::new();
+        let mut pre = Vec::new();
+        let mut acc = Isometry3::identity();
+        for j in path {
+            match j.joint_type {
+                urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
+                    pre.push(acc);
+                    acc = Isometry3::identity();
+                    let a = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
+                    joints.push(Revolute { origin: origin_of(&j.origin), axis: Unit::new_normalize(a) });
+                }
+                urdf_rs::JointType::Fixed => acc *= origin_of(&j.origin),
+                ref t => return Err(format!("joint '{}': type {t:?} is not supported in the chain", j.name)),
+            }
+        }
+        Ok(Self { base, joints, tip: acc, pre })
+    }
+
+    pub fn dof(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// The tip pose and the world frames of each joint (for the Jacobian).
+    fn frames(&self, q: &[f64]) -> (Isometry3<f64>, Vec<Isometry3<f64>>) {
+        let mut t = self.base;
+        let mut frames = Vec::with_capacity(self.joints.len());
+        for (i, j) in self.joints.iter().enumerate() {
+            t = t * self.pre[i] * j.origin;
+            frames.push(t);
+            t *= UnitQuaternion::from_axis_angle(&j.axis, q[i]);
+        }
+        (t * self.tip, frames)
+    }
+
+    /// Forward kinematics: the tip pose in the world frame.
+    pub fn fk(&self, q: &[f64]) -> Isometry3<f64> {
+        self.frames(q).0
+    }
+
+    /// The 6 x n geometric Jacobian of the tip point: rows 0-2 linear, 3-5 angular velocity.
+    pub fn jacobian(&self, q: &[f64]) -> (Isometry3<f64>, DMatrix<f64>) {
+        let (tip, frames) = self.frames(q);
+        let p = tip.translation.vector;
+        let mut jac = DMatrix::zeros(6, self.joints.len());
+        for (i, (f, j)) in frames.iter().zip(&self.joints).enumerate() {
+            let z = f.rotation * j.axis.into_inner();
+            let lin = z.cross(&(p - f.translation.vector));
+            jac.fixed_view_mut::<3, 1>(0, i).copy_from(&lin);
+            jac.fixed_view_mut::<3, 1>(3, i).copy_from(&z);
+        }
+        (tip, jac)
+    }
+}

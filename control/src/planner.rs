@@ -1,0 +1,203 @@
+//! `planner`: predict where the ball crosses the hitting plane, choose the bat normal and
+//! speed that send it to a landing target, solve IK, and drive the arm there with Ruckig.
+//!
+//! Hit geometry (mirror law, REFERENCE 4): with bat normal n and bat velocity s n,
+//! v_out = v_in + (1 + e) (s - n.v_in) n, so for a desired v_out:
+//! n = (v_out - v_in) / |v_out - v_in| and s = |v_out - v_in| / (1 + e) + n.v_in.
+
+use crate::ballistics::{self, Ball};
+use crate::estimator::BallEstimator;
+use crate::ik::{self, Limits};
+use crate::kinematics::Chain;
+use crate::policy::{ArmState, JointCommand, Policy};
+use crate::trajectory::{JointTrajectory, Sample, TrajectoryLimits};
+use nalgebra::Vector3;
+use perception::Estimate;
+use serde::{Deserialize, Serialize};
+
+/// Parameters of the planner.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlannerConfig {
+    /// The plane y = hit_plane_y where the bat meets the ball (m, table frame).
+    pub hit_plane_y: f64,
+    /// Landing target on the opponent's half (x, y).
+    pub target_xy: [f64; 2],
+    /// Flight time of the return to the target (s).
+    pub return_flight_s: f64,
+    /// The bat restitution the planner assumes.
+    pub bat_restitution: f64,
+    /// Where the bat waits (centre), normal toward +y.
+    pub ready_xyz: [f64; 3],
+    /// Joint acceleration and jerk limits for trajectories (rad/s^2, rad/s^3).
+    pub max_acceleration: f64,
+    pub max_jerk: f64,
+    /// Replan no more often than this (us): the command period.
+    pub replan_period_us: i64,
+}
+
+impl Default for PlannerConfig {
+    fn default() -> Self {
+        Self {
+            hit_plane_y: -1.45,
+            target_xy: [0.0, 0.75],
+            return_flight_s: 0.55,
+            bat_restitution: 0.85,
+            ready_xyz: [0.0, -1.45, 0.25],
+            max_acceleration: 25.0,
+            max_jerk: 500.0,
+            replan_period_us: 5_000,
+        }
+    }
+}
+
+impl PlannerConfig {
+    pub fn validate(&self) -> Result<(), String> {
+        let chk = |k: &str, v: f64, lo: f64, hi: f64| -> Result<(), String> {
+            if v.is_finite() && v >= lo && v <= hi { Ok(()) } else { Err(format!("policy.{k} = {v} is out of range: allowed {lo} ..= {hi}")) }
+        };
+        chk("hit_plane_y", self.hit_plane_y, -2.5, -1.0)?;
+        chk("target_xy[0]", self.target_xy[0], -0.76, 0.76)?;
+        chk("target_xy[1]", self.target_xy[1], 0.05, 1.37)?;
+        chk("return_flight_s", self.return_flight_s, 0.2, 2.0)?;
+        chk("bat_restitution", self.bat_restitution, 0.3, 1.0)?;
+        chk("max_acceleration", self.max_acceleration, 0.1, 1000.0)?;
+        chk("max_jerk", self.max_jerk, 1.0, 100000.0)?;
+        chk("replan_period_us", self.replan_period_us as f64, 500.0, 100000.0)
+    }
+}
+
+/// A planned hit: when, and the joint state the arm must be in then.
+#[derive(Clone, Debug)]
+pub struct HitPlan {
+    pub t_hit_us: i64,
+    pub q: Vec<f64>,
+    pub qd: Vec<f64>,
+    pub ball: Ball,
+}
+
+pub struct Planner {
+    cfg: PlannerConfig,
+    chain: Chain,
+    limits: Limits,
+    traj_limits: TrajectoryLimits,
+    ready_q: Vec<f64>,
+    estimator: BallEstimator,
+    plan: Option<HitPlan>,
+    plan_dirty: bool,
+    traj: Option<JointTrajectory>,
+    last_replan_us: i64,
+    swung: bool,
+    /// Count of hit plans whose target pose was out of reach.
+    pub unreachable: u32,
+}
+
+impl Planner {
+    /// `q_seed` seeds the IK of the ready pose (an elbow-up posture facing the table).
+    pub fn new(cfg: PlannerConfig, chain: Chain, limits: Limits, q_seed: &[f64]) -> Result<Self, String> {
+        cfg.validate()?;
+        let r = Vector3::from(cfg.ready_xyz);
+        let ready_q = ik::solve_pose(&chain, &limits, q_seed, &r, &Vector3::y())
+            .map_err(|(_, e)| format!("policy.ready_xyz {:?} is out of the arm's reach ({e:?})", cfg.ready_xyz))?;
+        let n = chain.dof();
+        let traj_limits = TrajectoryLimits {
+            velocity: limits.velocity.clone(),
+            acceleration: vec![cfg.max_acceleration; n],
+            jerk: vec![cfg.max_jerk; n],
+        };
+        Ok(Self {
+            cfg,
+            chain,
+            limits,
+            traj_limits,
+            ready_q,
+            estimator: BallEstimator::default(),
+            plan: None,
+            plan_dirty: false,
+            traj: None,
+            last_replan_us: i64::MIN / 2,
+            swung: false,
+            unreachable: 0,
+        })
+    }
+
+    pub fn ready_q(&self) -> &[f64] {
+        &self.ready_q
+    }
+    pub fn plan(&self) -> Option<&HitPlan> {
+        self.plan.as_ref()
+    }
+
+    /// Predicts the crossing of the hitting plane and solves the hit there.
+    fn plan_hit(&mut self) -> Option<HitPlan> {
+        let fit = self.estimator.fit()?;
+        if fit.v.y >= -0.5 {
+            return None; // not coming toward the robot
+        }
+        let y_hit = self.cfg.hit_plane_y;
+        let at = ballistics::fly_until(&fit, 1e-3, 1.5, |b| b.p.y - y_hit)?;
+        let target = Vector3::new(self.cfg.target_xy[0], self.cfg.target_xy[1], 0.02);
+        let v_out = ballistics::aim(&at.p, &target, self.cfg.return_flight_s)?;
+        let dv = v_out - at.v;
+        let n = dv.normalize();
+        let s = dv.norm() / (1.0 + self.cfg.bat_restitution) + n.dot(&at.v);
+        let seed = self.plan.as_ref().map_or(self.ready_q.clone(), |p| p.q.clone());
+        let q = match ik::solve_pose(&self.chain, &self.limits, &seed, &at.p, &n) {
+            Ok(q) => q,
+            Err((q, _)) => {
+                self.unreachable += 1;
+                q // the closest pose: the swing still tries, the trial record shows the miss
+            }
+        };
+        let (qd, _) = ik::solve_velocity(&self.chain, &self.limits, &q, &(s * n));
+        Some(HitPlan { t_hit_us: (at.t * 1e6).round() as i64, q, qd, ball: at })
+    }
+
+    fn current_sample(&self, now_us: i64, arm: &ArmState) -> Sample {
+        match &self.traj {
+            Some(t) => t.at(now_us),
+            None => Sample { q: arm.q.to_vec(), qd: vec![0.0; arm.q.len()], qdd: vec![0.0; arm.q.len()] },
+        }
+    }
+}
+
+impl Policy for Planner {
+    fn name(&self) -> &'static str {
+        "planner"
+    }
+
+    fn tick(&mut self, now_us: i64, estimate: Option<&Estimate>, arm: &ArmState) -> Option<JointCommand> {
+        if let Some(e) = estimate {
+            if !self.swung && self.estimator.update(e) {
+                let plan = self.plan_hit();
+                if plan.is_some() {
+                    self.plan = plan;
+                    self.plan_dirty = true;
+                }
+            }
+        }
+        let due = now_us - self.last_replan_us >= self.cfg.replan_period_us;
+        if let Some(plan) = self.plan.clone() {
+            if now_us >= plan.t_hit_us {
+                // Swing done: return to the ready pose.
+                let from = self.current_sample(now_us, arm);
+                let back = JointTrajectory::plan(now_us, &from, &self.ready_q, &vec![0.0; self.ready_q.len()], &self.traj_limits, 0.0);
+                self.traj = back.ok();
+                self.plan = None;
+                self.swung = true;
+                self.last_replan_us = now_us;
+            } else if self.plan_dirty && due {
+                let from = self.current_sample(now_us, arm);
+                let min_s = (plan.t_hit_us - now_us) as f64 * 1e-6;
+                if let Ok(t) = JointTrajectory::plan(now_us, &from, &plan.q, &plan.qd, &self.traj_limits, min_s) {
+                    self.traj = Some(t);
+                }
+                self.plan_dirty = false;
+                self.last_replan_us = now_us;
+            }
+        }
+        let s = self.current_sample(now_us, arm);
+        let (q, qd) = if self.traj.is_some() { (s.q, s.qd) } else { (self.ready_q.clone(), vec![0.0; self.ready_q.len()]) };
+        Some(JointCommand { t_us: now_us, q, qd })
+    }
+}
