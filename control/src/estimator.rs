@@ -25,19 +25,19 @@ pub struct BallEstimator {
     rejected: u32,
     /// Measurements farther than this from the fitted track are rejected (m).
     pub gate_m: f64,
-    /// At most this many of the newest measurements are fitted.
-    pub max_points: usize,
+    /// Only measurements captured within this many seconds of the newest are fitted.
+    pub window_s: f64,
 }
 
 impl Default for BallEstimator {
     fn default() -> Self {
-        Self { segment: Vec::new(), prior: None, last_t_in_us: None, rejected: 0, gate_m: 0.15, max_points: 12 }
+        Self { segment: Vec::new(), prior: None, last_t_in_us: None, rejected: 0, gate_m: 0.15, window_s: 0.12 }
     }
 }
 
 impl BallEstimator {
     pub fn reset(&mut self) {
-        *self = Self { gate_m: self.gate_m, max_points: self.max_points, ..Default::default() };
+        *self = Self { gate_m: self.gate_m, window_s: self.window_s, ..Default::default() };
     }
 
     /// Adds an estimate if it is new; returns whether the state changed.
@@ -61,9 +61,9 @@ impl BallEstimator {
         }
         self.rejected = 0;
         self.segment.push(m);
-        if self.segment.len() > self.max_points {
-            self.segment.remove(0);
-        }
+        let oldest = m.t - self.window_s;
+        let stale = self.segment.partition_point(|x| x.t < oldest);
+        self.segment.drain(..stale.min(self.segment.len().saturating_sub(3)));
         true
     }
 

@@ -42,7 +42,8 @@ fn dls(j: &DMatrix<f64>, e: &DVector<f64>, lambda: f64) -> DVector<f64> {
 }
 
 /// Solves for joint positions putting the bat centre at `p` with face normal `n`, starting
-/// from `q0`. Converged when within 1 mm and 0.5 degrees.
+/// from `q0`, and pulled toward `q0` in the task's null space so the solution stays on the
+/// seed's branch (elbow up, wrist not flipped). Converged when within 1 mm and 0.5 degrees.
 pub fn solve_pose(chain: &Chain, limits: &Limits, q0: &[f64], p: &Vector3<f64>, n: &Vector3<f64>) -> Result<Vec<f64>, (Vec<f64>, Unreachable)> {
     let n = n.normalize();
     let mut q = q0.to_vec();
@@ -56,7 +57,10 @@ pub fn solve_pose(chain: &Chain, limits: &Limits, q0: &[f64], p: &Vector3<f64>, 
             return Ok(q);
         }
         let e = DVector::from_iterator(6, ep.iter().chain(en.iter()).copied());
-        let dq = dls(&j, &e, 0.05);
+        let mut dq = dls(&j, &e, 0.05);
+        // Null-space pull toward the seed: (I - J+ J) k (q0 - q).
+        let rest = DVector::from_iterator(q.len(), q0.iter().zip(&q).map(|(a, b)| 0.1 * (a - b)));
+        dq += &rest - dls(&j, &(&j * &rest), 0.05);
         for (i, qi) in q.iter_mut().enumerate() {
             *qi = (*qi + dq[i].clamp(-0.3, 0.3)).clamp(limits.lower[i], limits.upper[i]);
         }
@@ -71,7 +75,54 @@ pub fn solve_velocity(chain: &Chain, limits: &Limits, q: &[f64], v: &Vector3<f64
     let (_, _, j) = task_jacobian(chain, q);
     let e = DVector::from_iterator(6, v.iter().copied().chain([0.0; 3]));
     let qd = dls(&j, &e, 0.01);
-    let worst = qd.iter().zip(&limits.velocity).map(|(w, l)| w.abs() / l).fold(0.0, f64::max);
+    // 2 % headroom below the limits, so the trajectory's target is strictly feasible.
+    let worst = qd.iter().zip(&limits.velocity).map(|(w, l)| w.abs() / (0.98 * l)).fold(0.0, f64::max);
     let scale = if worst > 1.0 { 1.0 / worst } else { 1.0 };
     (qd.iter().map(|w| w * scale).collect(), scale)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Isometry3;
+
+    fn rm65() -> (Chain, Limits) {
+        let robot = urdf_rs::read_from_string(include_str!("../../robots/rm65_bat.urdf")).unwrap();
+        let chain = Chain::from_urdf(&robot, "bat", Isometry3::identity()).unwrap();
+        let revolute = robot.joints.iter().filter(|j| j.joint_type == urdf_rs::JointType::Revolute);
+        let (mut lower, mut upper, mut velocity) = (vec![], vec![], vec![]);
+        for j in revolute {
+            lower.push(j.limit.lower);
+            upper.push(j.limit.upper);
+            velocity.push(j.limit.velocity);
+        }
+        (chain, Limits { lower, upper, velocity })
+    }
+
+    #[test]
+    fn recovers_a_pose_it_was_given() {
+        let (chain, lim) = rm65();
+        let q_true = [0.2, 0.4, 1.2, 0.1, -1.5, 0.3];
+        let tip = chain.fk(&q_true);
+        let p = tip.translation.vector;
+        let n = tip.rotation * TIP_NORMAL;
+        let q = solve_pose(&chain, &lim, &[0.0, 0.3, 1.0, 0.0, -1.2, 0.0], &p, &n).expect("reachable");
+        let t = chain.fk(&q);
+        assert!((t.translation.vector - p).norm() < 1e-3);
+        assert!((t.rotation * TIP_NORMAL).dot(&n) > (0.5f64).to_radians().cos());
+    }
+
+    #[test]
+    fn velocity_ik_gives_the_requested_bat_velocity() {
+        let (chain, lim) = rm65();
+        let q = [0.2, 0.4, 1.2, 0.1, -1.5, 0.3];
+        let v = Vector3::new(0.0, 0.8, 0.2);
+        let (qd, scale) = solve_velocity(&chain, &lim, &q, &v);
+        assert_eq!(scale, 1.0);
+        let (_, j) = chain.jacobian(&q);
+        let twist = &j * DVector::from_column_slice(&qd);
+        let lin = Vector3::new(twist[0], twist[1], twist[2]);
+        // damping 0.01 on a well-conditioned Jacobian: within 1 %
+        assert!((lin - v).norm() < 0.01 * v.norm(), "{lin:?}");
+    }
 }

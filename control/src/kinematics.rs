@@ -98,3 +98,41 @@ impl Chain {
         (tip, jac)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rm65() -> Chain {
+        let robot = urdf_rs::read_from_string(include_str!("../../robots/rm65_bat.urdf")).unwrap();
+        Chain::from_urdf(&robot, "bat", Isometry3::identity()).unwrap()
+    }
+
+    #[test]
+    fn zero_pose_is_the_straight_arm() {
+        // d1 + a2 + d4 + (d6 + stem + half blade) = 0.2405 + 0.256 + 0.210 + 0.190
+        let tip = rm65().fk(&[0.0; 6]);
+        assert!((tip.translation.vector - Vector3::new(0.0, 0.0, 0.8965)).norm() < 1e-12);
+        // the blade faces along the flange axis
+        assert!((tip.rotation * Vector3::z() - Vector3::z()).norm() < 1e-9);
+    }
+
+    #[test]
+    fn jacobian_matches_finite_differences() {
+        let c = rm65();
+        let q = [0.3, 0.5, 1.1, -0.4, 0.7, 0.2];
+        let (tip, j) = c.jacobian(&q);
+        let h = 1e-7;
+        for i in 0..6 {
+            let mut qp = q;
+            qp[i] += h;
+            let tp = c.fk(&qp);
+            let dp = (tp.translation.vector - tip.translation.vector) / h;
+            let dr = (tp.rotation * tip.rotation.inverse()).scaled_axis() / h;
+            for k in 0..3 {
+                assert!((j[(k, i)] - dp[k]).abs() < 1e-5, "lin {k},{i}: {} vs {}", j[(k, i)], dp[k]);
+                assert!((j[(3 + k, i)] - dr[k]).abs() < 1e-5, "ang {k},{i}");
+            }
+        }
+    }
+}

@@ -15,6 +15,10 @@ use nalgebra::Vector3;
 use perception::Estimate;
 use serde::{Deserialize, Serialize};
 
+const BALL_RADIUS: f64 = 0.02;
+/// Half the thickness of the blade with its rubbers (robots/rm65_bat.urdf).
+const BLADE_HALF_THICKNESS: f64 = 0.006;
+
 /// Parameters of the planner.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -39,11 +43,11 @@ pub struct PlannerConfig {
 impl Default for PlannerConfig {
     fn default() -> Self {
         Self {
-            hit_plane_y: -1.45,
+            hit_plane_y: -1.50,
             target_xy: [0.0, 0.75],
             return_flight_s: 0.55,
             bat_restitution: 0.85,
-            ready_xyz: [0.0, -1.45, 0.25],
+            ready_xyz: [0.0, -1.50, 0.25],
             max_acceleration: 25.0,
             max_jerk: 500.0,
             replan_period_us: 5_000,
@@ -73,7 +77,12 @@ pub struct HitPlan {
     pub t_hit_us: i64,
     pub q: Vec<f64>,
     pub qd: Vec<f64>,
+    /// The predicted ball at the hit, the outgoing velocity aimed for, and the bat's
+    /// normal and velocity that produce it.
     pub ball: Ball,
+    pub v_out: Vector3<f64>,
+    pub normal: Vector3<f64>,
+    pub bat_v: Vector3<f64>,
 }
 
 pub struct Planner {
@@ -88,24 +97,38 @@ pub struct Planner {
     traj: Option<JointTrajectory>,
     last_replan_us: i64,
     swung: bool,
+    estimate_pending: bool,
+    last_hit_plan_us: i64,
     /// Count of hit plans whose target pose was out of reach.
     pub unreachable: u32,
 }
 
 impl Planner {
-    /// `q_seed` seeds the IK of the ready pose (an elbow-up posture facing the table).
-    pub fn new(cfg: PlannerConfig, chain: Chain, limits: Limits, q_seed: &[f64]) -> Result<Self, String> {
-        cfg.validate()?;
+    /// The joint positions of the ready pose (bat centre at `ready_xyz`, normal +y), by IK
+    /// from `q_seed`; an error names the key if it is out of reach.
+    pub fn ready_pose(cfg: &PlannerConfig, chain: &Chain, limits: &Limits, q_seed: &[f64]) -> Result<Vec<f64>, String> {
         let r = Vector3::from(cfg.ready_xyz);
-        let ready_q = ik::solve_pose(&chain, &limits, q_seed, &r, &Vector3::y())
-            .map_err(|(_, e)| format!("policy.ready_xyz {:?} is out of the arm's reach ({e:?})", cfg.ready_xyz))?;
+        ik::solve_pose(chain, limits, q_seed, &r, &Vector3::y()).map_err(|(_, e)| {
+            format!(
+                "policy.ready_xyz = {:?} is out of the arm's reach from arm.q_seed (misses by {:.3} m, {:.1} deg)",
+                cfg.ready_xyz,
+                e.position_error_m,
+                e.normal_error_rad.to_degrees()
+            )
+        })
+    }
+
+    /// A planner waiting at `ready_q` (see [`Planner::ready_pose`]).
+    pub fn new(cfg: PlannerConfig, chain: Chain, limits: Limits, ready_q: Vec<f64>) -> Self {
         let n = chain.dof();
         let traj_limits = TrajectoryLimits {
+            lower: limits.lower.clone(),
+            upper: limits.upper.clone(),
             velocity: limits.velocity.clone(),
             acceleration: vec![cfg.max_acceleration; n],
             jerk: vec![cfg.max_jerk; n],
         };
-        Ok(Self {
+        Self {
             cfg,
             chain,
             limits,
@@ -117,8 +140,10 @@ impl Planner {
             traj: None,
             last_replan_us: i64::MIN / 2,
             swung: false,
+            estimate_pending: false,
+            last_hit_plan_us: i64::MIN / 2,
             unreachable: 0,
-        })
+        }
     }
 
     pub fn ready_q(&self) -> &[f64] {
@@ -141,8 +166,9 @@ impl Planner {
         let dv = v_out - at.v;
         let n = dv.normalize();
         let s = dv.norm() / (1.0 + self.cfg.bat_restitution) + n.dot(&at.v);
-        let seed = self.plan.as_ref().map_or(self.ready_q.clone(), |p| p.q.clone());
-        let q = match ik::solve_pose(&self.chain, &self.limits, &seed, &at.p, &n) {
+        // The blade's centre sits one ball radius plus half the blade behind the ball's centre.
+        let bat_p = at.p - (BALL_RADIUS + BLADE_HALF_THICKNESS) * n;
+        let q = match ik::solve_pose(&self.chain, &self.limits, &self.ready_q, &bat_p, &n) {
             Ok(q) => q,
             Err((q, _)) => {
                 self.unreachable += 1;
@@ -150,7 +176,7 @@ impl Planner {
             }
         };
         let (qd, _) = ik::solve_velocity(&self.chain, &self.limits, &q, &(s * n));
-        Some(HitPlan { t_hit_us: (at.t * 1e6).round() as i64, q, qd, ball: at })
+        Some(HitPlan { t_hit_us: (at.t * 1e6).round() as i64, q, qd, ball: at, v_out, normal: n, bat_v: s * n })
     }
 
     fn current_sample(&self, now_us: i64, arm: &ArmState) -> Sample {
@@ -168,7 +194,16 @@ impl Policy for Planner {
 
     fn tick(&mut self, now_us: i64, estimate: Option<&Estimate>, arm: &ArmState) -> Option<JointCommand> {
         if let Some(e) = estimate {
-            if !self.swung && self.estimator.update(e) {
+            let fresh = !self.swung && self.estimator.update(e);
+            if fresh {
+                self.estimate_pending = true;
+            }
+        }
+        // Replan the hit at most once per command period, on the newest estimates.
+        if self.estimate_pending && now_us - self.last_hit_plan_us >= self.cfg.replan_period_us {
+            self.estimate_pending = false;
+            self.last_hit_plan_us = now_us;
+            {
                 let plan = self.plan_hit();
                 if plan.is_some() {
                     self.plan = plan;
@@ -189,8 +224,13 @@ impl Policy for Planner {
             } else if self.plan_dirty && due {
                 let from = self.current_sample(now_us, arm);
                 let min_s = (plan.t_hit_us - now_us) as f64 * 1e-6;
+                // Keep the current swing unless the new one still arrives on time (2 ms slack):
+                // a late swing meets the ball nowhere near its plan.
+                let on_time = |t: &JointTrajectory| t.end_us() <= plan.t_hit_us + 2_000;
                 if let Ok(t) = JointTrajectory::plan(now_us, &from, &plan.q, &plan.qd, &self.traj_limits, min_s) {
-                    self.traj = Some(t);
+                    if on_time(&t) || !self.traj.as_ref().is_some_and(|old| old.end_us() > now_us) {
+                        self.traj = Some(t);
+                    }
                 }
                 self.plan_dirty = false;
                 self.last_replan_us = now_us;

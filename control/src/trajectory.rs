@@ -7,6 +7,9 @@ use rsruckig::prelude::*;
 /// Kinematic limits per joint.
 #[derive(Clone, Debug)]
 pub struct TrajectoryLimits {
+    /// Joint position range, kept by the whole trajectory.
+    pub lower: Vec<f64>,
+    pub upper: Vec<f64>,
     pub velocity: Vec<f64>,
     pub acceleration: Vec<f64>,
     pub jerk: Vec<f64>,
@@ -44,6 +47,8 @@ impl JointTrajectory {
             input.max_acceleration[i] = limits.acceleration[i];
             input.max_jerk[i] = limits.jerk[i];
         }
+        input.min_position = Some(DataArrayOrVec::Heap(limits.lower.clone()));
+        input.max_position = Some(DataArrayOrVec::Heap(limits.upper.clone()));
         if min_duration_s > 0.0 {
             input.minimum_duration = Some(min_duration_s);
         }
@@ -77,7 +82,7 @@ mod tests {
 
     #[test]
     fn reaches_the_target_state_at_the_requested_time_within_limits() {
-        let lim = TrajectoryLimits { velocity: vec![3.0; 2], acceleration: vec![20.0; 2], jerk: vec![400.0; 2] };
+        let lim = TrajectoryLimits { lower: vec![-3.0; 2], upper: vec![3.0; 2], velocity: vec![3.0; 2], acceleration: vec![20.0; 2], jerk: vec![400.0; 2] };
         let from = Sample { q: vec![0.0, 0.5], qd: vec![0.0; 2], qdd: vec![0.0; 2] };
         let t = JointTrajectory::plan(1_000, &from, &[0.4, -0.2], &[1.0, 0.0], &lim, 0.6).unwrap();
         assert!((t.duration_s() - 0.6).abs() < 1e-9, "{}", t.duration_s());

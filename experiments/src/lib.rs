@@ -1,1 +1,8 @@
+//! The `pingpong` harness: configuration, the closed-loop trial scheduler, batches and their
+//! outputs. The binary (`src/main.rs`) is a thin CLI over this library.
 
+pub mod batch;
+pub mod config;
+pub mod rig;
+pub mod scheduler;
+pub mod stats;

@@ -149,7 +149,8 @@ impl Arm {
             to_f32(&t),
             Rotation::from_xyzw(r.i as f32, r.j as f32, r.k as f32, r.w as f32),
         );
-        let options = UrdfLoaderOptions { make_roots_fixed: true, shift, ..Default::default() };
+        // Links never sleep: a resting arm must still answer new motor targets at once.
+        let options = UrdfLoaderOptions { make_roots_fixed: true, shift, rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false), ..Default::default() };
         let robot = UrdfRobot::from_robot(&model.urdf, options, std::path::Path::new("."));
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::ZERO;
@@ -194,7 +195,7 @@ impl Arm {
         let (mb, _) = self.world.multibody_joints.get_mut(mb_handle).expect("arm multibody");
         mb.apply_displacements(&disp);
         mb.generalized_velocity_mut().fill(0.0);
-        mb.forward_kinematics(&self.world.bodies, false);
+        mb.forward_kinematics(&self.world.bodies, true);
         mb.update_rigid_bodies(&mut self.world.bodies, false);
     }
 
@@ -274,9 +275,10 @@ impl Arm {
         let opts = rapier3d::parry::query::ShapeCastOptions { max_time_of_impact: dt as f32, stop_at_penetration: true, ..rapier3d::parry::query::ShapeCastOptions::with_max_time_of_impact(dt as f32) };
         let hit = rapier3d::parry::query::cast_shapes(&ball_pose, to_f32(v), &ball, co.position(), rb.linvel(), co.shape(), opts).ok()??;
         let toi = (hit.time_of_impact as f64 / dt).clamp(0.0, 1.0);
-        // normal2 is the bat's outward normal at the contact, in the ball's (unrotated) frame.
-        let n = to_f64(hit.normal2);
-        let n = if n.norm() > 0.5 { n.normalize() } else { to_f64(co.position().rotation * Vector::Z) };
+        // parry reports normal2 in the bat collider's local frame and witness1 in the ball's
+        // (unrotated) frame.
+        let n = to_f64(co.position().rotation * hit.normal2);
+        let n = if n.norm() > 0.5 { n.normalize() } else { to_f64(rb.position().rotation * Vector::Z) };
         let contact_world = to_f32(p0) + to_f32(v) * hit.time_of_impact + hit.witness1;
         let vel = to_f64(rb.velocity_at_point(contact_world));
         Some((toi, n, vel))
@@ -290,5 +292,68 @@ impl Arm {
             Translation3::new(p.translation.x as f64, p.translation.y as f64, p.translation.z as f64),
             UnitQuaternion::new_normalize(nalgebra::Quaternion::new(q.w as f64, q.x as f64, q.y as f64, q.z as f64)),
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    pub(crate) fn rm65(base: Isometry3<f64>) -> ArmModel {
+        ArmModel::from_urdf_str("robots/rm65_bat.urdf", include_str!("../../robots/rm65_bat.urdf"), "bat", base).unwrap()
+    }
+
+    fn base() -> Isometry3<f64> {
+        Isometry3::from_parts(Translation3::new(0.1, -1.9, 0.05), UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.5))
+    }
+
+    #[test]
+    fn set_q_reads_back_and_places_the_bat_by_the_base() {
+        let model = rm65(base());
+        let q0 = [0.1, 0.7, 1.9, -0.2, -1.0, 0.3];
+        let arm = Arm::new(&model, &q0, ServoGains::default(), 1e-3);
+        for (a, b) in arm.q().iter().zip(q0) {
+            assert!((a - b).abs() < 1e-6, "{a} vs {b}");
+        }
+        // at q = 0 the arm stands straight: the bat is 0.8965 m above the base
+        let straight = Arm::new(&model, &[0.0; 6], ServoGains::default(), 1e-3);
+        let c = straight.bat().center;
+        assert!((c - Point3::new(0.1, -1.9, 0.05 + 0.8965)).norm() < 1e-5, "{c:?}");
+    }
+
+    #[test]
+    fn the_servo_holds_and_tracks_within_its_limits() {
+        let model = rm65(base());
+        let q0 = [0.0, 0.7, 1.9, 0.0, -1.0, 0.0];
+        let mut arm = Arm::new(&model, &q0, ServoGains::default(), 1e-3);
+        for _ in 0..500 {
+            arm.set_targets(&q0, &[0.0; 6]);
+            arm.step();
+        }
+        for (a, b) in arm.q().iter().zip(q0) {
+            assert!((a - b).abs() < 1e-3, "hold: {a} vs {b}");
+        }
+        // a 0.3 rad step on joint 1: settles within 2 mrad in 0.5 s
+        let mut q1 = q0;
+        q1[0] += 0.3;
+        let mut peak_speed: f64 = 0.0;
+        for _ in 0..500 {
+            arm.set_targets(&q1, &[0.0; 6]);
+            arm.step();
+            peak_speed = peak_speed.max(arm.qd()[0].abs());
+        }
+        assert!((arm.q()[0] - q1[0]).abs() < 2e-3, "{}", arm.q()[0]);
+        assert!(peak_speed > 0.1, "it moved ({peak_speed})");
+    }
+
+    #[test]
+    fn malformed_urdf_names_the_file_and_element() {
+        let bad = include_str!("../../robots/rm65_bat.urdf").replacen("velocity=\"3.141593\"", "velocity=\"0\"", 1);
+        let e = ArmModel::from_urdf_str("x.urdf", &bad, "bat", Isometry3::identity()).unwrap_err().to_string();
+        assert!(e.contains("x.urdf") && e.contains("joint1") && e.contains("velocity"), "{e}");
+        let e = ArmModel::from_urdf_str("y.urdf", "<robot", "bat", Isometry3::identity()).unwrap_err().to_string();
+        assert!(e.contains("y.urdf"), "{e}");
+        let e = ArmModel::from_urdf_str("z.urdf", include_str!("../../robots/rm65_bat.urdf"), "paddle", Isometry3::identity()).unwrap_err().to_string();
+        assert!(e.contains("paddle"), "{e}");
     }
 }

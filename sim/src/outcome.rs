@@ -22,6 +22,9 @@ pub struct Contact {
     pub kind: ContactKind,
     pub t_us: i64,
     pub p: Vector3<f64>,
+    /// Ball velocity just before and just after the contact.
+    pub v_in: Vector3<f64>,
+    pub v_out: Vector3<f64>,
 }
 
 /// How a trial ended.
@@ -126,7 +129,7 @@ mod tests {
     use super::*;
 
     fn c(kind: ContactKind, y: f64) -> Contact {
-        Contact { kind, t_us: 0, p: Vector3::new(0.0, y, 0.0) }
+        Contact { kind, t_us: 0, p: Vector3::new(0.0, y, 0.0), v_in: Vector3::zeros(), v_out: Vector3::zeros() }
     }
 
     #[test]

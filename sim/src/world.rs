@@ -103,15 +103,17 @@ impl WorldModel {
             };
             elapsed += tau;
             let t_c = t_us + (elapsed * 1e6).round() as i64;
-            contacts.push(Contact { kind, t_us: t_c, p: at.p });
             s = match kind {
                 ContactKind::Table => contact::respond(&at, &n, &u, &self.surfaces.table),
                 ContactKind::Bat => contact::respond(&at, &n, &u, &self.surfaces.bat),
                 // The net and the floor end the rally: the ball stops there.
                 ContactKind::Net | ContactKind::Floor => {
-                    return BallState { p: at.p, v: Vector3::zeros(), w: Vector3::zeros() };
+                    let stopped = BallState { p: at.p, v: Vector3::zeros(), w: Vector3::zeros() };
+                    contacts.push(Contact { kind, t_us: t_c, p: at.p, v_in: at.v, v_out: stopped.v });
+                    return stopped;
                 }
             };
+            contacts.push(Contact { kind, t_us: t_c, p: at.p, v_in: at.v, v_out: s.v });
             remaining -= tau;
             if remaining <= 1e-12 {
                 return s;

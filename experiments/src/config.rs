@@ -1,0 +1,337 @@
+//! The configuration: one TOML schema with embedded defaults, perception presets, a user file
+//! and `--set key=value` overrides, merged in that order. Unknown keys and out-of-range values
+//! are errors that name the key and what is allowed.
+
+use serde::{Deserialize, Serialize};
+use sim::ball::BallModel;
+use sim::launcher::LauncherConfig;
+use sim::world::Surfaces;
+use std::collections::BTreeMap;
+use toml::Value;
+
+pub const DEFAULT_TOML: &str = include_str!("../configs/default.toml");
+
+/// Built-in perception presets (`--perception NAME`): name -> TOML overlay.
+pub fn perception_presets() -> BTreeMap<&'static str, &'static str> {
+    BTreeMap::from([
+        ("events", include_str!("../configs/perception/events.toml")),
+        ("oracle", include_str!("../configs/perception/oracle.toml")),
+    ])
+}
+
+/// A configuration error: always names the key (or file) and what is allowed.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct ConfigError(pub String);
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    pub trial: TrialConfig,
+    pub ball: BallModel,
+    pub surfaces: Surfaces,
+    pub launcher: LauncherConfig,
+    pub arm: ArmConfig,
+    pub camera: CameraConfig,
+    pub perception: PerceptionConfig,
+    pub policy: PolicyConfig,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrialConfig {
+    pub dt_us: i64,
+    pub max_duration_s: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArmConfig {
+    pub urdf: String,
+    pub bat_link: String,
+    pub base_xyz: [f64; 3],
+    pub base_yaw_deg: f64,
+    pub q_seed: Vec<f64>,
+    pub stiffness: f64,
+    pub damping: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraConfig {
+    pub width: u16,
+    pub height: u16,
+    pub focal_px: f64,
+    pub left_eye: [f64; 3],
+    pub right_eye: [f64; 3],
+    pub target: [f64; 3],
+    pub sensor: sim::camera::EventCameraConfig,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Source {
+    Events,
+    Oracle,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SamplingMode {
+    Continuous,
+    Frames,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LatencyKind {
+    Profile,
+    Fixed,
+    Measured,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LatencyConfig {
+    pub model: LatencyKind,
+    pub mean_ms: f64,
+    pub sigma_ms: f64,
+    pub min_ms: f64,
+    pub max_ms: f64,
+    pub fixed_ms: f64,
+    pub multiplier: f64,
+    pub init_ms: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrackerConfig {
+    pub search_margin_px: f64,
+    pub min_events: usize,
+    pub min_size_px: f64,
+    pub cell_px: u16,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PerceptionConfig {
+    pub source: Source,
+    pub sampling: SamplingMode,
+    pub frame_hz: f64,
+    pub window_ms: f64,
+    pub min_period_us: i64,
+    pub max_reprojection_px: f64,
+    pub oracle_noise_m: f64,
+    pub latency: LatencyConfig,
+    pub tracker: TrackerConfig,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PolicyConfig {
+    pub name: String,
+    #[serde(flatten)]
+    pub planner: control::planner::PlannerConfig,
+}
+
+pub const POLICIES: &[&str] = &["planner"];
+
+fn ms_to_us(ms: f64) -> i64 {
+    (ms * 1000.0).round() as i64
+}
+
+impl LatencyConfig {
+    /// The perception crate's latency model for this configuration.
+    pub fn model(&self) -> perception::LatencyModel {
+        use perception::LatencyModel as M;
+        match self.model {
+            LatencyKind::Profile => M::Profile {
+                mean_us: self.mean_ms * 1000.0,
+                sigma_us: self.sigma_ms * 1000.0,
+                min_us: ms_to_us(self.min_ms),
+                max_us: ms_to_us(self.max_ms),
+            },
+            LatencyKind::Fixed => M::Fixed { latency_us: ms_to_us(self.fixed_ms) },
+            LatencyKind::Measured => M::Measured { multiplier: self.multiplier },
+        }
+    }
+}
+
+fn range(key: &str, v: f64, lo: f64, hi: f64) -> Result<(), ConfigError> {
+    sim::check_range(key, v, lo, hi).map_err(ConfigError)
+}
+
+impl Config {
+    /// Checks every value against its allowed range.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let e = ConfigError;
+        range("trial.dt_us", self.trial.dt_us as f64, 50.0, 1000.0)?;
+        range("trial.max_duration_s", self.trial.max_duration_s, 0.1, 30.0)?;
+        self.ball.validate().map_err(e)?;
+        self.surfaces.table.validate("surfaces.table").map_err(e)?;
+        self.surfaces.bat.validate("surfaces.bat").map_err(e)?;
+        self.launcher.validate().map_err(e)?;
+        range("arm.stiffness", self.arm.stiffness, 1.0, 1e6)?;
+        range("arm.damping", self.arm.damping, 0.0, 1e5)?;
+        range("arm.base_yaw_deg", self.arm.base_yaw_deg, -360.0, 360.0)?;
+        let c = &self.camera;
+        range("camera.width", c.width as f64, 16.0, 4096.0)?;
+        range("camera.height", c.height as f64, 16.0, 4096.0)?;
+        range("camera.focal_px", c.focal_px, 10.0, 20000.0)?;
+        c.sensor.validate().map_err(e)?;
+        if c.left_eye == c.right_eye {
+            return Err(ConfigError("camera.left_eye and camera.right_eye must differ (a stereo baseline)".into()));
+        }
+        let p = &self.perception;
+        range("perception.frame_hz", p.frame_hz, 1.0, 10000.0)?;
+        range("perception.window_ms", p.window_ms, 0.1, 1000.0)?;
+        range("perception.min_period_us", p.min_period_us as f64, 1.0, 1e6)?;
+        range("perception.max_reprojection_px", p.max_reprojection_px, 0.01, 1000.0)?;
+        range("perception.oracle_noise_m", p.oracle_noise_m, 0.0, 1.0)?;
+        let l = &p.latency;
+        for (k, v) in [("mean_ms", l.mean_ms), ("sigma_ms", l.sigma_ms), ("min_ms", l.min_ms), ("max_ms", l.max_ms), ("fixed_ms", l.fixed_ms), ("init_ms", l.init_ms)] {
+            range(&format!("perception.latency.{k}"), v, 0.0, 10000.0)?;
+        }
+        range("perception.latency.multiplier", l.multiplier, 1e-3, 1e3)?;
+        l.model().validate().map_err(|m| ConfigError(format!("perception.latency: {m}")))?;
+        let t = &p.tracker;
+        range("perception.tracker.search_margin_px", t.search_margin_px, 0.0, 1000.0)?;
+        range("perception.tracker.min_events", t.min_events as f64, 1.0, 1e6)?;
+        range("perception.tracker.min_size_px", t.min_size_px, 0.5, 1000.0)?;
+        range("perception.tracker.cell_px", t.cell_px as f64, 1.0, 256.0)?;
+        if !POLICIES.contains(&self.policy.name.as_str()) {
+            return Err(ConfigError(format!("policy.name = {:?} is unknown: allowed {}", self.policy.name, POLICIES.join(", "))));
+        }
+        self.policy.planner.validate().map_err(e)
+    }
+}
+
+/// Overlays `over` onto `base`; every key of `over` must exist in `base` (the defaults
+/// define the schema). `path` is the dotted prefix for messages; `origin` names the source.
+fn merge(base: &mut toml::Table, over: &toml::Table, path: &str, origin: &str) -> Result<(), ConfigError> {
+    for (k, v) in over {
+        let key = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
+        let Some(slot) = base.get_mut(k) else {
+            let allowed: Vec<&str> = base.keys().map(|s| s.as_str()).collect();
+            return Err(ConfigError(format!("{origin}: unknown key `{key}`: allowed keys here are {}", allowed.join(", "))));
+        };
+        match (slot, v) {
+            (Value::Table(b), Value::Table(o)) => merge(b, o, &key, origin)?,
+            (Value::Table(_), _) => return Err(ConfigError(format!("{origin}: `{key}` is a section, not a value"))),
+            (slot, v) => {
+                // An integer where a float is expected is fine (`mean_ms = 20`).
+                *slot = match (&*slot, v) {
+                    (Value::Float(_), Value::Integer(i)) => Value::Float(*i as f64),
+                    (Value::Array(a), Value::Array(o)) if a.first().is_some_and(|x| x.is_float()) => {
+                        Value::Array(o.iter().map(|x| if let Value::Integer(i) = x { Value::Float(*i as f64) } else { x.clone() }).collect())
+                    }
+                    _ => v.clone(),
+                };
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Parses one `--set key=value`: the value is read as TOML (number, bool, array, quoted
+/// string), and anything else as a bare string.
+pub fn parse_set(s: &str) -> Result<toml::Table, ConfigError> {
+    let (key, raw) = s.split_once('=').ok_or_else(|| ConfigError(format!("--set {s:?}: expected key=value, e.g. perception.latency.mean_ms=25")))?;
+    let key = key.trim();
+    if key.is_empty() || key.split('.').any(|p| p.is_empty()) {
+        return Err(ConfigError(format!("--set {s:?}: the key must be dotted, like section.key")));
+    }
+    let value = toml::from_str::<toml::Table>(&format!("v = {raw}"))
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| Value::String(raw.trim().to_string()));
+    let mut table = toml::Table::new();
+    let parts: Vec<&str> = key.split('.').collect();
+    let mut cur = &mut table;
+    for p in &parts[..parts.len() - 1] {
+        cur = cur.entry(p.to_string()).or_insert_with(|| Value::Table(toml::Table::new())).as_table_mut().expect("fresh table");
+    }
+    cur.insert(parts[parts.len() - 1].to_string(), value);
+    Ok(table)
+}
+
+/// Where the pieces of a configuration come from.
+#[derive(Default)]
+pub struct Sources<'a> {
+    /// A user file: (path for messages, contents).
+    pub file: Option<(&'a str, &'a str)>,
+    pub perception: Option<&'a str>,
+    pub sets: &'a [String],
+}
+
+/// Builds the configuration: defaults, then the file, the preset, and the `--set`s.
+pub fn load(src: &Sources) -> Result<Config, ConfigError> {
+    let mut base: toml::Table = toml::from_str(DEFAULT_TOML).expect("embedded defaults parse");
+    if let Some((path, text)) = src.file {
+        let over: toml::Table = toml::from_str(text).map_err(|e| ConfigError(format!("{path}: {}", e.to_string().trim())))?;
+        merge(&mut base, &over, "", path)?;
+    }
+    if let Some(name) = src.perception {
+        let presets = perception_presets();
+        let text = presets.get(name).ok_or_else(|| {
+            ConfigError(format!("--perception {name:?} is unknown: allowed {}", presets.keys().copied().collect::<Vec<_>>().join(", ")))
+        })?;
+        let over: toml::Table = toml::from_str(text).expect("embedded presets parse");
+        merge(&mut base, &over, "", &format!("preset {name}"))?;
+    }
+    for s in src.sets {
+        merge(&mut base, &parse_set(s)?, "", &format!("--set {s}"))?;
+    }
+    let cfg: Config = Value::Table(base).try_into().map_err(|e: toml::de::Error| ConfigError(format!("invalid value: {}", e.to_string().trim())))?;
+    cfg.validate()?;
+    Ok(cfg)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn load_sets(sets: &[&str]) -> Result<Config, ConfigError> {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        load(&Sources { sets: &sets, ..Default::default() })
+    }
+
+    #[test]
+    fn defaults_load_and_validate() {
+        let c = load_sets(&[]).unwrap();
+        assert_eq!(c.perception.source, Source::Events);
+        assert_eq!(c.trial.dt_us, 1000);
+    }
+
+    #[test]
+    fn set_overrides_and_coerces_integers() {
+        let c = load_sets(&["perception.latency.mean_ms=25", "policy.target_xy=[0.1, 0.9]"]).unwrap();
+        assert_eq!(c.perception.latency.mean_ms, 25.0);
+        assert_eq!(c.policy.planner.target_xy, [0.1, 0.9]);
+        let c = load_sets(&["perception.source=oracle"]).unwrap();
+        assert_eq!(c.perception.source, Source::Oracle);
+    }
+
+    #[test]
+    fn unknown_keys_and_bad_values_name_the_key() {
+        let e = load_sets(&["perception.latncy.mean_ms=3"]).unwrap_err().0;
+        assert!(e.contains("perception.latncy") && e.contains("latency"), "{e}");
+        let e = load_sets(&["trial.dt_us=5000"]).unwrap_err().0;
+        assert!(e.contains("trial.dt_us") && e.contains("50 ..= 1000"), "{e}");
+        let e = load_sets(&["perception.source=camera"]).unwrap_err().0;
+        assert!(e.contains("source") || e.contains("camera"), "{e}");
+        let e = load_sets(&["policy.name=dancer"]).unwrap_err().0;
+        assert!(e.contains("policy.name") && e.contains("planner"), "{e}");
+        let e = load_sets(&["nokey"]).unwrap_err().0;
+        assert!(e.contains("key=value"), "{e}");
+    }
+
+    #[test]
+    fn presets_apply_and_unknown_presets_are_named() {
+        let c = load(&Sources { perception: Some("oracle"), ..Default::default() }).unwrap();
+        assert_eq!(c.perception.source, Source::Oracle);
+        assert_eq!(c.perception.latency.model, LatencyKind::Fixed);
+        let e = load(&Sources { perception: Some("nope"), ..Default::default() }).unwrap_err().0;
+        assert!(e.contains("events") && e.contains("oracle"), "{e}");
+    }
+}

@@ -1,0 +1,56 @@
+//! The rig: everything a trial needs, built once from the configuration and the URDF
+//! (MuJoCo's mjModel split: immutable here, the mutable state lives in the scheduler).
+
+use crate::config::{ConfigError, Config};
+use control::ik::Limits;
+use control::kinematics::Chain;
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use perception::Pinhole;
+use sim::arm::ArmModel;
+use sim::world::WorldModel;
+
+pub const EMBEDDED_URDF: &str = include_str!("../../robots/rm65_bat.urdf");
+pub const EMBEDDED_URDF_NAME: &str = "robots/rm65_bat.urdf";
+
+pub struct Rig {
+    pub cfg: Config,
+    pub world: WorldModel,
+    pub arm: ArmModel,
+    pub chain: Chain,
+    pub limits: Limits,
+    pub cameras: [Pinhole; 2],
+    /// The policy's ready pose, solved once.
+    pub ready_q: Vec<f64>,
+}
+
+impl Rig {
+    pub fn new(cfg: Config) -> Result<Self, ConfigError> {
+        let a = &cfg.arm;
+        let (file, text) = if a.urdf.is_empty() {
+            (EMBEDDED_URDF_NAME.to_string(), EMBEDDED_URDF.to_string())
+        } else {
+            let text = std::fs::read_to_string(&a.urdf).map_err(|e| ConfigError(format!("arm.urdf: cannot read {}: {e}", a.urdf)))?;
+            (a.urdf.clone(), text)
+        };
+        let base = Isometry3::from_parts(
+            Translation3::new(a.base_xyz[0], a.base_xyz[1], a.base_xyz[2]),
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), a.base_yaw_deg.to_radians()),
+        );
+        let arm = ArmModel::from_urdf_str(&file, &text, &a.bat_link, base).map_err(|e| ConfigError(e.to_string()))?;
+        if a.q_seed.len() != arm.dof() {
+            return Err(ConfigError(format!("arm.q_seed has {} values: the arm in {file} has {} joints", a.q_seed.len(), arm.dof())));
+        }
+        let chain = Chain::from_urdf(&arm.urdf, &a.bat_link, base).map_err(|e| ConfigError(format!("{file}: {e}")))?;
+        let limits = Limits {
+            lower: arm.joints.iter().map(|j| j.lower).collect(),
+            upper: arm.joints.iter().map(|j| j.upper).collect(),
+            velocity: arm.joints.iter().map(|j| j.velocity).collect(),
+        };
+        let c = &cfg.camera;
+        let cam = |eye: [f64; 3]| Pinhole::look_at(c.width, c.height, c.focal_px, Point3::from(eye), Point3::from(c.target), Vector3::z());
+        let cameras = [cam(c.left_eye), cam(c.right_eye)];
+        let world = WorldModel { ball: cfg.ball, surfaces: cfg.surfaces };
+        let ready_q = control::planner::Planner::ready_pose(&cfg.policy.planner, &chain, &limits, &a.q_seed).map_err(ConfigError)?;
+        Ok(Self { cfg, world, arm, chain, limits, cameras, ready_q })
+    }
+}
