@@ -8,10 +8,10 @@
   Per-link masses split the published total along the links; inertias are those of solid
   cylinders of the link's length (an approximation: RealMan does not publish link inertias).
   Effort limits are nominal rated torques of the joint modules' class (60/60/30/10/10/10 N m).
-  The bat: a 152 mm blade (radius 76 mm, 12 mm thick with rubbers, 0.17 kg) bolted face-on to
-  the tool flange on a 40 mm stem, as research rigs mount it: the face normal is the flange
-  axis (joint 6 then spins the blade about its normal, a free roll). The bat frame's z axis
-  is the face normal; its origin is the blade centre.
+  The bat: a 152 mm blade (radius 76 mm, 12 mm thick with rubbers, 0.17 kg) on a 100 mm
+  handle held along the flange axis, as a gripper holds it: the blade centre is 176 mm beyond
+  the flange and the face normal is the flange's x axis, so the wrist swings the blade on a
+  320 mm lever. The bat frame's z axis is the face normal; its origin is the blade centre.
 -->
 <robot name="rm65_bat">
   <link name="base_link">
@@ -144,10 +144,11 @@
     <axis xyz="0 0 1"/>
     <limit lower="-6.283185" upper="6.283185" velocity="3.926991" effort="10"/>
   </joint>
-  <!-- wrist centre to blade centre: d6 (144 mm) + stem (40 mm) + half the blade (6 mm) -->
+  <!-- wrist centre to blade centre: d6 (144 mm) + handle (100 mm) + blade radius (76 mm);
+       the bat's z (face normal) is the flange's x -->
   <joint name="bat_mount" type="fixed">
     <parent link="link6"/>
     <child link="bat"/>
-    <origin xyz="0 0 0.190" rpy="0 0 0"/>
+    <origin xyz="0 0 0.320" rpy="0 1.5707963267948966 0"/>
   </joint>
 </robot>

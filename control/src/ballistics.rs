@@ -91,6 +91,22 @@ fn bounce(n: &mut Ball) -> bool {
     }
 }
 
+/// Where a ball leaving `p0` with velocity `v` first comes down to the table surface level
+/// (z = ball radius), by flight with drag; None if it has not within 2 s.
+pub fn landing(p0: &Vector3<f64>, v: &Vector3<f64>) -> Option<Vector3<f64>> {
+    let b = Ball { t: 0.0, p: *p0, v: *v };
+    let mut s = b;
+    while s.t < 2.0 {
+        let n = step(&s, 2e-3);
+        if n.p.z < RADIUS && n.v.z < 0.0 {
+            let a = (s.p.z - RADIUS) / (s.p.z - n.p.z);
+            return Some(s.p + a * (n.p - s.p));
+        }
+        s = n;
+    }
+    None
+}
+
 /// The velocity that takes a ball from `p0` to `target` in `t` seconds (drag included), by
 /// fixed-point shooting; None if it does not converge to 1 mm.
 pub fn aim(p0: &Vector3<f64>, target: &Vector3<f64>, t: f64) -> Option<Vector3<f64>> {

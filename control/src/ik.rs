@@ -48,7 +48,7 @@ pub fn solve_pose(chain: &Chain, limits: &Limits, q0: &[f64], p: &Vector3<f64>, 
     let n = n.normalize();
     let mut q = q0.to_vec();
     let mut err = Unreachable { position_error_m: f64::INFINITY, normal_error_rad: f64::INFINITY };
-    for _ in 0..60 {
+    for _ in 0..100 {
         let (pc, nc, j) = task_jacobian(chain, &q);
         let ep = p - pc;
         let en = nc.cross(&n); // rotation vector (sin of the angle) taking nc onto n
@@ -60,7 +60,7 @@ pub fn solve_pose(chain: &Chain, limits: &Limits, q0: &[f64], p: &Vector3<f64>, 
         let mut dq = dls(&j, &e, 0.05);
         // Null-space pull toward the seed: (I - J+ J) k (q0 - q).
         let rest = DVector::from_iterator(q.len(), q0.iter().zip(&q).map(|(a, b)| 0.1 * (a - b)));
-        dq += &rest - dls(&j, &(&j * &rest), 0.05);
+        dq += &rest - dls(&j, &(&j * &rest), 1e-4);
         for (i, qi) in q.iter_mut().enumerate() {
             *qi = (*qi + dq[i].clamp(-0.3, 0.3)).clamp(limits.lower[i], limits.upper[i]);
         }
@@ -68,17 +68,67 @@ pub fn solve_pose(chain: &Chain, limits: &Limits, q0: &[f64], p: &Vector3<f64>, 
     Err((q, err))
 }
 
-/// Joint velocities giving the bat centre the linear velocity `v` with no rotation of the
-/// face normal; scaled down uniformly if any joint would exceed its velocity limit.
-/// Returns the velocities and the scale applied (1 when within limits).
-pub fn solve_velocity(chain: &Chain, limits: &Limits, q: &[f64], v: &Vector3<f64>) -> (Vec<f64>, f64) {
-    let (_, _, j) = task_jacobian(chain, q);
-    let e = DVector::from_iterator(6, v.iter().copied().chain([0.0; 3]));
-    let qd = dls(&j, &e, 0.01);
-    // 2 % headroom below the limits, so the trajectory's target is strictly feasible.
-    let worst = qd.iter().zip(&limits.velocity).map(|(w, l)| w.abs() / (0.98 * l)).fold(0.0, f64::max);
-    let scale = if worst > 1.0 { 1.0 / worst } else { 1.0 };
-    (qd.iter().map(|w| w * scale).collect(), scale)
+/// Joint-velocity box |qd_i| <= margin * v_i as clarabel rows (A x <= b) for the first n
+/// variables of a problem with `nvars` variables.
+fn velocity_box(limits: &Limits, nvars: usize, margin: f64) -> (Vec<Vec<f64>>, Vec<f64>) {
+    let n = limits.velocity.len();
+    let mut rows = Vec::with_capacity(2 * n);
+    let mut b = Vec::with_capacity(2 * n);
+    for (i, v) in limits.velocity.iter().enumerate() {
+        for sign in [1.0, -1.0] {
+            let mut r = vec![0.0; nvars];
+            r[i] = sign;
+            rows.push(r);
+            b.push(margin * v);
+        }
+    }
+    (rows, b)
+}
+
+fn solve_lp_qp(p_diag: &[f64], q: &[f64], eq: &[Vec<f64>], ineq: &[Vec<f64>], b_eq: &[f64], b_ineq: &[f64]) -> Option<Vec<f64>> {
+    use clarabel::algebra::CscMatrix;
+    use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, ZeroConeT};
+    let n = q.len();
+    let p_rows: Vec<Vec<f64>> = (0..n).map(|i| (0..n).map(|j| if i == j { p_diag[i] } else { 0.0 }).collect()).collect();
+    let p = CscMatrix::from(&p_rows).to_triu();
+    let rows: Vec<Vec<f64>> = eq.iter().chain(ineq).cloned().collect();
+    let a = CscMatrix::from(&rows);
+    let b: Vec<f64> = b_eq.iter().chain(b_ineq).copied().collect();
+    let cones = [ZeroConeT(eq.len()), NonnegativeConeT(ineq.len())];
+    let settings = DefaultSettings { verbose: false, ..DefaultSettings::default() };
+    let mut solver = DefaultSolver::new(&p, q, &a, &b, &cones, settings).ok()?;
+    solver.solve();
+    matches!(solver.solution.status, SolverStatus::Solved | SolverStatus::AlmostSolved).then(|| solver.solution.x.clone())
+}
+
+/// The largest bat-centre speed along the unit direction `n` the joints can give at `q`
+/// (an LP solved by clarabel: max s s.t. J_lin qd = s n, |qd_i| <= 0.98 v_i).
+pub fn max_speed(chain: &Chain, limits: &Limits, q: &[f64], n: &Vector3<f64>) -> f64 {
+    let (_, j) = chain.jacobian(q);
+    let dof = q.len();
+    let nv = dof + 1;
+    let eq: Vec<Vec<f64>> = (0..3).map(|k| (0..dof).map(|i| j[(k, i)]).chain([-n[k]]).collect()).collect();
+    let (mut ineq, mut b) = velocity_box(limits, nv, 0.98);
+    let mut cap = vec![0.0; nv];
+    cap[dof] = 1.0;
+    ineq.push(cap);
+    b.push(100.0); // m/s: bounds the LP
+    let mut cost = vec![0.0; nv];
+    cost[dof] = -1.0;
+    solve_lp_qp(&vec![0.0; nv], &cost, &eq, &ineq, &[0.0; 3], &b).map_or(0.0, |x| x[dof].max(0.0))
+}
+
+/// Joint velocities giving the bat centre the linear velocity `v` at `q`, least-norm in
+/// limit-scaled velocities (a QP solved by clarabel: min sum (qd_i / v_i)^2 s.t.
+/// J_lin qd = v, |qd_i| <= 0.98 v_i). The face may turn as it swings: at the contact instant
+/// only its normal and its centre's velocity matter. None if the limits forbid `v`.
+pub fn solve_velocity(chain: &Chain, limits: &Limits, q: &[f64], v: &Vector3<f64>) -> Option<Vec<f64>> {
+    let (_, j) = chain.jacobian(q);
+    let dof = q.len();
+    let eq: Vec<Vec<f64>> = (0..3).map(|k| (0..dof).map(|i| j[(k, i)]).collect()).collect();
+    let (ineq, b) = velocity_box(limits, dof, 0.98);
+    let p: Vec<f64> = limits.velocity.iter().map(|l| 1.0 / (l * l)).collect();
+    solve_lp_qp(&p, &vec![0.0; dof], &eq, &ineq, v.as_slice(), &b)
 }
 
 #[cfg(test)]
@@ -117,12 +167,20 @@ mod tests {
         let (chain, lim) = rm65();
         let q = [0.2, 0.4, 1.2, 0.1, -1.5, 0.3];
         let v = Vector3::new(0.0, 0.8, 0.2);
-        let (qd, scale) = solve_velocity(&chain, &lim, &q, &v);
-        assert_eq!(scale, 1.0);
+        let qd = solve_velocity(&chain, &lim, &q, &v).expect("feasible");
         let (_, j) = chain.jacobian(&q);
         let twist = &j * DVector::from_column_slice(&qd);
         let lin = Vector3::new(twist[0], twist[1], twist[2]);
-        // damping 0.01 on a well-conditioned Jacobian: within 1 %
-        assert!((lin - v).norm() < 0.01 * v.norm(), "{lin:?}");
+        // an equality constraint of the QP: met to the solver's tolerance
+        assert!((lin - v).norm() < 1e-6, "{lin:?}");
+        for (w, l) in qd.iter().zip(&lim.velocity) {
+            assert!(w.abs() <= 0.98 * l + 1e-7);
+        }
+        // the LP's top speed is feasible and a bit more is not
+        let n = v.normalize();
+        let s_max = max_speed(&chain, &lim, &q, &n);
+        assert!(s_max > v.norm());
+        assert!(solve_velocity(&chain, &lim, &q, &(0.999 * s_max * n)).is_some());
+        assert!(solve_velocity(&chain, &lim, &q, &(1.01 * s_max * n)).is_none());
     }
 }

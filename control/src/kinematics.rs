@@ -110,11 +110,11 @@ mod tests {
 
     #[test]
     fn zero_pose_is_the_straight_arm() {
-        // d1 + a2 + d4 + (d6 + stem + half blade) = 0.2405 + 0.256 + 0.210 + 0.190
+        // d1 + a2 + d4 + (d6 + handle + blade radius) = 0.2405 + 0.256 + 0.210 + 0.320
         let tip = rm65().fk(&[0.0; 6]);
-        assert!((tip.translation.vector - Vector3::new(0.0, 0.0, 0.8965)).norm() < 1e-12);
-        // the blade faces along the flange axis
-        assert!((tip.rotation * Vector3::z() - Vector3::z()).norm() < 1e-9);
+        assert!((tip.translation.vector - Vector3::new(0.0, 0.0, 1.0265)).norm() < 1e-12);
+        // the bat mount turns the flange's x axis into the face normal (bat z)
+        assert!((tip.rotation * Vector3::z() - Vector3::x()).norm() < 1e-9);
     }
 
     #[test]

@@ -85,6 +85,36 @@ pub struct HitPlan {
     pub bat_v: Vector3<f64>,
 }
 
+/// The face normal that lands the ball at `target` when the bat moves at speed `s` along it:
+/// v_out = v_in + (1 + e) (s - n.v_in) n, solved by Newton on the normal's two tilts.
+fn normal_for_speed(p: &Vector3<f64>, v_in: &Vector3<f64>, s: f64, e: f64, target: &Vector3<f64>, n0: &Vector3<f64>) -> Option<Vector3<f64>> {
+    let normal = |a: f64, b: f64| Vector3::new(a, 1.0, b).normalize();
+    let miss = |a: f64, b: f64| -> Option<(f64, f64)> {
+        let n = normal(a, b);
+        let v_out = v_in + (1.0 + e) * (s - n.dot(v_in)) * n;
+        let l = ballistics::landing(p, &v_out)?;
+        Some((l.x - target.x, l.y - target.y))
+    };
+    let (mut a, mut b) = (n0.x / n0.y, n0.z / n0.y);
+    let h = 1e-4;
+    for _ in 0..10 {
+        let (fx, fy) = miss(a, b)?;
+        if fx.abs() < 0.01 && fy.abs() < 0.01 {
+            return Some(normal(a, b));
+        }
+        let (ax, ay) = miss(a + h, b)?;
+        let (bx, by) = miss(a, b + h)?;
+        let (j11, j21, j12, j22) = ((ax - fx) / h, (ay - fy) / h, (bx - fx) / h, (by - fy) / h);
+        let det = j11 * j22 - j12 * j21;
+        if det.abs() < 1e-12 {
+            return None;
+        }
+        a -= ((j22 * fx - j12 * fy) / det).clamp(-0.2, 0.2);
+        b -= ((-j21 * fx + j11 * fy) / det).clamp(-0.2, 0.2);
+    }
+    None
+}
+
 pub struct Planner {
     cfg: PlannerConfig,
     chain: Chain,
@@ -163,9 +193,19 @@ impl Planner {
         let at = ballistics::fly_until(&fit, 1e-3, 1.5, |b| b.p.y - y_hit)?;
         let target = Vector3::new(self.cfg.target_xy[0], self.cfg.target_xy[1], 0.02);
         let v_out = ballistics::aim(&at.p, &target, self.cfg.return_flight_s)?;
+        let e = self.cfg.bat_restitution;
         let dv = v_out - at.v;
-        let n = dv.normalize();
-        let s = dv.norm() / (1.0 + self.cfg.bat_restitution) + n.dot(&at.v);
+        let mut n = dv.normalize();
+        let mut s = dv.norm() / (1.0 + e) + n.dot(&at.v);
+        // The arm's joint speeds cap the bat's: if the swing needs more than the arm can give
+        // at the hit pose (with 20 % to spare for timing), re-aim the face for the speed it has.
+        let s_max = 0.8 * self.max_bat_speed(&at.p, &n);
+        if s > s_max {
+            s = s_max;
+            if let Some(n2) = normal_for_speed(&at.p, &at.v, s, e, &target, &n) {
+                n = n2;
+            }
+        }
         // The blade's centre sits one ball radius plus half the blade behind the ball's centre.
         let bat_p = at.p - (BALL_RADIUS + BLADE_HALF_THICKNESS) * n;
         let q = match ik::solve_pose(&self.chain, &self.limits, &self.ready_q, &bat_p, &n) {
@@ -175,8 +215,15 @@ impl Planner {
                 q // the closest pose: the swing still tries, the trial record shows the miss
             }
         };
-        let (qd, _) = ik::solve_velocity(&self.chain, &self.limits, &q, &(s * n));
+        let qd = ik::solve_velocity(&self.chain, &self.limits, &q, &(s * n)).unwrap_or_else(|| vec![0.0; q.len()]);
         Some(HitPlan { t_hit_us: (at.t * 1e6).round() as i64, q, qd, ball: at, v_out, normal: n, bat_v: s * n })
+    }
+
+    /// The largest bat speed along `n` the joints allow at the hit pose for (`p`, `n`).
+    fn max_bat_speed(&self, p: &Vector3<f64>, n: &Vector3<f64>) -> f64 {
+        let bat_p = p - (BALL_RADIUS + BLADE_HALF_THICKNESS) * n;
+        let q = ik::solve_pose(&self.chain, &self.limits, &self.ready_q, &bat_p, n).unwrap_or_else(|(q, _)| q);
+        ik::max_speed(&self.chain, &self.limits, &q, n)
     }
 
     fn current_sample(&self, now_us: i64, arm: &ArmState) -> Sample {

@@ -315,10 +315,10 @@ mod tests {
         for (a, b) in arm.q().iter().zip(q0) {
             assert!((a - b).abs() < 1e-6, "{a} vs {b}");
         }
-        // at q = 0 the arm stands straight: the bat is 0.8965 m above the base
+        // at q = 0 the arm stands straight: the bat is 1.0265 m above the base
         let straight = Arm::new(&model, &[0.0; 6], ServoGains::default(), 1e-3);
         let c = straight.bat().center;
-        assert!((c - Point3::new(0.1, -1.9, 0.05 + 0.8965)).norm() < 1e-5, "{c:?}");
+        assert!((c - Point3::new(0.1, -1.9, 0.05 + 1.0265)).norm() < 1e-5, "{c:?}");
     }
 
     #[test]

@@ -40,7 +40,7 @@ impl Default for LauncherConfig {
             origin_x: [-0.15, 0.15],
             origin_y: [1.45, 1.55],
             origin_z: [0.20, 0.30],
-            bounce_x: [-0.20, 0.20],
+            bounce_x: [-0.30, 0.30],
             bounce_y: [-0.85, -0.55],
             flight_time_s: [0.40, 0.50],
             spin_x: [-30.0, 30.0],
