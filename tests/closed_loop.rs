@@ -1,1 +1,120 @@
+//! The closed loop, end to end: clock semantics, determinism, and the effect of perception
+//! latency on success, through the real scheduler (events -> tracker -> triangulation ->
+//! policy -> arm -> contacts).
 
+use experiments::batch;
+use experiments::config::{self, Config, Sources};
+use experiments::rig::Rig;
+use experiments::scheduler::{COMMAND_PERIOD_US, POLICY_PERIOD_US, Trace, run_trial, trial_seed};
+
+fn config(preset: Option<&str>, sets: &[&str]) -> Config {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    config::load(&Sources { perception: preset, sets: &sets, ..Default::default() }).expect("valid config")
+}
+
+fn traced(cfg: Config, index: usize) -> (experiments::scheduler::TrialRecord, Trace) {
+    let rig = Rig::new(cfg).expect("rig");
+    let mut trace = Trace::default();
+    let rec = run_trial(&rig, index, trial_seed(7, index as u64), Some(&mut trace));
+    (rec, trace)
+}
+
+/// Policy ticks exactly 500 us apart from t = 0, commands exactly 5 ms apart.
+fn assert_rates(trace: &Trace) {
+    assert!(trace.policy_ticks.len() > 1000, "a trial lasts well over 0.5 s");
+    for (k, (t, _)) in trace.policy_ticks.iter().enumerate() {
+        assert_eq!(*t, k as i64 * POLICY_PERIOD_US);
+    }
+    for (k, t) in trace.latches.iter().enumerate() {
+        assert_eq!(*t, k as i64 * COMMAND_PERIOD_US);
+    }
+}
+
+/// The policy only ever holds the newest estimate already published: t_out <= now, and no
+/// later-published one was withheld.
+fn assert_visibility(trace: &Trace) {
+    let published: Vec<(i64, i64)> = trace.cycles.iter().filter(|c| c.published).map(|c| (c.t_in_us, c.t_out_us)).collect();
+    assert!(published.len() >= 3, "only {} estimates were published", published.len());
+    for (now, seen) in &trace.policy_ticks {
+        let newest = published.iter().filter(|(_, t_out)| t_out <= now).max_by_key(|(_, t_out)| *t_out).copied();
+        assert_eq!(*seen, newest, "tick at {now} us");
+        if let Some((_, t_out)) = seen {
+            assert!(t_out <= now);
+        }
+    }
+}
+
+#[test]
+fn stare_cycles_sample_only_the_past_and_follow_each_other() {
+    let (rec, trace) = traced(config(None, &[]), 0);
+    assert_rates(&trace);
+    assert_visibility(&trace);
+    assert!(rec.events > 1000, "the cameras produced events ({})", rec.events);
+    for w in trace.cycles.windows(2) {
+        // continuous sampling: the next cycle starts the instant the previous one completes
+        assert_eq!(w[1].t_in_us, w[0].t_out_us);
+    }
+    for c in &trace.cycles {
+        assert!(c.newest_event_us.is_none_or(|t| t <= c.t_in_us), "cycle at {} used an event at {:?}", c.t_in_us, c.newest_event_us);
+        // the default latency profile is N(18.08 ms, 1 ms) clipped to [12, 30] ms
+        let lat = c.t_out_us - c.t_in_us;
+        assert!((12_000..=30_000).contains(&lat), "{lat}");
+    }
+}
+
+#[test]
+fn frame_sampling_starts_only_on_frame_instants_and_skips_while_busy() {
+    // 40 Hz frames with a 30 ms tracker: every other frame is skipped.
+    let (_, trace) = traced(config(None, &["perception.sampling=frames", "perception.frame_hz=40", "perception.latency.model=fixed", "perception.latency.fixed_ms=30"]), 1);
+    assert_rates(&trace);
+    assert_visibility(&trace);
+    for w in trace.cycles.windows(2) {
+        assert_eq!(w[1].t_in_us % 25_000, 0);
+        assert!(w[1].t_in_us >= w[0].t_out_us);
+        assert_eq!(w[1].t_in_us - w[0].t_in_us, 50_000, "the frame arriving while busy is skipped");
+    }
+}
+
+#[test]
+fn oracle_is_ground_truth_at_zero_latency_every_min_period() {
+    let (rec, trace) = traced(config(Some("oracle"), &[]), 2);
+    assert_rates(&trace);
+    assert_visibility(&trace);
+    assert_eq!(rec.events, 0);
+    for w in trace.cycles.windows(2) {
+        assert_eq!(w[0].t_out_us, w[0].t_in_us);
+        assert_eq!(w[1].t_in_us - w[0].t_in_us, 500);
+    }
+    // 2 mm noise per axis: the estimate at contact is within a few mm (plus 0.5 ms of flight)
+    if let Some(e) = rec.est_error_at_contact_m {
+        assert!(e < 0.02, "{e}");
+    }
+}
+
+#[test]
+fn batches_are_identical_whatever_the_thread_count() {
+    let rig = Rig::new(config(None, &[])).unwrap();
+    let a = batch::run(&rig, 6, 11, 1, false);
+    let b = batch::run(&rig, 6, 11, 2, false);
+    assert_eq!(batch::csv(&a), batch::csv(&b));
+    let sa = serde_json::to_string(&batch::summary(&rig, &a, 11)).unwrap();
+    let sb = serde_json::to_string(&batch::summary(&rig, &b, 11)).unwrap();
+    assert_eq!(sa, sb);
+}
+
+#[test]
+fn perception_latency_costs_returns() {
+    // Oracle at zero latency vs the event tracker at 5 Hz (200 ms per cycle), 60 trials each:
+    // the Wilson 95 % intervals must not overlap, and the oracle must return at least half.
+    let n = 60;
+    let rate = |cfg: Config| {
+        let rig = Rig::new(cfg).unwrap();
+        let recs = batch::run(&rig, n, 3, 2, false);
+        let s = batch::summary(&rig, &recs, 3);
+        (s["returns"].as_u64().unwrap() as usize, s["ci95"][0].as_f64().unwrap(), s["ci95"][1].as_f64().unwrap())
+    };
+    let (k_oracle, lo_oracle, _) = rate(config(Some("oracle"), &[]));
+    let (k_slow, _, hi_slow) = rate(config(None, &["perception.latency.model=fixed", "perception.latency.fixed_ms=200"]));
+    assert!(k_oracle * 2 >= n, "oracle returned {k_oracle}/{n}");
+    assert!(hi_slow < lo_oracle, "5 Hz returned {k_slow}/{n} (CI upper {hi_slow}), oracle {k_oracle}/{n} (CI lower {lo_oracle})");
+}

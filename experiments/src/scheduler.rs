@@ -302,19 +302,6 @@ pub fn run_trial(rig: &Rig, index: usize, seed: u64, mut trace: Option<&mut Trac
                 }
             }
             ball = next;
-            if std::env::var("PP_DEBUG").is_ok() {
-                if let Some(p) = planner.plan() {
-                    if (t - p.t_hit_us).abs() < 500 || contacts[first_new..].iter().any(|c| c.kind == ContactKind::Bat) {
-                        let b = arm.bat();
-                        eprintln!("t={t} plan t_hit={} p={:.3?} v_in={:.2?} v_out={:.2?} n={:.2?} bat_v={:.2?}", p.t_hit_us, p.ball.p.as_slice(), p.ball.v.as_slice(), p.v_out.as_slice(), p.normal.as_slice(), p.bat_v.as_slice());
-                        eprintln!("   plan q={:.3?} qd={:.3?}\n   cmd={:.3?}\n   arm q={:.3?} qd={:.3?}", p.q, p.qd, active_cmd.as_ref().map(|c| (c.t_us, c.q.clone(), c.qd.clone())), arm.q(), arm.qd());
-                        eprintln!("   actual bat={:.3?} n={:.2?} v={:.2?} ball={:.3?} v={:.2?}", b.center.coords.as_slice(), b.normal.as_slice(), b.linvel.as_slice(), ball.p.as_slice(), ball.v.as_slice());
-                    }
-                }
-                for c in contacts[first_new..].iter().filter(|c| c.kind == ContactKind::Bat) {
-                    eprintln!("   CONTACT t={} v_in={:.2?} v_out={:.2?}", c.t_us, c.v_in.as_slice(), c.v_out.as_slice());
-                }
-            }
             history.push(t + dt_us, ball);
             next_phys += dt_us;
             if referee.outcome().is_some() {

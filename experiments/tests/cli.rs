@@ -1,0 +1,63 @@
+//! The `pingpong` binary as a user runs it: outputs, determinism, bad input.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn pingpong() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_pingpong"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("pingpong-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[test]
+fn batch_twice_gives_identical_files() {
+    let (a, b) = (tmp("a"), tmp("b"));
+    for d in [&a, &b] {
+        let out = pingpong().args(["batch", "--trials", "6", "--seed", "1", "--out"]).arg(d).output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let table = String::from_utf8_lossy(&out.stdout);
+        assert!(table.contains("legal returns"), "{table}");
+    }
+    for f in ["summary.json", "trials.csv"] {
+        let (x, y) = (std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap());
+        assert_eq!(x, y, "{f} differs");
+    }
+    let csv = std::fs::read_to_string(a.join("trials.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    assert!(header.contains(&"duration_s") && header.contains(&"outcome"));
+    assert_eq!(csv.lines().count(), 7);
+    let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(a.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["trials"], 6);
+    let text = std::fs::read_to_string(a.join("summary.json")).unwrap();
+    assert!(!text.contains("wall"), "summary.json holds no wall-clock values");
+}
+
+#[test]
+fn bad_input_exits_2_naming_the_key_and_writes_nothing() {
+    let d = tmp("bad");
+    let cases: [&[&str]; 5] = [
+        &["--set", "perception.latncy.mean_ms=3"],
+        &["--set", "trial.dt_us=5000"],
+        &["--perception", "sonar"],
+        &["--policy", "dancer"],
+        &["--trials", "0"],
+    ];
+    let expect = ["perception.latncy", "trial.dt_us", "sonar", "policy.name", "--trials"];
+    for (args, key) in cases.iter().zip(expect) {
+        let out = pingpong().args(["batch", "--out"]).arg(&d).args(*args).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(key), "{args:?}: {err}");
+        assert!(!d.join("summary.json").exists());
+    }
+    let cfg = d.with_extension("toml");
+    std::fs::write(&cfg, "[launcher]\norigin_q = [0.0, 1.0]\n").unwrap();
+    let out = pingpong().args(["batch", "--out"]).arg(&d).arg("--config").arg(&cfg).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("launcher.origin_q") && err.contains(cfg.to_str().unwrap()), "{err}");
+}
