@@ -155,6 +155,9 @@ impl Arm {
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::ZERO;
         world.integration_parameters.dt = dt as f32;
+        // One solver iteration suffices for a contact-free multibody driven by its motors:
+        // ~3x faster than rapier's default of 4 with the same tracking (see the tests).
+        world.integration_parameters.num_solver_iterations = 1;
         let link_names: Vec<String> = robot.links.iter().map(|l| model.urdf.links[l.urdf_link_index].name.clone()).collect();
         let joint_names: Vec<String> = robot.joints.iter().map(|j| model.urdf.joints[j.source_urdf_joint_index()].name.clone()).collect();
         let handles = robot.insert_using_multibody_joints(
@@ -166,6 +169,14 @@ impl Arm {
         let bat_index = link_names.iter().position(|n| *n == model.bat_link).expect("validated in ArmModel");
         let bat_body = handles.links[bat_index].body;
         let bat_collider = handles.links[bat_index].colliders.first().map(|c| c.handle).expect("the bat link has a collision shape");
+        // Only the bat meets the ball; the other links' shapes would only cost broad-phase work.
+        for (i, link) in handles.links.iter().enumerate() {
+            if i != bat_index {
+                for c in &link.colliders {
+                    world.remove_collider(c.handle);
+                }
+            }
+        }
         let joints: Vec<MultibodyJointHandle> = model
             .joints
             .iter()
@@ -202,6 +213,11 @@ impl Arm {
     pub fn dof(&self) -> usize {
         self.joints.len()
     }
+    /// rapier's constraint-solver iterations per step (1 by default here).
+    pub fn set_solver_iterations(&mut self, n: usize) {
+        self.world.integration_parameters.num_solver_iterations = n.max(1);
+    }
+
     pub fn limits(&self) -> &[JointLimits] {
         &self.limits
     }
@@ -344,6 +360,40 @@ mod tests {
         }
         assert!((arm.q()[0] - q1[0]).abs() < 2e-3, "{}", arm.q()[0]);
         assert!(peak_speed > 0.1, "it moved ({peak_speed})");
+    }
+
+    #[test]
+    fn one_solver_iteration_tracks_like_four() {
+        // 0.3 rad, 2 Hz sine on every joint with velocity feed-forward, as the follow
+        // commands stream it: peak speed 3.8 rad/s, acceleration 47 rad/s^2. The PD servo lags
+        // by about I a / k_p (tens of mrad here); what matters is that the cheap solver
+        // setting lags the same way as rapier's default.
+        let model = rm65(base());
+        let q0 = [0.0, 0.5, 1.5, 0.0, -1.0, 0.0];
+        let w = 2.0 * std::f64::consts::PI * 2.0;
+        let run = |iterations: usize| {
+            let mut arm = Arm::new(&model, &q0, ServoGains::default(), 1e-3);
+            arm.set_solver_iterations(iterations);
+            let mut path = Vec::new();
+            let mut worst: f64 = 0.0;
+            for k in 1..=1000 {
+                let t = k as f64 * 1e-3;
+                let q: Vec<f64> = q0.iter().map(|q| q + 0.3 * (w * t).sin()).collect();
+                arm.set_targets(&q, &vec![0.3 * w * (w * t).cos(); 6]);
+                arm.step();
+                if k > 100 {
+                    worst = arm.q().iter().zip(&q).map(|(a, b)| (a - b).abs()).fold(worst, f64::max);
+                }
+                path.push(arm.q());
+            }
+            (path, worst)
+        };
+        let (one, worst_one) = run(1);
+        let (four, worst_four) = run(4);
+        let apart = one.iter().zip(&four).flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs())).fold(0.0, f64::max);
+        // within a third of the lag itself (measured 6.7 mrad against a 35 mrad lag)
+        assert!(apart < 0.01, "1 vs 4 iterations differ by {apart} rad");
+        assert!(worst_one < 0.05 && worst_four < 0.05, "{worst_one} {worst_four}");
     }
 
     #[test]
