@@ -4,5 +4,6 @@
 pub mod batch;
 pub mod config;
 pub mod rig;
+pub mod rollout;
 pub mod scheduler;
 pub mod stats;

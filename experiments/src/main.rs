@@ -1,10 +1,10 @@
 //! `pingpong`: the closed-loop robotic table-tennis simulator with event-camera perception.
 
-use clap::{Parser, Subcommand};
-use experiments::batch;
-use experiments::config::{self, Sources};
+use clap::{Args, Parser, Subcommand};
+use experiments::config::{self, Config, Sources};
 use experiments::rig::Rig;
-use std::path::PathBuf;
+use experiments::{batch, rollout};
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -13,6 +13,17 @@ use std::time::Instant;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+}
+
+/// Where the configuration comes from (shared by the subcommands).
+#[derive(Args)]
+struct ConfigArgs {
+    /// A TOML file overriding the embedded defaults.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Override one key, e.g. --set perception.latency.mean_ms=40 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
 }
 
 #[derive(Subcommand)]
@@ -28,21 +39,46 @@ enum Command {
         /// Output folder (created if missing).
         #[arg(long, default_value = "out/batch")]
         out: PathBuf,
-        /// A TOML file overriding the embedded defaults.
-        #[arg(long)]
-        config: Option<PathBuf>,
+        #[command(flatten)]
+        cfg: ConfigArgs,
         /// A perception preset: events (default) or oracle.
         #[arg(long)]
         perception: Option<String>,
         /// The policy (policy.name).
         #[arg(long)]
         policy: Option<String>,
-        /// Override one key, e.g. --set perception.latency.mean_ms=40 (repeatable).
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        sets: Vec<String>,
         /// Worker threads (results do not depend on it); default: all cores.
         #[arg(long)]
         threads: Option<usize>,
+    },
+    /// Roll a ball out alone (flight and table, net, floor contacts) and write it as CSV.
+    Ball {
+        /// The initial state "x,y,z,vx,vy,vz,wx,wy,wz" (m, m/s, rad/s; table frame).
+        #[arg(long, conflicts_with = "state_file", required_unless_present = "state_file")]
+        state: Option<String>,
+        /// A JSON list of states like the shipped ball states (each is rolled out; the CSV
+        /// then starts with an `id` column).
+        #[arg(long)]
+        state_file: Option<PathBuf>,
+        /// Simulated seconds.
+        #[arg(long, default_value_t = 1.0)]
+        duration: f64,
+        /// Integration step (s).
+        #[arg(long, default_value_t = 1e-3)]
+        dt: f64,
+        /// The CSV file to write.
+        #[arg(long)]
+        out: PathBuf,
+        #[command(flatten)]
+        cfg: ConfigArgs,
+    },
+    /// Forward kinematics of the configured arm: link frames at joint positions, as JSON.
+    Fk {
+        /// Joint positions "q1,q2,..." (rad).
+        #[arg(long)]
+        q: String,
+        #[command(flatten)]
+        cfg: ConfigArgs,
     },
 }
 
@@ -52,52 +88,102 @@ fn bad_input(msg: impl std::fmt::Display) -> ExitCode {
     ExitCode::from(2)
 }
 
+fn load(cfg: &ConfigArgs, perception: Option<&str>, extra: &[String]) -> Result<Config, ExitCode> {
+    let file_text = match &cfg.config {
+        Some(p) => Some((p.display().to_string(), std::fs::read_to_string(p).map_err(|e| bad_input(format!("--config {}: {e}", p.display())))?)),
+        None => None,
+    };
+    let sets: Vec<String> = cfg.sets.iter().chain(extra).cloned().collect();
+    let src = Sources { file: file_text.as_ref().map(|(p, t)| (p.as_str(), t.as_str())), perception, sets: &sets };
+    config::load(&src).map_err(bad_input)
+}
+
+fn write(path: &Path, bytes: &[u8]) -> Result<(), ExitCode> {
+    batch::write_atomic(path, bytes).map_err(|e| {
+        eprintln!("error: writing {}: {e}", path.display());
+        ExitCode::from(1)
+    })
+}
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
-    match cli.command {
-        Command::Batch { trials, seed, out, config, perception, policy, mut sets, threads } => {
-            let file_text = match &config {
-                Some(p) => match std::fs::read_to_string(p) {
-                    Ok(t) => Some((p.display().to_string(), t)),
-                    Err(e) => return bad_input(format!("--config {}: {e}", p.display())),
-                },
-                None => None,
-            };
-            if let Some(p) = policy {
-                sets.push(format!("policy.name=\"{p}\""));
-            }
-            let src = Sources { file: file_text.as_ref().map(|(p, t)| (p.as_str(), t.as_str())), perception: perception.as_deref(), sets: &sets };
-            let cfg = match config::load(&src) {
-                Ok(c) => c,
-                Err(e) => return bad_input(e),
-            };
-            let rig = match Rig::new(cfg) {
-                Ok(r) => r,
-                Err(e) => return bad_input(e),
-            };
+    match run(Cli::parse().command) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(code) => code,
+    }
+}
+
+fn run(command: Command) -> Result<(), ExitCode> {
+    match command {
+        Command::Batch { trials, seed, out, cfg, perception, policy, threads } => {
             if trials == 0 {
-                return bad_input("--trials must be at least 1");
+                return Err(bad_input("--trials must be at least 1"));
             }
-            if let Err(e) = std::fs::create_dir_all(&out) {
-                return bad_input(format!("--out {}: {e}", out.display()));
-            }
+            let extra: Vec<String> = policy.iter().map(|p| format!("policy.name=\"{p}\"")).collect();
+            let rig = Rig::new(load(&cfg, perception.as_deref(), &extra)?).map_err(bad_input)?;
+            std::fs::create_dir_all(&out).map_err(|e| bad_input(format!("--out {}: {e}", out.display())))?;
             let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
             let wall = Instant::now();
             let records = batch::run(&rig, trials, seed, threads, std::io::IsTerminal::is_terminal(&std::io::stderr()));
             let wall_s = wall.elapsed().as_secs_f64();
             let summary = batch::summary(&rig, &records, seed);
             let json = serde_json::to_string_pretty(&summary).expect("summary serialises") + "\n";
-            for (name, bytes) in [("summary.json", json.as_bytes()), ("trials.csv", batch::csv(&records).as_bytes())] {
-                if let Err(e) = batch::write_atomic(&out.join(name), bytes) {
-                    eprintln!("error: writing {}: {e}", out.join(name).display());
-                    return ExitCode::from(1);
-                }
-            }
+            write(&out.join("summary.json"), json.as_bytes())?;
+            write(&out.join("trials.csv"), batch::csv(&records).as_bytes())?;
             print!("{}", batch::table(&summary));
             let sim_s = summary["simulated_s"].as_f64().unwrap_or(0.0);
             eprintln!("wall {wall_s:.2} s on {threads} threads; simulated {sim_s:.2} s ({:.1}x real time overall)", sim_s / wall_s.max(1e-9));
             eprintln!("wrote {} and {}", out.join("summary.json").display(), out.join("trials.csv").display());
-            ExitCode::SUCCESS
+        }
+        Command::Ball { state, state_file, duration, dt, out, cfg } => {
+            if !(duration > 0.0 && duration <= 60.0) {
+                return Err(bad_input(format!("--duration {duration}: allowed 0 < duration <= 60 s")));
+            }
+            if !(dt > 0.0 && dt <= 0.01) {
+                return Err(bad_input(format!("--dt {dt}: allowed 0 < dt <= 0.01 s")));
+            }
+            let config = load(&cfg, None, &[])?;
+            let model = sim::world::WorldModel { ball: config.ball, surfaces: config.surfaces };
+            let mut text = rollout::header(&model, dt);
+            match (state, state_file) {
+                (Some(s), _) => {
+                    let s0 = rollout::parse_state(&s).map_err(bad_input)?;
+                    text += &rollout::csv_rows(&rollout::rollout(&model, &s0, duration, dt));
+                }
+                (None, Some(path)) => {
+                    let p = path.display().to_string();
+                    let body = std::fs::read_to_string(&path).map_err(|e| bad_input(format!("--state-file {p}: {e}")))?;
+                    let states = rollout::read_states(&p, &body).map_err(bad_input)?;
+                    text = text.replacen("t,x,y,z", "id,t,x,y,z", 1);
+                    for st in &states {
+                        for line in rollout::csv_rows(&rollout::rollout(&model, &st.state(), duration, dt)).lines() {
+                            text += &format!("{},{line}\n", st.id);
+                        }
+                    }
+                }
+                (None, None) => unreachable!("clap requires one of them"),
+            }
+            write(&out, text.as_bytes())?;
+            eprintln!("wrote {}", out.display());
+        }
+        Command::Fk { q, cfg } => {
+            let rig = Rig::new(load(&cfg, None, &[])?).map_err(bad_input)?;
+            let q: Vec<f64> = q.split(',').map(|x| x.trim().parse::<f64>()).collect::<Result<_, _>>().map_err(|_| bad_input(format!("--q {q:?}: expected comma-separated numbers")))?;
+            if q.len() != rig.chain.dof() {
+                return Err(bad_input(format!("--q has {} values: the arm has {} joints", q.len(), rig.chain.dof())));
+            }
+            let tip = rig.chain.fk(&q);
+            let t = tip.translation.vector;
+            let r = tip.rotation.to_rotation_matrix();
+            let json = serde_json::json!({
+                "q": q,
+                "bat_link": rig.cfg.arm.bat_link,
+                "position": [t.x, t.y, t.z],
+                "rotation": (0..3).map(|i| (0..3).map(|j| r[(i, j)]).collect::<Vec<f64>>()).collect::<Vec<_>>(),
+                "base_xyz": rig.cfg.arm.base_xyz,
+                "base_yaw_deg": rig.cfg.arm.base_yaw_deg,
+            });
+            println!("{}", serde_json::to_string_pretty(&json).expect("json"));
         }
     }
+    Ok(())
 }
