@@ -11,7 +11,7 @@ fn main() {
     let (mut ok, mut n) = (0, 0);
     let y_hit = rig.cfg.policy.planner.hit_plane_y;
     for _ in 0..200 {
-        let l = rig.cfg.launcher.sample(&rig.world.ball, &mut rng);
+        let l = rig.cfg.launcher.sample(&rig.world, &mut rng);
         let mut s = l.state; let mut c = vec![]; let mut t = 0i64;
         loop { let n2 = rig.world.advance_ball(&s, 1e-3, t, None, &mut c); if n2.p.y <= y_hit || t > 2_000_000 { s = n2; break; } s = n2; t += 1000; }
         let target = Vector3::new(0.0, 0.75, 0.02);

@@ -250,7 +250,7 @@ pub fn run_trial(rig: &Rig, index: usize, seed: u64, mut trace: Option<&mut Trac
     let dt_us = cfg.trial.dt_us;
     let dt = dt_us as f64 * 1e-6;
     let t_max_us = (cfg.trial.max_duration_s * 1e6).round() as i64;
-    let launch = cfg.launcher.sample(&rig.world.ball, &mut rng(seed, Stream::Launcher));
+    let launch = cfg.launcher.sample(&rig.world, &mut rng(seed, Stream::Launcher));
 
     let mut planner = Planner::new(cfg.policy.planner.clone(), rig.chain.clone(), rig.limits.clone(), rig.ready_q.clone());
     let gains = ServoGains { stiffness: cfg.arm.stiffness, damping: cfg.arm.damping };

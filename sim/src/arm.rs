@@ -288,12 +288,14 @@ impl Arm {
         let co = &self.world.colliders[self.bat_collider];
         let ball = Ball::new(radius as f32);
         let ball_pose = Pose::from_translation(to_f32(p0));
+        // The blade's pose from its body's (colliders are synced only inside a step).
+        let blade_pose = *rb.position() * co.position_wrt_parent().copied().unwrap_or(Pose::IDENTITY);
         let opts = rapier3d::parry::query::ShapeCastOptions { max_time_of_impact: dt as f32, stop_at_penetration: true, ..rapier3d::parry::query::ShapeCastOptions::with_max_time_of_impact(dt as f32) };
-        let hit = rapier3d::parry::query::cast_shapes(&ball_pose, to_f32(v), &ball, co.position(), rb.linvel(), co.shape(), opts).ok()??;
+        let hit = rapier3d::parry::query::cast_shapes(&ball_pose, to_f32(v), &ball, &blade_pose, rb.linvel(), co.shape(), opts).ok()??;
         let toi = (hit.time_of_impact as f64 / dt).clamp(0.0, 1.0);
         // parry reports normal2 in the bat collider's local frame and witness1 in the ball's
         // (unrotated) frame.
-        let n = to_f64(co.position().rotation * hit.normal2);
+        let n = to_f64(blade_pose.rotation * hit.normal2);
         let n = if n.norm() > 0.5 { n.normalize() } else { to_f64(rb.position().rotation * Vector::Z) };
         let contact_world = to_f32(p0) + to_f32(v) * hit.time_of_impact + hit.witness1;
         let vel = to_f64(rb.velocity_at_point(contact_world));

@@ -16,6 +16,8 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LauncherConfig {
+    /// `parametric` (the ranges below) or `rallies` (real measured balls, see `library`).
+    pub source: LaunchSource,
     pub origin_x: [f64; 2],
     pub origin_y: [f64; 2],
     /// Height above the table surface.
@@ -37,6 +39,7 @@ impl Default for LauncherConfig {
     /// shoot 2.5-6.2 m/s) that bounce in the middle of the robot's half.
     fn default() -> Self {
         Self {
+            source: LaunchSource::Parametric,
             origin_x: [-0.15, 0.15],
             origin_y: [1.45, 1.55],
             origin_z: [0.20, 0.30],
@@ -48,6 +51,14 @@ impl Default for LauncherConfig {
             net_margin: 0.02,
         }
     }
+}
+
+/// Where launches come from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LaunchSource {
+    Parametric,
+    Rallies,
 }
 
 /// One sampled launch.
@@ -84,8 +95,20 @@ impl LauncherConfig {
         crate::check_range("launcher.net_margin", self.net_margin, 0.0, 0.5)
     }
 
-    /// Samples a launch. Deterministic in the rng stream.
-    pub fn sample<R: Rng>(&self, model: &BallModel, rng: &mut R) -> Launch {
+    /// Samples a launch of the configured source. Deterministic in the rng stream.
+    pub fn sample<R: Rng>(&self, world: &crate::world::WorldModel, rng: &mut R) -> Launch {
+        match self.source {
+            LaunchSource::Parametric => self.sample_parametric(&world.ball, rng),
+            LaunchSource::Rallies => {
+                let lib = crate::library::rallies(world);
+                let b = lib[rng.random_range(0..lib.len())];
+                Launch { state: b.state, bounce: b.bounce, flight_time_s: b.flight_time_s }
+            }
+        }
+    }
+
+    /// Samples a launch from the parametric ranges.
+    pub fn sample_parametric<R: Rng>(&self, model: &BallModel, rng: &mut R) -> Launch {
         loop {
             let p0 = Vector3::new(uniform(rng, self.origin_x), uniform(rng, self.origin_y), uniform(rng, self.origin_z));
             let bounce = Vector3::new(uniform(rng, self.bounce_x), uniform(rng, self.bounce_y), RADIUS);
@@ -151,7 +174,7 @@ mod tests {
         let cfg = LauncherConfig::default();
         let mut rng = ChaCha8Rng::seed_from_u64(7);
         for _ in 0..50 {
-            let l = cfg.sample(&m, &mut rng);
+            let l = cfg.sample_parametric(&m, &mut rng);
             let end = fly(&m, &l.state, l.flight_time_s);
             assert!((end.p - l.bounce).norm() < 1e-4);
             assert!(l.bounce.y >= cfg.bounce_y[0] && l.bounce.y <= cfg.bounce_y[1]);
@@ -164,8 +187,8 @@ mod tests {
     fn same_seed_same_launches() {
         let m = BallModel::default();
         let cfg = LauncherConfig::default();
-        let a: Vec<_> = { let mut r = ChaCha8Rng::seed_from_u64(3); (0..5).map(|_| cfg.sample(&m, &mut r)).collect() };
-        let b: Vec<_> = { let mut r = ChaCha8Rng::seed_from_u64(3); (0..5).map(|_| cfg.sample(&m, &mut r)).collect() };
+        let a: Vec<_> = { let mut r = ChaCha8Rng::seed_from_u64(3); (0..5).map(|_| cfg.sample_parametric(&m, &mut r)).collect() };
+        let b: Vec<_> = { let mut r = ChaCha8Rng::seed_from_u64(3); (0..5).map(|_| cfg.sample_parametric(&m, &mut r)).collect() };
         assert_eq!(a, b);
     }
 }

@@ -10,6 +10,7 @@ pub mod ball;
 pub mod camera;
 pub mod contact;
 pub mod launcher;
+pub mod library;
 pub mod outcome;
 pub mod table;
 pub mod world;

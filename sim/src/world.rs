@@ -128,6 +128,35 @@ mod tests {
     use super::*;
 
     #[test]
+    fn no_tunnelling_through_the_blade_up_to_30_m_s() {
+        use crate::arm::{Arm, ArmModel, ServoGains};
+        use nalgebra::Isometry3;
+        let model = ArmModel::from_urdf_str("rm65_bat.urdf", include_str!("../../robots/rm65_bat.urdf"), "bat", Isometry3::translation(0.0, -1.9, 0.3)).unwrap();
+        let arm = Arm::new(&model, &[0.3, 0.5, 1.4, 0.2, -0.9, 0.4], ServoGains::default(), 1e-3);
+        let bat = arm.bat();
+        let m = WorldModel::default();
+        // Straight at the blade (12 mm thick) at up to 30 m/s, from several offsets on its face;
+        // at 1 ms steps the ball moves 30 mm per step, more than the blade and ball together.
+        for speed in [5.0, 15.0, 30.0] {
+            for offset in [0.0, 0.03, 0.06] {
+                let tangent = bat.normal.cross(&Vector3::z()).normalize();
+                let target = bat.center.coords + offset * tangent;
+                let start = target + 0.35 * bat.normal;
+                let mut s = BallState { p: start, v: -speed * bat.normal, w: Vector3::zeros() };
+                let mut contacts = Vec::new();
+                let steps = (0.35 / speed / 1e-3) as i64 + 20; // reach the blade, then 20 ms more
+                for k in 0..steps {
+                    s = m.advance_ball(&s, 1e-3, k * 1000, Some(&arm), &mut contacts);
+                }
+                let hit = contacts.iter().find(|c| c.kind == ContactKind::Bat);
+                assert!(hit.is_some(), "{speed} m/s at offset {offset}: tunnelled");
+                // it bounced back: on the face's side, moving away
+                assert!((s.p - bat.center.coords).dot(&bat.normal) > 0.0 && s.v.dot(&bat.normal) > 0.0, "{speed} m/s");
+            }
+        }
+    }
+
+    #[test]
     fn a_dropped_ball_bounces_at_the_right_time_and_height() {
         let m = WorldModel::default();
         let h = 0.305; // ITTF drop test height
