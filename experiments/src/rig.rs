@@ -9,8 +9,11 @@ use perception::Pinhole;
 use sim::arm::ArmModel;
 use sim::world::WorldModel;
 
-pub const EMBEDDED_URDF: &str = include_str!("../../robots/rm65_bat.urdf");
-pub const EMBEDDED_URDF_NAME: &str = "robots/rm65_bat.urdf";
+/// The arms shipped in `robots/`, embedded: `arm.urdf` names one of them or a file path.
+pub const BUILTIN_ARMS: &[(&str, &str, &str)] = &[
+    ("rm65", "robots/rm65_bat.urdf", include_str!("../../robots/rm65_bat.urdf")),
+    ("iiwa14", "robots/iiwa14_bat.urdf", include_str!("../../robots/iiwa14_bat.urdf")),
+];
 
 pub struct Rig {
     pub cfg: Config,
@@ -26,11 +29,14 @@ pub struct Rig {
 impl Rig {
     pub fn new(cfg: Config) -> Result<Self, ConfigError> {
         let a = &cfg.arm;
-        let (file, text) = if a.urdf.is_empty() {
-            (EMBEDDED_URDF_NAME.to_string(), EMBEDDED_URDF.to_string())
-        } else {
+        let (file, text) = if let Some((_, file, text)) = BUILTIN_ARMS.iter().find(|(name, _, _)| *name == a.urdf) {
+            (file.to_string(), text.to_string())
+        } else if a.urdf.ends_with(".urdf") {
             let text = std::fs::read_to_string(&a.urdf).map_err(|e| ConfigError(format!("arm.urdf: cannot read {}: {e}", a.urdf)))?;
             (a.urdf.clone(), text)
+        } else {
+            let names: Vec<&str> = BUILTIN_ARMS.iter().map(|(n, _, _)| *n).collect();
+            return Err(ConfigError(format!("arm.urdf = {:?}: allowed {} or a path to a .urdf file", a.urdf, names.join(", "))));
         };
         let base = Isometry3::from_parts(
             Translation3::new(a.base_xyz[0], a.base_xyz[1], a.base_xyz[2]),
