@@ -97,7 +97,7 @@ pub fn landing(p0: &Vector3<f64>, v: &Vector3<f64>) -> Option<Vector3<f64>> {
     let b = Ball { t: 0.0, p: *p0, v: *v };
     let mut s = b;
     while s.t < 2.0 {
-        let n = step(&s, 2e-3);
+        let n = step(&s, 4e-3);
         if n.p.z < RADIUS && n.v.z < 0.0 {
             let a = (s.p.z - RADIUS) / (s.p.z - n.p.z);
             return Some(s.p + a * (n.p - s.p));
@@ -108,11 +108,12 @@ pub fn landing(p0: &Vector3<f64>, v: &Vector3<f64>) -> Option<Vector3<f64>> {
 }
 
 /// The velocity that takes a ball from `p0` to `target` in `t` seconds (drag included), by
-/// fixed-point shooting; None if it does not converge to 1 mm.
-pub fn aim(p0: &Vector3<f64>, target: &Vector3<f64>, t: f64) -> Option<Vector3<f64>> {
+/// fixed-point shooting from `guess` (or the vacuum solution); None if it does not converge to
+/// 1 mm. RK4 at 5 ms steps: its error over a 1 s flight is far below the 1 mm tolerance.
+pub fn aim(p0: &Vector3<f64>, target: &Vector3<f64>, t: f64, guess: Option<Vector3<f64>>) -> Option<Vector3<f64>> {
     let g = Vector3::new(0.0, 0.0, -G);
-    let mut v = (target - p0 - 0.5 * g * t * t) / t;
-    let n = (t / 2e-3).ceil() as usize;
+    let mut v = guess.unwrap_or_else(|| (target - p0 - 0.5 * g * t * t) / t);
+    let n = (t / 5e-3).ceil() as usize;
     let dt = t / n as f64;
     for _ in 0..20 {
         let mut b = Ball { t: 0.0, p: *p0, v };
@@ -136,7 +137,7 @@ mod tests {
     fn aim_hits_the_target() {
         let p0 = Vector3::new(0.1, -1.45, 0.25);
         let target = Vector3::new(0.0, 0.8, RADIUS);
-        let v = aim(&p0, &target, 0.6).unwrap();
+        let v = aim(&p0, &target, 0.6, None).unwrap();
         let end = fly_until(&Ball { t: 0.0, p: p0, v }, 1e-3, 2.0, |b| 0.6 - b.t).unwrap();
         assert!((end.p - target).norm() < 5e-3, "{:?}", end.p - target);
     }

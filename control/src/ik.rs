@@ -42,11 +42,13 @@ fn dls(j: &DMatrix<f64>, e: &DVector<f64>, lambda: f64) -> DVector<f64> {
 }
 
 /// Solves for joint positions putting the bat centre at `p` with face normal `n`, starting
-/// from `q0`, and pulled toward `q0` in the task's null space so the solution stays on the
-/// seed's branch (elbow up, wrist not flipped). Converged when within 1 mm and 0.5 degrees.
-pub fn solve_pose(chain: &Chain, limits: &Limits, q0: &[f64], p: &Vector3<f64>, n: &Vector3<f64>) -> Result<Vec<f64>, (Vec<f64>, Unreachable)> {
+/// from `q_start` (a warm start), and pulled toward `q_rest` in the task's null space so the
+/// solution stays on the rest pose's branch (elbow up, wrist not flipped). Converged when
+/// within 1 mm and 0.5 degrees.
+pub fn solve_pose(chain: &Chain, limits: &Limits, q_start: &[f64], q_rest: &[f64], p: &Vector3<f64>, n: &Vector3<f64>) -> Result<Vec<f64>, (Vec<f64>, Unreachable)> {
     let n = n.normalize();
-    let mut q = q0.to_vec();
+    let q0 = q_rest;
+    let mut q = q_start.to_vec();
     let mut err = Unreachable { position_error_m: f64::INFINITY, normal_error_rad: f64::INFINITY };
     for _ in 0..100 {
         let (pc, nc, j) = task_jacobian(chain, &q);
@@ -156,7 +158,8 @@ mod tests {
         let tip = chain.fk(&q_true);
         let p = tip.translation.vector;
         let n = tip.rotation * TIP_NORMAL;
-        let q = solve_pose(&chain, &lim, &[0.0, 0.3, 1.0, 0.0, -1.2, 0.0], &p, &n).expect("reachable");
+        let seed = [0.0, 0.3, 1.0, 0.0, -1.2, 0.0];
+        let q = solve_pose(&chain, &lim, &seed, &seed, &p, &n).expect("reachable");
         let t = chain.fk(&q);
         assert!((t.translation.vector - p).norm() < 1e-3);
         assert!((t.rotation * TIP_NORMAL).dot(&n) > (0.5f64).to_radians().cos());

@@ -138,7 +138,7 @@ impl Planner {
     /// from `q_seed`; an error names the key if it is out of reach.
     pub fn ready_pose(cfg: &PlannerConfig, chain: &Chain, limits: &Limits, q_seed: &[f64]) -> Result<Vec<f64>, String> {
         let r = Vector3::from(cfg.ready_xyz);
-        ik::solve_pose(chain, limits, q_seed, &r, &Vector3::y()).map_err(|(_, e)| {
+        ik::solve_pose(chain, limits, q_seed, q_seed, &r, &Vector3::y()).map_err(|(_, e)| {
             format!(
                 "policy.ready_xyz = {:?} is out of the arm's reach from arm.q_seed (misses by {:.3} m, {:.1} deg)",
                 cfg.ready_xyz,
@@ -192,38 +192,40 @@ impl Planner {
         let y_hit = self.cfg.hit_plane_y;
         let at = ballistics::fly_until(&fit, 1e-3, 1.5, |b| b.p.y - y_hit)?;
         let target = Vector3::new(self.cfg.target_xy[0], self.cfg.target_xy[1], 0.02);
-        let v_out = ballistics::aim(&at.p, &target, self.cfg.return_flight_s)?;
+        // Warm starts from the previous plan: consecutive plans differ by little.
+        let prev = self.plan.as_ref();
+        let v_out = ballistics::aim(&at.p, &target, self.cfg.return_flight_s, prev.map(|p| p.v_out))?;
         let e = self.cfg.bat_restitution;
         let dv = v_out - at.v;
         let mut n = dv.normalize();
         let mut s = dv.norm() / (1.0 + e) + n.dot(&at.v);
+        // IK from the ready pose each time: a warm start from an earlier, noisier plan can
+        // leave the solver on a worse branch.
+        let mut pose = self.hit_pose(&self.ready_q, &at.p, &n);
         // The arm's joint speeds cap the bat's: if the swing needs more than the arm can give
         // at the hit pose (with 20 % to spare for timing), re-aim the face for the speed it has.
-        let s_max = 0.8 * self.max_bat_speed(&at.p, &n);
+        let s_max = 0.8 * ik::max_speed(&self.chain, &self.limits, pose.as_ref().unwrap_or_else(|q| q), &n);
         if s > s_max {
             s = s_max;
-            if let Some(n2) = normal_for_speed(&at.p, &at.v, s, e, &target, &n) {
+            if let Some(n2) = normal_for_speed(&at.p, &at.v, s, e, &target, &prev.map_or(n, |p| p.normal)) {
                 n = n2;
+                pose = self.hit_pose(pose.as_ref().unwrap_or_else(|q| q), &at.p, &n);
             }
         }
-        // The blade's centre sits one ball radius plus half the blade behind the ball's centre.
-        let bat_p = at.p - (BALL_RADIUS + BLADE_HALF_THICKNESS) * n;
-        let q = match ik::solve_pose(&self.chain, &self.limits, &self.ready_q, &bat_p, &n) {
-            Ok(q) => q,
-            Err((q, _)) => {
-                self.unreachable += 1;
-                q // the closest pose: the swing still tries, the trial record shows the miss
-            }
-        };
+        let q = pose.unwrap_or_else(|q| {
+            self.unreachable += 1;
+            q // the closest pose: the swing still tries, the trial record shows the miss
+        });
         let qd = ik::solve_velocity(&self.chain, &self.limits, &q, &(s * n)).unwrap_or_else(|| vec![0.0; q.len()]);
         Some(HitPlan { t_hit_us: (at.t * 1e6).round() as i64, q, qd, ball: at, v_out, normal: n, bat_v: s * n })
     }
 
-    /// The largest bat speed along `n` the joints allow at the hit pose for (`p`, `n`).
-    fn max_bat_speed(&self, p: &Vector3<f64>, n: &Vector3<f64>) -> f64 {
+    /// The joint positions putting the blade against the ball at `p` with normal `n`: its
+    /// centre sits one ball radius plus half the blade behind the ball's centre. Err holds the
+    /// closest pose when out of reach.
+    fn hit_pose(&self, start: &[f64], p: &Vector3<f64>, n: &Vector3<f64>) -> Result<Vec<f64>, Vec<f64>> {
         let bat_p = p - (BALL_RADIUS + BLADE_HALF_THICKNESS) * n;
-        let q = ik::solve_pose(&self.chain, &self.limits, &self.ready_q, &bat_p, n).unwrap_or_else(|(q, _)| q);
-        ik::max_speed(&self.chain, &self.limits, &q, n)
+        ik::solve_pose(&self.chain, &self.limits, start, &self.ready_q, &bat_p, n).map_err(|(q, _)| q)
     }
 
     fn current_sample(&self, now_us: i64, arm: &ArmState) -> Sample {

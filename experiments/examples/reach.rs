@@ -15,10 +15,10 @@ fn main() {
         let mut s = l.state; let mut c = vec![]; let mut t = 0i64;
         loop { let n2 = rig.world.advance_ball(&s, 1e-3, t, None, &mut c); if n2.p.y <= y_hit || t > 2_000_000 { s = n2; break; } s = n2; t += 1000; }
         let target = Vector3::new(0.0, 0.75, 0.02);
-        let v_out = control::ballistics::aim(&s.p, &target, 0.55).unwrap();
+        let v_out = control::ballistics::aim(&s.p, &target, 0.55, None).unwrap();
         let nrm = (v_out - s.v).normalize();
         n += 1;
-        match control::ik::solve_pose(&rig.chain, &rig.limits, &rig.ready_q, &s.p, &nrm) {
+        match control::ik::solve_pose(&rig.chain, &rig.limits, &rig.ready_q, &rig.ready_q, &s.p, &nrm) {
             Ok(_) => ok += 1,
             Err((_, e)) => if n < 10 { println!("miss p={:.2?} n={:.2?} err={:.3} {:.2}", s.p.as_slice(), nrm.as_slice(), e.position_error_m, e.normal_error_rad) },
         }

@@ -17,7 +17,7 @@ fn main() {
                     let mut worst = f64::INFINITY;
                     for p in [Vector3::new(0.0, -1.5, 0.25), Vector3::new(0.25, -1.5, 0.15), Vector3::new(-0.25, -1.5, 0.35), Vector3::new(0.25, -1.5, 0.35), Vector3::new(-0.25, -1.5, 0.15)] {
                         let bat_p = p - 0.026 * n;
-                        match control::ik::solve_pose(&rig.chain, &rig.limits, &rig.ready_q, &bat_p, &n) {
+                        match control::ik::solve_pose(&rig.chain, &rig.limits, &rig.ready_q, &rig.ready_q, &bat_p, &n) {
                             Ok(q) => worst = worst.min(control::ik::max_speed(&rig.chain, &rig.limits, &q, &n)),
                             Err(_) => worst = 0.0,
                         }

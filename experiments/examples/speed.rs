@@ -8,7 +8,7 @@ fn main() {
     let n = Vector3::new(0.0, 0.94, 0.33).normalize();
     for p in [Vector3::new(0.0, -1.5, 0.25), Vector3::new(0.2, -1.5, 0.2), Vector3::new(-0.2, -1.5, 0.3)] {
         let bat_p = p - 0.026 * n;
-        let q = control::ik::solve_pose(&rig.chain, &rig.limits, &rig.ready_q, &bat_p, &n).unwrap_or_else(|(q, _)| q);
+        let q = control::ik::solve_pose(&rig.chain, &rig.limits, &rig.ready_q, &rig.ready_q, &bat_p, &n).unwrap_or_else(|(q, _)| q);
         let s = control::ik::max_speed(&rig.chain, &rig.limits, &q, &n);
         println!("p={:?} q={:.2?} s_max={:.2}", p.as_slice(), q, s);
     }
