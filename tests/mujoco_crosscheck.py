@@ -1,0 +1,270 @@
+"""Independent cross-check of the Rust simulator against MuJoCo (run with pytest).
+
+Compared:
+* Ball flight: `pingpong ball` (RK4, 1 ms) against a MuJoCo free sphere over a box table with
+  drag, Magnus and spin decay applied by hand through `xfrc_applied` (MuJoCo's ellipsoid fluid
+  model adds an added-mass term, REFERENCE 5). The constants come from the Rust CSV header.
+  Tolerance 2 mm: MuJoCo's semi-implicit Euler at dt = 5e-5 s is off by about g dt t / 2
+  (< 0.1 mm over 0.4 s) and the forces are held over a step; 2 mm is far below a bat's size
+  and any real model error (a 1 % drag error moves the ball ~5 mm over 0.3 s).
+* Table bounce: post-bounce velocity and spin. Rust applies an instantaneous impulse; MuJoCo's
+  contact is soft, so its "out" state is taken at separation (the ball back at z = r) and
+  Rust's at the impact instant, both extrapolated along the flight model from the CSV / step
+  just after the bounce. Tolerance 3 % of the incoming speed: the soft contact lasts ~1 ms,
+  during which gravity and drag act (~0.2 % of speed), the contact point sits ~1 mm deep
+  (lever arm off by ~5 %) and the friction is regularised (slip damped at 5000 1/s).
+* Arm forward kinematics: MuJoCo's URDF loader against `pingpong fk`, to 1e-6.
+
+Timestep 5e-5 s (<= 5e-4): the contact stiffness K = 1e7 gives a ~1 ms contact, as for a real
+ball on a table, and ~0.6 mm penetration at 3 m/s (K = 1e5 gives 10 ms and ~1 cm, which
+spoils the spin); 20 steps resolve it, and the restitution law is then met within 1 %.
+"""
+import json
+import math
+import re
+import subprocess
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+mujoco = pytest.importorskip("mujoco")
+
+REPO = Path(__file__).resolve().parent.parent
+BIN = REPO / "target" / "release" / "pingpong"
+URDF = REPO / "robots" / "rm65_bat.urdf"
+pytestmark = pytest.mark.skipif(
+    not BIN.exists(), reason=f"{BIN} missing: build it first (cargo build --release -p experiments --bins)")
+
+DT = 5e-5
+K = 1e7              # normal contact stiffness (MuJoCo negative solref)
+B_FRICTION = 5000.0  # friction damping (1/s): slip time constant 0.2 ms << 1 ms contact
+
+# (x, y, z, vx, vy, vz, wx, wy, wz): 3-8 m/s toward -y, spins up to 100 rad/s about x and z.
+LAUNCHES = {
+    "steep_topspin": [0.05, 1.2, 0.3, 0.3, -3, -3, 100, 0, 0],
+    "fast_backspin": [0.05, 1.2, 0.3, 0.3, -6, -1, -100, 0, 0],
+    "backspin_sidespin": [0.05, 1.2, 0.3, 0.3, -7, -1, 30, 0, -60],
+    "flat_no_spin": [0.05, 1.2, 0.3, 0.3, -5, -1, 0, 0, 0],
+    "sidespin": [-0.1, 1.2, 0.2, 0.2, -3, -2, 0, 0, 100],
+    "high_fast_backspin": [0.0, 1.2, 0.4, -0.2, -8, -2, -100, 0, 0],
+    "topspin_sidespin": [0.05, 1.2, 0.3, 0.3, -4, -2, 50, 0, 80],
+}
+
+
+# ---------------------------------------------------------------- Rust side and the model
+def rust_ball(state, tmp_path, duration=0.5):
+    out = tmp_path / "ball.csv"
+    subprocess.run([str(BIN), "ball", "--state", ",".join(map(str, state)), "--duration", str(duration),
+                    "--out", str(out)], check=True, capture_output=True)
+    text = out.read_text()
+    header = [l for l in text.splitlines(True) if l.startswith("#")]
+    return parse_header("".join(header)), np.loadtxt(out, delimiter=",", skiprows=len(header) + 1)
+
+
+def parse_header(h):
+    num = r"([-+0-9.eE]+)"
+    get = lambda pat: [float(x) for x in re.search(pat, h).groups()]
+    c = dict(zip(["r", "m"], get(rf"radius {num} m, mass {num} kg")))
+    c["I"], = get(rf"inertia {num} kg")
+    c["g"], c["kD"], c["kM"] = get(rf"g = {num} m/s\^2, k_D = {num} 1/m.*k_M = {num}")
+    c["decay"], = get(rf"spin decay {num} 1/s")
+    c["e0"], c["e_slope"], c["e_min"], c["e_max"] = get(rf"e = clamp\({num} - {num} \|v_n\|, {num}, {num}\)")
+    c["mu"], = get(rf"mu = {num}")
+    return c
+
+
+def acc(c, v, w):
+    return np.array([0, 0, -c["g"]]) - c["kD"] * np.linalg.norm(v) * v + c["kM"] * np.cross(w, v)
+
+
+def fly(c, s, t, n=20):
+    """The Rust flight model (RK4, spin held within a substep, exact decay) over t (may be < 0)."""
+    p, v, w = s[:3].copy(), s[3:6].copy(), s[6:9].copy()
+    h = t / n
+    for _ in range(n):
+        k1 = acc(c, v, w); v2 = v + h / 2 * k1; k2 = acc(c, v2, w)
+        v3 = v + h / 2 * k2; k3 = acc(c, v3, w); v4 = v + h * k3; k4 = acc(c, v4, w)
+        p = p + h / 6 * (v + 2 * v2 + 2 * v3 + v4)
+        v = v + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        w = w * math.exp(-c["decay"] * h)
+    return np.r_[p, v, w]
+
+
+def time_to_height(c, s, lo, hi, z):
+    """Bisection for the flight time in [lo, hi] at which the height crosses z."""
+    f = lambda t: fly(c, s, t)[2] - z
+    flo = f(lo)
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        if (f(mid) > 0) == (flo > 0):
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def rust_bounce(c, rows):
+    """(incoming, outgoing) states at the impact instant, from the CSV rows around it."""
+    i = int(np.argmax((rows[1:, 6] > 0) & (rows[:-1, 6] < 0))) + 1
+    assert i > 1 and abs(rows[i, 3] - c["r"]) < 0.01, "no table bounce in the Rust rollout"
+    pre, post = rows[i - 1], rows[i]
+    tau = time_to_height(c, pre[1:], 0.0, post[0] - pre[0], c["r"])
+    return i, fly(c, pre[1:], tau), fly(c, post[1:], pre[0] + tau - post[0])
+
+
+def restitution(c, vn):
+    return float(np.clip(c["e0"] - c["e_slope"] * abs(vn), c["e_min"], c["e_max"]))
+
+
+# ---------------------------------------------------------------- MuJoCo side
+def ball_mjcf(c, e):
+    z = -math.log(e) / math.sqrt(math.pi ** 2 + math.log(e) ** 2)
+    b = 2 * z * math.sqrt(K)
+    return f"""<mujoco model="ball_table">
+  <option timestep="{DT}" gravity="0 0 -{c['g']}" density="0" viscosity="0" cone="elliptic"/>
+  <worldbody>
+    <geom name="table" type="box" size="0.7625 1.37 0.05" pos="0 0 -0.05" contype="0" conaffinity="0"/>
+    <body name="ball"><freejoint/>
+      <geom name="ball" type="sphere" size="{c['r']}" contype="0" conaffinity="0"/>
+      <inertial pos="0 0 0" mass="{c['m']}" diaginertia="{c['I']} {c['I']} {c['I']}"/>
+    </body>
+  </worldbody>
+  <contact><pair geom1="ball" geom2="table" condim="3" friction="{c['mu']} {c['mu']}"
+    solref="-{K} -{b}" solreffriction="-{K} -{B_FRICTION}"/></contact>
+</mujoco>"""
+
+
+class MjBall:
+    """MuJoCo ball + table with drag, Magnus and spin decay applied by hand each step."""
+
+    def __init__(self, c, e, state):
+        self.c = c
+        self.m = mujoco.MjModel.from_xml_string(ball_mjcf(c, e))
+        self.d = mujoco.MjData(self.m)
+        self.d.qpos[:] = [*state[:3], 1, 0, 0, 0]
+        self.d.qvel[:] = state[3:]  # body frame = world frame at the identity orientation
+
+    def state(self):
+        d = self.d
+        return np.r_[d.qpos[:3], d.qvel[:3], d.xmat[1].reshape(3, 3) @ d.qvel[3:6]]
+
+    def step(self):
+        s, c = self.state(), self.c
+        self.d.xfrc_applied[1, :3] = c["m"] * (acc(c, s[3:6], s[6:9]) + [0, 0, c["g"]])
+        self.d.xfrc_applied[1, 3:] = -c["I"] * c["decay"] * s[6:9]
+        mujoco.mj_step(self.m, self.d)
+
+
+def mj_rollout(c, e, state, times):
+    """States at `times` (multiples of DT) and the state at the end of the first contact,
+    extrapolated back to separation (z = r)."""
+    sim, out, touched, sep = MjBall(c, e, state), [], False, None
+    for k in range(int(round(times[-1] / DT)) + 1):
+        if k % int(round((times[1] - times[0]) / DT)) == 0:
+            out.append(sim.state())
+        touched |= sim.d.ncon > 0
+        if touched and sim.d.ncon == 0 and sep is None:
+            s = sim.state()
+            sep = fly(c, s, time_to_height(c, s, -4 * DT, 0.0, c["r"]))
+        sim.step()
+    return np.array(out), sep
+
+
+# ---------------------------------------------------------------- tests
+def test_header_constants_are_the_ittf_ball(tmp_path):
+    c, _ = rust_ball(LAUNCHES["flat_no_spin"], tmp_path, 0.01)
+    assert (c["r"], c["m"], c["I"], c["g"]) == (0.02, 0.0027, 7.2e-7, 9.81)
+    assert c["I"] == pytest.approx(2 / 3 * c["m"] * c["r"] ** 2)
+
+
+@pytest.mark.parametrize("name", LAUNCHES)
+def test_flight_positions_agree_before_the_first_bounce(name, tmp_path):
+    c, rows = rust_ball(LAUNCHES[name], tmp_path)
+    i, s_in, _ = rust_bounce(c, rows)
+    mj, _ = mj_rollout(c, restitution(c, s_in[5]), rows[0, 1:], rows[:i, 0])
+    err = np.linalg.norm(mj[:i, :3] - rows[:i, 1:4], axis=1).max()
+    assert err < 2e-3, f"{name}: flight differs by {err * 1e3:.3f} mm"
+
+
+# Bounces in a clear regime in both models: rho = mu (1+e)|v_n| / (0.4 |slip|) is the ratio of
+# the Coulomb impulse to the one that reaches rolling (rho >= 1: Rust ends rolling).
+BOUNCE_CASES = {"steep_topspin": "rolling", "fast_backspin": "sliding", "high_fast_backspin": "sliding"}
+
+
+@pytest.mark.parametrize("name", BOUNCE_CASES)
+def test_bounce_velocity_and_spin_agree(name, tmp_path):
+    """Post-bounce v and r*w agree within 3 % of the incoming speed in both clear regimes:
+    deep rolling (rho >= 3; Rust's capped impulse, MuJoCo's regularised static friction) and
+    deep sliding (rho <= 0.3; both give the Coulomb impulse mu (1+e)|v_n|).
+
+    What does not match, measured (not asserted) with the same set-up, in % of the incoming
+    speed: near the sliding/rolling transition (0.4 < rho < 2) MuJoCo's post-bounce v_z is
+    3-11 % low (rho 0.45: -3.2, 0.84: -10.1, 1.0: -10.8, 1.1: -8.7, 1.26: -7.7, 1.94: -4.1)
+    and v_y / r*w_x are up to 2 % / 3.6 % off. MuJoCo's convex (Anitescu-type) soft friction
+    cone couples slip to the normal response while the slip is being driven to zero; Rust's
+    impulse model has no such coupling. Stiffer friction damping makes it worse, softer makes
+    the friction too weak (the default friction solref, ~20 1/s, gives 16 % too little
+    tangential impulse). K = 1e5 (10 ms contact, ~1 cm penetration) adds spin errors of 5-9 %.
+    So the transition cases (flat_no_spin, sidespin, topspin_sidespin) are flight-checked only.
+    """
+    c, rows = rust_ball(LAUNCHES[name], tmp_path)
+    _, s_in, s_out = rust_bounce(c, rows)
+    e = restitution(c, s_in[5])
+    slip = np.hypot(s_in[3] - c["r"] * s_in[7], s_in[4] + c["r"] * s_in[6])
+    rho = c["mu"] * (1 + e) * abs(s_in[5]) / (0.4 * slip)
+    assert (rho >= 3) if BOUNCE_CASES[name] == "rolling" else (rho <= 0.3), f"{name}: rho = {rho:.2f}"
+    _, mj_out = mj_rollout(c, e, rows[0, 1:], rows[:2, 0].tolist() + [rows[-1, 0]])
+    speed = np.linalg.norm(s_in[3:6])
+    dv = np.abs(mj_out[3:6] - s_out[3:6]) / speed
+    dw = np.abs(mj_out[6:9] - s_out[6:9]) * c["r"] / speed
+    assert dv.max() < 0.03, f"{name}: velocity differs by {dv * 100} % of {speed:.2f} m/s"
+    assert dw.max() < 0.03, f"{name}: r*spin differs by {dw * 100} % of {speed:.2f} m/s"
+
+
+# ---------------------------------------------------------------- arm forward kinematics
+def rpy_matrix(r, p, y):
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+def bat_mount():
+    """Parent link and fixed-joint origin (translation, rotation) of the `bat` link."""
+    joint = next(j for j in ET.parse(URDF).getroot().iter("joint") if j.find("child").get("link") == "bat")
+    o = joint.find("origin")
+    xyz = np.array([float(x) for x in o.get("xyz", "0 0 0").split()])
+    rpy = [float(x) for x in o.get("rpy", "0 0 0").split()]
+    return joint.find("parent").get("link"), xyz, rpy_matrix(*rpy)
+
+
+@pytest.mark.parametrize("q", [
+    [0, 0, 0, 0, 0, 0],
+    [0.5, -0.4, 1.0, 0.3, -0.8, 1.2],
+    [-1.2, 0.9, -1.5, 2.0, 1.1, -3.0],
+    [3.0, -2.2, 2.3, -3.0, 2.2, 6.0],
+    [0.1, 0.2, 0.3, 0.4, 0.5, 0.6],
+    [-2.5, 1.7, 0.4, -1.4, -2.0, 4.5],
+])
+def test_arm_forward_kinematics_match(q):
+    fk = json.loads(subprocess.run([str(BIN), "fk", "--q=" + ",".join(map(str, q))],
+                                   check=True, capture_output=True, text=True).stdout)
+    m = mujoco.MjModel.from_xml_path(str(URDF))
+    d = mujoco.MjData(m)
+    for k, qk in enumerate(q):
+        d.qpos[m.joint(f"joint{k + 1}").qposadr[0]] = qk
+    mujoco.mj_kinematics(m, d)
+    try:
+        body, p_off, r_off = m.body("bat").id, np.zeros(3), np.eye(3)
+    except KeyError:  # MuJoCo fused the fixed `bat` link into its parent
+        parent, p_off, r_off = bat_mount()
+        body = m.body(parent).id
+    r_link, p_link = d.xmat[body].reshape(3, 3), d.xpos[body]
+    yaw = math.radians(fk["base_yaw_deg"])
+    r_base = rpy_matrix(0, 0, yaw)
+    pos = np.array(fk["base_xyz"]) + r_base @ (p_link + r_link @ p_off)
+    rot = r_base @ r_link @ r_off
+    assert np.abs(pos - fk["position"]).max() < 1e-6
+    assert np.abs(rot - np.array(fk["rotation"])).max() < 1e-6
