@@ -48,7 +48,7 @@ LAUNCHES = {
     "backspin_sidespin": [0.05, 1.2, 0.3, 0.3, -7, -1, 30, 0, -60],
     "flat_no_spin": [0.05, 1.2, 0.3, 0.3, -5, -1, 0, 0, 0],
     "sidespin": [-0.1, 1.2, 0.2, 0.2, -3, -2, 0, 0, 100],
-    "high_fast_backspin": [0.0, 1.2, 0.4, -0.2, -8, -2, -100, 0, 0],
+    "high_fast_backspin": [0.0, 1.2, 0.4, -0.2, -8, -1, -100, 0, 0],
     "topspin_sidespin": [0.05, 1.2, 0.3, 0.3, -4, -2, 50, 0, 80],
 }
 
@@ -56,7 +56,7 @@ LAUNCHES = {
 # ---------------------------------------------------------------- Rust side and the model
 def rust_ball(state, tmp_path, duration=0.5):
     out = tmp_path / "ball.csv"
-    subprocess.run([str(BIN), "ball", "--state", ",".join(map(str, state)), "--duration", str(duration),
+    subprocess.run([str(BIN), "ball", "--state=" + ",".join(map(str, state)), "--duration", str(duration),
                     "--out", str(out)], check=True, capture_output=True)
     text = out.read_text()
     header = [l for l in text.splitlines(True) if l.startswith("#")]
@@ -109,6 +109,7 @@ def rust_bounce(c, rows):
     """(incoming, outgoing) states at the impact instant, from the CSV rows around it."""
     i = int(np.argmax((rows[1:, 6] > 0) & (rows[:-1, 6] < 0))) + 1
     assert i > 1 and abs(rows[i, 3] - c["r"]) < 0.01, "no table bounce in the Rust rollout"
+    assert np.all(np.abs(rows[:i, 5]) > 0), "the ball stopped (net) before bouncing"
     pre, post = rows[i - 1], rows[i]
     tau = time_to_height(c, pre[1:], 0.0, post[0] - pre[0], c["r"])
     return i, fly(c, pre[1:], tau), fly(c, post[1:], pre[0] + tau - post[0])

@@ -199,6 +199,15 @@ impl PerceptionState {
     /// Runs one cycle sampled at `t_in`: the algorithm runs for real on the events up to
     /// t_in, the latency model says how much virtual time it took.
     fn start_cycle(&mut self, t_in: i64, history: &History, trace: &mut Option<&mut Trace>, events_total: &mut u64) {
+        // The world synthesises the events up to t_in first: that is the sensor's work, not
+        // the tracker's, so a measured latency times only what follows.
+        let ball_at = |t: f64| history.at(t);
+        for (cam, stream) in self.cams.iter_mut().zip(&mut self.streams) {
+            self.scratch.clear();
+            cam.advance(t_in, RADIUS, &ball_at, &mut self.scratch);
+            *events_total += self.scratch.len() as u64;
+            stream.push_sorted(&self.scratch).expect("cameras emit in time order");
+        }
         let measure = matches!(self.latency.model(), perception::LatencyModel::Measured { .. });
         let wall = measure.then(std::time::Instant::now);
         let mut newest: Option<i64> = None;
@@ -206,13 +215,8 @@ impl PerceptionState {
             let p = history.at(t_in as f64);
             Some((p.coords + Vector3::new(normal.sample(rng), normal.sample(rng), normal.sample(rng)), vec![]))
         } else {
-            let ball_at = |t: f64| history.at(t);
             let mut boxes = Vec::with_capacity(2);
             for k in 0..self.cams.len() {
-                self.scratch.clear();
-                self.cams[k].advance(t_in, RADIUS, &ball_at, &mut self.scratch);
-                *events_total += self.scratch.len() as u64;
-                self.streams[k].push_sorted(&self.scratch).expect("cameras emit in time order");
                 let window = self.streams[k].window(t_in, self.window_us);
                 if let Some(e) = window.last() {
                     newest = Some(newest.map_or(e.t_us, |n: i64| n.max(e.t_us)));
@@ -223,7 +227,7 @@ impl PerceptionState {
             (boxes.len() == 2)
                 .then(|| {
                     let uv = [boxes[0].center(), boxes[1].center()];
-                    triangulate(&[&self.cams[0].pinhole().clone(), &self.cams[1].pinhole().clone()], &uv)
+                    triangulate(&[self.cams[0].pinhole(), self.cams[1].pinhole()], &uv)
                         .filter(|t| t.reprojection_rms_px <= self.max_reprojection_px)
                         .map(|t| (t.point.coords, boxes))
                 })
