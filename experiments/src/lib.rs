@@ -3,6 +3,8 @@
 
 pub mod batch;
 pub mod config;
+#[cfg(feature = "rerun")]
+pub mod replay;
 pub mod rig;
 pub mod rollout;
 pub mod scheduler;

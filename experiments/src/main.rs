@@ -50,6 +50,12 @@ enum Command {
         /// Worker threads (results do not depend on it); default: all cores.
         #[arg(long)]
         threads: Option<usize>,
+        /// Also write a rerun replay (.rrd) of one trial (see --rerun-trial).
+        #[arg(long, value_name = "FILE.rrd")]
+        rerun: Option<PathBuf>,
+        /// The trial the replay shows.
+        #[arg(long, default_value_t = 0)]
+        rerun_trial: usize,
     },
     /// Roll a ball out alone (flight and table, net, floor contacts) and write it as CSV.
     Ball {
@@ -114,9 +120,15 @@ fn main() -> ExitCode {
 
 fn run(command: Command) -> Result<(), ExitCode> {
     match command {
-        Command::Batch { trials, seed, out, cfg, perception, policy, threads } => {
+        Command::Batch { trials, seed, out, cfg, perception, policy, threads, rerun, rerun_trial } => {
             if trials == 0 {
                 return Err(bad_input("--trials must be at least 1"));
+            }
+            if rerun.is_some() && rerun_trial >= trials {
+                return Err(bad_input(format!("--rerun-trial {rerun_trial}: allowed 0 ..= {}", trials - 1)));
+            }
+            if rerun.is_some() && !cfg!(feature = "rerun") {
+                return Err(bad_input("--rerun: this build has no rerun support (built with --no-default-features)"));
             }
             let extra: Vec<String> = policy.iter().map(|p| format!("policy.name=\"{p}\"")).collect();
             let rig = Rig::new(load(&cfg, perception.as_deref(), &extra)?).map_err(bad_input)?;
@@ -133,6 +145,17 @@ fn run(command: Command) -> Result<(), ExitCode> {
             let sim_s = summary["simulated_s"].as_f64().unwrap_or(0.0);
             eprintln!("wall {wall_s:.2} s on {threads} threads; simulated {sim_s:.2} s ({:.1}x real time overall)", sim_s / wall_s.max(1e-9));
             eprintln!("wrote {} and {}", out.join("summary.json").display(), out.join("trials.csv").display());
+            #[cfg(feature = "rerun")]
+            if let Some(path) = rerun {
+                // The trial is a pure function of (rig, seed, index): run it again with a trace.
+                let mut trace = experiments::scheduler::Trace::default();
+                experiments::scheduler::run_trial(&rig, rerun_trial, experiments::scheduler::trial_seed(seed, rerun_trial as u64), Some(&mut trace));
+                experiments::replay::write(&rig, &trace, &path).map_err(|e| {
+                    eprintln!("error: writing {}: {e}", path.display());
+                    ExitCode::from(1)
+                })?;
+                eprintln!("wrote {} (trial {rerun_trial}; open it with `rerun {}`)", path.display(), path.display());
+            }
         }
         Command::Ball { state, state_file, duration, dt, out, cfg } => {
             if !(duration > 0.0 && duration <= 60.0) {

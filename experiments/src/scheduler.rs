@@ -95,6 +95,19 @@ pub struct Trace {
     pub policy_ticks: Vec<(i64, Option<(i64, i64)>)>,
     pub latches: Vec<i64>,
     pub cycles: Vec<CycleTrace>,
+    /// The world at the end of every physics step.
+    pub frames: Vec<Frame>,
+    /// Every published estimate: (t_out, position).
+    pub estimates: Vec<(i64, [f64; 3])>,
+}
+
+/// The true world at one instant (for replays).
+#[derive(Clone, Debug)]
+pub struct Frame {
+    pub t_us: i64,
+    pub ball: [f64; 3],
+    pub bat: [f64; 3],
+    pub bat_normal: [f64; 3],
 }
 
 #[derive(Clone, Debug)]
@@ -104,6 +117,9 @@ pub struct CycleTrace {
     /// The newest event any tracker of this cycle was given.
     pub newest_event_us: Option<i64>,
     pub published: bool,
+    /// Per camera: the tracker's box, and the events of the sampling window it was given.
+    pub boxes: Vec<Option<BBox>>,
+    pub events: Vec<Vec<Event>>,
 }
 
 /// The result of one trial, one row of trials.csv.
@@ -211,6 +227,7 @@ impl PerceptionState {
         let measure = matches!(self.latency.model(), perception::LatencyModel::Measured { .. });
         let wall = measure.then(std::time::Instant::now);
         let mut newest: Option<i64> = None;
+        let mut windows: Vec<Vec<Event>> = Vec::new();
         let xyz_boxes = if let Some((rng, normal)) = &mut self.oracle {
             let p = history.at(t_in as f64);
             Some((p.coords + Vector3::new(normal.sample(rng), normal.sample(rng), normal.sample(rng)), vec![]))
@@ -220,6 +237,9 @@ impl PerceptionState {
                 let window = self.streams[k].window(t_in, self.window_us);
                 if let Some(e) = window.last() {
                     newest = Some(newest.map_or(e.t_us, |n: i64| n.max(e.t_us)));
+                }
+                if trace.is_some() {
+                    windows.push(window.to_vec());
                 }
                 self.last_boxes[k] = self.trackers[k].track(window, self.last_boxes[k]);
                 boxes.extend(self.last_boxes[k]);
@@ -242,7 +262,7 @@ impl PerceptionState {
         let t_out = t_in + lat;
         let est = xyz_boxes.map(|(xyz, boxes)| Estimate { t_in_us: t_in, t_out_us: t_out, xyz: [xyz.x, xyz.y, xyz.z], boxes });
         if let Some(tr) = trace {
-            tr.cycles.push(CycleTrace { t_in_us: t_in, t_out_us: t_out, newest_event_us: newest, published: est.is_some() });
+            tr.cycles.push(CycleTrace { t_in_us: t_in, t_out_us: t_out, newest_event_us: newest, published: est.is_some(), boxes: self.last_boxes.clone(), events: windows });
         }
         self.pending = Some((t_in, t_out, est));
     }
@@ -307,6 +327,10 @@ pub fn run_trial(rig: &Rig, index: usize, seed: u64, mut trace: Option<&mut Trac
             }
             ball = next;
             history.push(t + dt_us, ball);
+            if let Some(tr) = &mut trace {
+                let b = arm.bat();
+                tr.frames.push(Frame { t_us: t + dt_us, ball: ball.p.into(), bat: b.center.coords.into(), bat_normal: b.normal.into() });
+            }
             next_phys += dt_us;
             if referee.outcome().is_some() {
                 break 'clock;
@@ -322,6 +346,9 @@ pub fn run_trial(rig: &Rig, index: usize, seed: u64, mut trace: Option<&mut Trac
             latencies_ms.push((t_out - t_in) as f64 * 1e-3);
             if let Some(e) = est {
                 estimates += 1;
+                if let Some(tr) = &mut trace {
+                    tr.estimates.push((e.t_out_us, e.xyz));
+                }
                 latest = Some(e);
             }
             perception.next_start_us = perception.sampling.next_start(t_in, t_out, perception.min_period_us);

@@ -61,3 +61,18 @@ fn bad_input_exits_2_naming_the_key_and_writes_nothing() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("launcher.origin_q") && err.contains(cfg.to_str().unwrap()), "{err}");
 }
+
+#[cfg(feature = "rerun")]
+#[test]
+fn batch_writes_a_rerun_replay_of_the_chosen_trial() {
+    let d = tmp("rrd");
+    let rrd = d.join("trial.rrd");
+    let out = pingpong().args(["batch", "--trials", "2", "--rerun-trial", "1", "--out"]).arg(&d).arg("--rerun").arg(&rrd).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let bytes = std::fs::read(&rrd).unwrap();
+    assert_eq!(&bytes[..4], b"RRF2", "rerun's file magic");
+    // one frame per physics step of a trial of about a second, at least
+    assert!(bytes.len() > 50_000, "{} bytes", bytes.len());
+    let bad = pingpong().args(["batch", "--trials", "2", "--rerun-trial", "2", "--out"]).arg(&d).arg("--rerun").arg(&rrd).output().unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+}
