@@ -118,3 +118,20 @@ fn perception_latency_costs_returns() {
     assert!(k_oracle * 2 >= n, "oracle returned {k_oracle}/{n}");
     assert!(hi_slow < lo_oracle, "5 Hz returned {k_slow}/{n} (CI upper {hi_slow}), oracle {k_oracle}/{n} (CI lower {lo_oracle})");
 }
+
+#[test]
+fn the_planner_beats_the_paper_blocker() {
+    // Same launches, oracle perception: predicting, aiming and swinging returns far more
+    // balls than holding the blade in the ball's path (a block rebounds too slowly to carry
+    // back over the net from behind the end line).
+    let n = 30;
+    let returns = |policy: &str| {
+        let rig = Rig::new(config(Some("oracle"), &[&format!("policy.name={policy}")])).unwrap();
+        let recs = batch::run(&rig, n, 9, 2, false);
+        let s = batch::summary(&rig, &recs, 9);
+        (s["returns"].as_u64().unwrap(), s["ci95"][0].as_f64().unwrap(), s["ci95"][1].as_f64().unwrap())
+    };
+    let (k_plan, lo_plan, _) = returns("planner");
+    let (k_block, _, hi_block) = returns("paper-blocker");
+    assert!(hi_block < lo_plan, "planner {k_plan}/{n}, paper-blocker {k_block}/{n}");
+}

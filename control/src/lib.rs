@@ -6,6 +6,7 @@
 //! latest command at 200 Hz.
 
 pub mod ballistics;
+pub mod blocker;
 pub mod estimator;
 pub mod ik;
 pub mod kinematics;

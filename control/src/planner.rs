@@ -179,6 +179,9 @@ impl Planner {
     pub fn ready_q(&self) -> &[f64] {
         &self.ready_q
     }
+    pub fn trajectory_limits(&self) -> &TrajectoryLimits {
+        &self.traj_limits
+    }
     pub fn plan(&self) -> Option<&HitPlan> {
         self.plan.as_ref()
     }
@@ -239,6 +242,10 @@ impl Planner {
 impl Policy for Planner {
     fn name(&self) -> &'static str {
         "planner"
+    }
+
+    fn unreachable_plans(&self) -> u32 {
+        self.unreachable
     }
 
     fn tick(&mut self, now_us: i64, estimate: Option<&Estimate>, arm: &ArmState) -> Option<JointCommand> {

@@ -41,4 +41,8 @@ pub struct JointCommand {
 pub trait Policy: Send {
     fn name(&self) -> &'static str;
     fn tick(&mut self, now_us: i64, estimate: Option<&Estimate>, arm: &ArmState) -> Option<JointCommand>;
+    /// How many planned poses were out of the arm's reach (for the trial record).
+    fn unreachable_plans(&self) -> u32 {
+        0
+    }
 }

@@ -130,11 +130,13 @@ pub struct PerceptionConfig {
 #[serde(deny_unknown_fields)]
 pub struct PolicyConfig {
     pub name: String,
+    /// paper-blocker: the face's tilt up from facing the opponent (deg).
+    pub blocker_pitch_deg: f64,
     #[serde(flatten)]
     pub planner: control::planner::PlannerConfig,
 }
 
-pub const POLICIES: &[&str] = &["planner"];
+pub const POLICIES: &[&str] = &["planner", "paper-blocker"];
 
 fn ms_to_us(ms: f64) -> i64 {
     (ms * 1000.0).round() as i64
@@ -202,6 +204,7 @@ impl Config {
         if !POLICIES.contains(&self.policy.name.as_str()) {
             return Err(ConfigError(format!("policy.name = {:?} is unknown: allowed {}", self.policy.name, POLICIES.join(", "))));
         }
+        range("policy.blocker_pitch_deg", self.policy.blocker_pitch_deg, -45.0, 80.0)?;
         self.policy.planner.validate().map_err(e)
     }
 }

@@ -15,6 +15,7 @@
 
 use crate::config::{SamplingMode, Source};
 use crate::rig::Rig;
+use control::blocker::Blocker;
 use control::planner::Planner;
 use control::{ArmState, JointCommand, Policy};
 use nalgebra::{Point3, Vector3};
@@ -268,6 +269,24 @@ impl PerceptionState {
     }
 }
 
+/// A fresh policy of the configured name (`policy.name`, validated with the config).
+pub fn make_policy(rig: &Rig) -> Box<dyn Policy> {
+    let p = &rig.cfg.policy;
+    let planner = Planner::new(p.planner.clone(), rig.chain.clone(), rig.limits.clone(), rig.ready_q.clone());
+    match p.name.as_str() {
+        "paper-blocker" => Box::new(Blocker::new(
+            rig.chain.clone(),
+            rig.limits.clone(),
+            planner.trajectory_limits().clone(),
+            rig.ready_q.clone(),
+            p.planner.hit_plane_y,
+            p.blocker_pitch_deg,
+            p.planner.replan_period_us,
+        )),
+        _ => Box::new(planner),
+    }
+}
+
 /// Runs trial `index` with seed `seed` on the rig. `trace`, if given, records the clock.
 pub fn run_trial(rig: &Rig, index: usize, seed: u64, mut trace: Option<&mut Trace>) -> TrialRecord {
     let cfg = &rig.cfg;
@@ -276,9 +295,9 @@ pub fn run_trial(rig: &Rig, index: usize, seed: u64, mut trace: Option<&mut Trac
     let t_max_us = (cfg.trial.max_duration_s * 1e6).round() as i64;
     let launch = cfg.launcher.sample(&rig.world, &mut rng(seed, Stream::Launcher));
 
-    let mut planner = Planner::new(cfg.policy.planner.clone(), rig.chain.clone(), rig.limits.clone(), rig.ready_q.clone());
+    let mut policy = make_policy(rig);
     let gains = ServoGains { stiffness: cfg.arm.stiffness, damping: cfg.arm.damping };
-    let mut arm = Arm::new(&rig.arm, planner.ready_q(), gains, dt);
+    let mut arm = Arm::new(&rig.arm, &rig.ready_q, gains, dt);
     let mut ball = launch.state;
     let mut history = History::default();
     history.push(0, ball);
@@ -369,7 +388,7 @@ pub fn run_trial(rig: &Rig, index: usize, seed: u64, mut trace: Option<&mut Trac
             if let Some(tr) = &mut trace {
                 tr.policy_ticks.push((t, latest.as_ref().map(|e| (e.t_in_us, e.t_out_us))));
             }
-            if let Some(cmd) = planner.tick(t, latest.as_ref(), &state) {
+            if let Some(cmd) = policy.tick(t, latest.as_ref(), &state) {
                 policy_cmd = Some(cmd);
             }
             next_policy += POLICY_PERIOD_US;
@@ -401,6 +420,6 @@ pub fn run_trial(rig: &Rig, index: usize, seed: u64, mut trace: Option<&mut Trac
         estimates,
         events: events_total,
         latencies_ms,
-        unreachable_plans: planner.unreachable,
+        unreachable_plans: policy.unreachable_plans(),
     }
 }
