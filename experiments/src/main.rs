@@ -60,7 +60,7 @@ enum Command {
     /// Roll a ball out alone (flight and table, net, floor contacts) and write it as CSV.
     Ball {
         /// The initial state "x,y,z,vx,vy,vz,wx,wy,wz" (m, m/s, rad/s; table frame).
-        #[arg(long, conflicts_with = "state_file", required_unless_present = "state_file")]
+        #[arg(long, conflicts_with = "state_file", required_unless_present = "state_file", allow_hyphen_values = true)]
         state: Option<String>,
         /// A JSON list of states like the shipped ball states (each is rolled out; the CSV
         /// then starts with an `id` column).
@@ -81,7 +81,7 @@ enum Command {
     /// Forward kinematics of the configured arm: link frames at joint positions, as JSON.
     Fk {
         /// Joint positions "q1,q2,..." (rad).
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         q: String,
         #[command(flatten)]
         cfg: ConfigArgs,

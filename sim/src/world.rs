@@ -37,6 +37,17 @@ pub struct WorldModel {
 
 const BISECTIONS: usize = 40;
 
+/// A ball whose bounces have died out would creep into the table by the integration error
+/// of each tiny hop: keep it on the surface (resting contact), moving no further down.
+fn settle(mut s: BallState) -> BallState {
+    let depth = RADIUS - s.p.z;
+    if depth > 0.0 && depth < RADIUS && table::on_surface(s.p.x, s.p.y) {
+        s.p.z = RADIUS;
+        s.v.z = s.v.z.max(0.0);
+    }
+    s
+}
+
 /// Finds the first time in (0, dt] at which `f(flight(tau)) <= 0`, given f(start) > 0 and
 /// f(flight(dt)) <= 0, by bisection; returns (tau, state at tau).
 fn first_crossing(model: &BallModel, s: &BallState, dt: f64, f: impl Fn(&BallState) -> f64) -> (f64, BallState) {
@@ -54,6 +65,10 @@ impl WorldModel {
     /// current velocity. Contacts are appended to `contacts`. A ball caught by the net or lying
     /// on the floor stops.
     pub fn advance_ball(&self, ball: &BallState, dt: f64, t_us: i64, arm: Option<&Arm>, contacts: &mut Vec<Contact>) -> BallState {
+        settle(self.advance_ball_unsettled(ball, dt, t_us, arm, contacts))
+    }
+
+    fn advance_ball_unsettled(&self, ball: &BallState, dt: f64, t_us: i64, arm: Option<&Arm>, contacts: &mut Vec<Contact>) -> BallState {
         let mut s = *ball;
         let mut remaining = dt;
         let mut elapsed = 0.0;
@@ -67,7 +82,7 @@ impl WorldModel {
             };
             // Table top: the ball's lowest point reaches the surface while over the table.
             let above_table = |b: &BallState| b.p.z - RADIUS;
-            if above_table(&s) > -1e-9 && above_table(&s1) < 0.0 && s.v.z < 0.0 {
+            if above_table(&s) > -1e-9 && above_table(&s1) < 0.0 && (s.v.z < 0.0 || s1.v.z < 0.0) {
                 let (tau, at) = first_crossing(&self.ball, &s, remaining, |b| above_table(b));
                 if table::on_surface(at.p.x, at.p.y) {
                     consider(tau, at, ContactKind::Table, Vector3::z(), Vector3::zeros());
@@ -154,6 +169,19 @@ mod tests {
                 assert!((s.p - bat.center.coords).dot(&bat.normal) > 0.0 && s.v.dot(&bat.normal) > 0.0, "{speed} m/s");
             }
         }
+    }
+
+    #[test]
+    fn a_ball_whose_bounces_die_out_rests_on_the_table() {
+        let m = WorldModel::default();
+        let mut s = BallState { p: Vector3::new(0.1, -0.5, RADIUS + 0.3), v: Vector3::new(0.0, 0.05, 0.0), w: Vector3::zeros() };
+        let mut contacts = Vec::new();
+        for k in 0..15_000 {
+            s = m.advance_ball(&s, 1e-3, k * 1000, None, &mut contacts);
+            assert!(s.p.z >= RADIUS - 1e-6, "sank to {} at step {k}", s.p.z);
+        }
+        // after 15 s the hops are gone: it lies on the surface
+        assert!((s.p.z - RADIUS).abs() < 1e-3 && s.v.z.abs() < 0.05, "{:?}", s);
     }
 
     #[test]
