@@ -10,7 +10,10 @@ use serde::Serialize;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ContactKind {
+    /// The playing surface, its top edge included.
     Table,
+    /// A side face of the table top (not the playing surface).
+    TableSide,
     Bat,
     Net,
     Floor,
@@ -90,7 +93,7 @@ impl Referee {
                 self.hit = Some(*c);
                 None
             }
-            (false, ContactKind::Net | ContactKind::Floor) => Some(Outcome::Miss),
+            (false, ContactKind::Net | ContactKind::Floor | ContactKind::TableSide) => Some(Outcome::Miss),
             (true, ContactKind::Bat) => None, // a second touch of the same swing
             (true, ContactKind::Table) => {
                 self.landing = Some(*c);
@@ -98,7 +101,7 @@ impl Referee {
                 Some(if legal { Outcome::LegalReturn } else { Outcome::Out })
             }
             (true, ContactKind::Net) => Some(Outcome::Net),
-            (true, ContactKind::Floor) => {
+            (true, ContactKind::Floor | ContactKind::TableSide) => {
                 self.landing = Some(*c);
                 Some(Outcome::Out)
             }

@@ -37,6 +37,47 @@ pub struct WorldModel {
 
 const BISECTIONS: usize = 40;
 
+/// The table top as a cuboid (25 mm thick, its upper face at z = 0) in parry's f32 types.
+fn table_top() -> (rapier3d::math::Pose, rapier3d::parry::shape::Cuboid) {
+    use rapier3d::math::{Pose, Vector};
+    let half = Vector::new(0.5 * table::WIDTH as f32, 0.5 * table::LENGTH as f32, 0.5 * TABLE_THICKNESS as f32);
+    (Pose::from_translation(Vector::new(0.0, 0.0, -0.5 * TABLE_THICKNESS as f32)), rapier3d::parry::shape::Cuboid::new(half))
+}
+
+/// Whether the step's swept ball can touch the table top anywhere but its face: it comes
+/// within reach of the top's height range and of its outline. Keeps the shape cast off the
+/// hot path (it costs far more than a flight step).
+fn near_table_rim(s: &BallState, s1: &BallState) -> bool {
+    let reach = RADIUS + (s1.p - s.p).norm() + 1e-3;
+    let z_lo = s.p.z.min(s1.p.z);
+    let z_hi = s.p.z.max(s1.p.z);
+    if z_lo > reach || z_hi < -TABLE_THICKNESS - reach {
+        return false;
+    }
+    let near = |c: f64, half: f64| (c.abs() - half).abs() < reach;
+    let (hw, hl) = (0.5 * table::WIDTH, 0.5 * table::LENGTH);
+    let inside_x = s.p.x.abs().min(s1.p.x.abs()) < hw + reach;
+    let inside_y = s.p.y.abs().min(s1.p.y.abs()) < hl + reach;
+    (inside_x && (near(s.p.y, hl) || near(s1.p.y, hl))) || (inside_y && (near(s.p.x, hw) || near(s1.p.x, hw)))
+}
+
+/// Table-top thickness (m): ITTF tables are at least 25 mm.
+pub const TABLE_THICKNESS: f64 = 0.025;
+
+/// First contact (time into the step, outward normal of the obstacle) of the ball moving
+/// along its chord from `s` to `s1` over `dt` against a static shape.
+fn cast_static(s: &BallState, s1: &BallState, dt: f64, obstacle: &(rapier3d::math::Pose, rapier3d::parry::shape::Cuboid)) -> Option<(f64, Vector3<f64>)> {
+    use rapier3d::math::{Pose, Vector};
+    let f = |v: Vector3<f64>| Vector::new(v.x as f32, v.y as f32, v.z as f32);
+    let ball = rapier3d::parry::shape::Ball::new(RADIUS as f32);
+    let chord = (s1.p - s.p) / dt;
+    let opts = rapier3d::parry::query::ShapeCastOptions { stop_at_penetration: false, ..rapier3d::parry::query::ShapeCastOptions::with_max_time_of_impact(dt as f32) };
+    let (pose, shape) = obstacle;
+    let hit = rapier3d::parry::query::cast_shapes(&Pose::from_translation(f(s.p)), f(chord), &ball, pose, Vector::ZERO, shape, opts).ok()??;
+    let n = pose.rotation * hit.normal2;
+    Some((hit.time_of_impact as f64, Vector3::new(n.x as f64, n.y as f64, n.z as f64).normalize()))
+}
+
 /// A ball whose bounces have died out would creep into the table by the integration error
 /// of each tiny hop: keep it on the surface (resting contact), moving no further down.
 fn settle(mut s: BallState) -> BallState {
@@ -88,6 +129,19 @@ impl WorldModel {
                     consider(tau, at, ContactKind::Table, Vector3::z(), Vector3::zeros());
                 }
             }
+            // Table edges and sides: rapier's (parry's) shape cast against the table top as a
+            // 25 mm cuboid; contacts on the top face itself are the exact bisection above.
+            if near_table_rim(&s, &s1) && let Some((tau, n)) = cast_static(&s, &s1, remaining, &table_top()) {
+                if n.z < 1.0 - 1e-6 {
+                    let at = self.ball.step(&s, tau);
+                    // The rounded top edge is part of the playing surface (an edge ball); a hit
+                    // on the side faces is not.
+                    let kind = if n.z > 0.05 { ContactKind::Table } else { ContactKind::TableSide };
+                    if at.v.dot(&n) < 0.0 {
+                        consider(tau, at, kind, n, Vector3::zeros());
+                    }
+                }
+            }
             // Net: crossing the net's plane below the tape, within its length.
             if s.p.y.signum() != s1.p.y.signum() && s.p.y != 0.0 {
                 let sign = s.p.y.signum();
@@ -119,7 +173,7 @@ impl WorldModel {
             elapsed += tau;
             let t_c = t_us + (elapsed * 1e6).round() as i64;
             s = match kind {
-                ContactKind::Table => contact::respond(&at, &n, &u, &self.surfaces.table),
+                ContactKind::Table | ContactKind::TableSide => contact::respond(&at, &n, &u, &self.surfaces.table),
                 ContactKind::Bat => contact::respond(&at, &n, &u, &self.surfaces.bat),
                 // The net and the floor end the rally: the ball stops there.
                 ContactKind::Net | ContactKind::Floor => {
@@ -169,6 +223,35 @@ mod tests {
                 assert!((s.p - bat.center.coords).dot(&bat.normal) > 0.0 && s.v.dot(&bat.normal) > 0.0, "{speed} m/s");
             }
         }
+    }
+
+    #[test]
+    fn table_edges_and_sides() {
+        let m = WorldModel::default();
+        let run = |p: Vector3<f64>, v: Vector3<f64>| {
+            let mut s = BallState { p, v, w: Vector3::zeros() };
+            let mut contacts = Vec::new();
+            for k in 0..200 {
+                s = m.advance_ball(&s, 1e-3, k * 1000, None, &mut contacts);
+                if !contacts.is_empty() {
+                    break;
+                }
+            }
+            (contacts[0], s)
+        };
+        let end = 0.5 * table::LENGTH;
+        // Straight down onto the end line's edge, the centre just beyond it: the rounded edge
+        // pushes the ball outward and up (an edge ball, part of the playing surface).
+        let (c, _) = run(Vector3::new(0.0, end + 0.01, 0.3), Vector3::new(0.0, 0.0, -3.0));
+        assert_eq!(c.kind, ContactKind::Table);
+        let n = (c.p - Vector3::new(0.0, end, 0.0)).normalize();
+        assert!(n.y > 0.3 && n.z > 0.3, "{n:?}");
+        assert!(c.v_out.y > 0.1 && c.v_out.z > 0.0, "{:?}", c.v_out);
+        // Horizontally into the side face below the surface: a side contact, bounced back.
+        let (c, _) = run(Vector3::new(0.0, end + 0.2, -0.0125), Vector3::new(0.0, -4.0, 0.0));
+        assert_eq!(c.kind, ContactKind::TableSide);
+        assert!((c.p.y - (end + RADIUS)).abs() < 1e-3);
+        assert!(c.v_out.y > 0.0);
     }
 
     #[test]
