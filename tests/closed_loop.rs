@@ -131,7 +131,27 @@ fn the_planner_beats_the_paper_blocker() {
         let s = batch::summary(&rig, &recs, 9);
         (s["returns"].as_u64().unwrap(), s["ci95"][0].as_f64().unwrap(), s["ci95"][1].as_f64().unwrap())
     };
-    let (k_plan, lo_plan, _) = returns("planner");
+    let (k_plan, lo_plan, _) = returns("planner-kf");
     let (k_block, _, hi_block) = returns("paper-blocker");
     assert!(hi_block < lo_plan, "planner {k_plan}/{n}, paper-blocker {k_block}/{n}");
+}
+
+#[test]
+fn latency_compensation_holds_up_where_the_naive_planner_collapses() {
+    // Oracle positions delivered 0 or 80 ms late: fitting each estimate at its capture time
+    // (planner-kf) keeps returning; taking it as current (planner) mistimes every swing.
+    let n = 40;
+    let rate = |policy: &str, latency_ms: u32| {
+        let rig = Rig::new(config(Some("oracle"), &[&format!("policy.name={policy}"), &format!("perception.latency.fixed_ms={latency_ms}")])).unwrap();
+        let recs = batch::run(&rig, n, 4, 2, false);
+        let s = batch::summary(&rig, &recs, 4);
+        (s["success_rate"].as_f64().unwrap(), s["ci95"][0].as_f64().unwrap(), s["ci95"][1].as_f64().unwrap())
+    };
+    let (naive0, _, _) = rate("planner", 0);
+    let (kf0, _, _) = rate("planner-kf", 0);
+    let (naive80, _, naive80_hi) = rate("planner", 80);
+    let (kf80, kf80_lo, _) = rate("planner-kf", 80);
+    assert!(naive0 >= 0.9 && kf0 >= 0.9, "at zero latency both play: {naive0} {kf0}");
+    assert!(naive80_hi < kf80_lo, "at 80 ms: planner {naive80}, planner-kf {kf80}");
+    assert!(naive0 - naive80 > kf0 - kf80, "the naive planner falls faster");
 }

@@ -1,7 +1,8 @@
 //! Ball state estimation from timestamped 3D estimates.
 //!
-//! Each measurement is placed at its capture time `t_in` (not its arrival time `t_out`), so
-//! perception latency is compensated by the model rather than ignored. The state is fitted by
+//! In `Stamp::Capture` mode each measurement is placed at its capture time `t_in` (not its
+//! arrival time `t_out`), so perception latency is compensated by the model rather than
+//! ignored; `Stamp::Arrival` is the naive mode that treats the latest estimate as current. The state is fitted by
 //! least squares to the measurements of the current flight segment (since the last bounce)
 //! with the nominal acceleration (gravity + drag at the fitted velocity, two passes).
 
@@ -16,8 +17,18 @@ struct Measurement {
     p: Vector3<f64>,
 }
 
+/// Which time a measurement is placed at.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stamp {
+    /// The capture time t_in: latency compensated.
+    Capture,
+    /// The arrival time t_out: the latest estimate is taken as the present.
+    Arrival,
+}
+
 #[derive(Clone, Debug)]
 pub struct BallEstimator {
+    pub stamp: Stamp,
     segment: Vec<Measurement>,
     /// The fitted state of the previous segment, flown through the bounce.
     prior: Option<Ball>,
@@ -31,13 +42,17 @@ pub struct BallEstimator {
 
 impl Default for BallEstimator {
     fn default() -> Self {
-        Self { segment: Vec::new(), prior: None, last_t_in_us: None, rejected: 0, gate_m: 0.15, window_s: 0.12 }
+        Self { stamp: Stamp::Capture, segment: Vec::new(), prior: None, last_t_in_us: None, rejected: 0, gate_m: 0.15, window_s: 0.12 }
     }
 }
 
 impl BallEstimator {
+    pub fn new(stamp: Stamp) -> Self {
+        Self { stamp, ..Self::default() }
+    }
+
     pub fn reset(&mut self) {
-        *self = Self { gate_m: self.gate_m, window_s: self.window_s, ..Default::default() };
+        *self = Self { stamp: self.stamp, gate_m: self.gate_m, window_s: self.window_s, ..Default::default() };
     }
 
     /// Adds an estimate if it is new; returns whether the state changed.
@@ -46,7 +61,11 @@ impl BallEstimator {
             return false;
         }
         self.last_t_in_us = Some(e.t_in_us);
-        let m = Measurement { t: e.t_in_us as f64 * 1e-6, p: Vector3::from(e.xyz) };
+        let t_us = match self.stamp {
+            Stamp::Capture => e.t_in_us,
+            Stamp::Arrival => e.t_out_us,
+        };
+        let m = Measurement { t: t_us as f64 * 1e-6, p: Vector3::from(e.xyz) };
         if let Some(fit) = self.fit() {
             let (pred, bounced) = ballistics::fly_to(&fit, m.t, 1e-3);
             if (pred.p - m.p).norm() > self.gate_m && self.rejected < 3 {

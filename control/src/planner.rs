@@ -1,12 +1,15 @@
-//! `planner`: predict where the ball crosses the hitting plane, choose the bat normal and
+//! `planner-kf` / `planner`: predict where the ball crosses the hitting plane, choose the bat normal and
 //! speed that send it to a landing target, solve IK, and drive the arm there with Ruckig.
+//!
+//! `planner-kf` fits the estimates at their capture times (latency compensated); `planner`
+//! takes each estimate as current when it arrives (the naive baseline).
 //!
 //! Hit geometry (mirror law, REFERENCE 4): with bat normal n and bat velocity s n,
 //! v_out = v_in + (1 + e) (s - n.v_in) n, so for a desired v_out:
 //! n = (v_out - v_in) / |v_out - v_in| and s = |v_out - v_in| / (1 + e) + n.v_in.
 
 use crate::ballistics::{self, Ball};
-use crate::estimator::BallEstimator;
+use crate::estimator::{BallEstimator, Stamp};
 use crate::ik::{self, Limits};
 use crate::kinematics::Chain;
 use crate::policy::{ArmState, JointCommand, Policy};
@@ -148,8 +151,9 @@ impl Planner {
         })
     }
 
-    /// A planner waiting at `ready_q` (see [`Planner::ready_pose`]).
-    pub fn new(cfg: PlannerConfig, chain: Chain, limits: Limits, ready_q: Vec<f64>) -> Self {
+    /// A planner waiting at `ready_q` (see [`Planner::ready_pose`]); `stamp` chooses the
+    /// latency-compensating estimator (`planner-kf`) or the naive one (`planner`).
+    pub fn new(cfg: PlannerConfig, chain: Chain, limits: Limits, ready_q: Vec<f64>, stamp: Stamp) -> Self {
         let n = chain.dof();
         let traj_limits = TrajectoryLimits {
             lower: limits.lower.clone(),
@@ -164,7 +168,7 @@ impl Planner {
             limits,
             traj_limits,
             ready_q,
-            estimator: BallEstimator::default(),
+            estimator: BallEstimator::new(stamp),
             plan: None,
             plan_dirty: false,
             traj: None,
@@ -241,7 +245,10 @@ impl Planner {
 
 impl Policy for Planner {
     fn name(&self) -> &'static str {
-        "planner"
+        match self.estimator.stamp {
+            Stamp::Capture => "planner-kf",
+            Stamp::Arrival => "planner",
+        }
     }
 
     fn unreachable_plans(&self) -> u32 {

@@ -136,7 +136,7 @@ pub struct PolicyConfig {
     pub planner: control::planner::PlannerConfig,
 }
 
-pub const POLICIES: &[&str] = &["planner", "paper-blocker"];
+pub const POLICIES: &[&str] = &["planner-kf", "planner", "paper-blocker"];
 
 fn ms_to_us(ms: f64) -> i64 {
     (ms * 1000.0).round() as i64
@@ -324,7 +324,7 @@ mod tests {
         let e = load_sets(&["perception.source=camera"]).unwrap_err().0;
         assert!(e.contains("source") || e.contains("camera"), "{e}");
         let e = load_sets(&["policy.name=dancer"]).unwrap_err().0;
-        assert!(e.contains("policy.name") && e.contains("planner"), "{e}");
+        assert!(e.contains("policy.name") && e.contains("planner-kf"), "{e}");
         let e = load_sets(&["nokey"]).unwrap_err().0;
         assert!(e.contains("key=value"), "{e}");
     }

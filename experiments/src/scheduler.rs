@@ -16,6 +16,7 @@
 use crate::config::{SamplingMode, Source};
 use crate::rig::Rig;
 use control::blocker::Blocker;
+use control::estimator::Stamp;
 use control::planner::Planner;
 use control::{ArmState, JointCommand, Policy};
 use nalgebra::{Point3, Vector3};
@@ -272,7 +273,8 @@ impl PerceptionState {
 /// A fresh policy of the configured name (`policy.name`, validated with the config).
 pub fn make_policy(rig: &Rig) -> Box<dyn Policy> {
     let p = &rig.cfg.policy;
-    let planner = Planner::new(p.planner.clone(), rig.chain.clone(), rig.limits.clone(), rig.ready_q.clone());
+    let stamp = if p.name == "planner" { Stamp::Arrival } else { Stamp::Capture };
+    let planner = Planner::new(p.planner.clone(), rig.chain.clone(), rig.limits.clone(), rig.ready_q.clone(), stamp);
     match p.name.as_str() {
         "paper-blocker" => Box::new(Blocker::new(
             rig.chain.clone(),
