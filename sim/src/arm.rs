@@ -1,10 +1,7 @@
-//! The arm: a URDF robot holding a bat, simulated as a rapier multibody whose revolute joints
-//! are driven by force-based PD motors (the arm's servo loop), within the URDF's position,
-//! velocity and effort limits.
-//!
-//! The joint servos are assumed to compensate gravity exactly (as industrial arms' joint
-//! controllers do), so the multibody is simulated without gravity; inertia, coupling and
-//! torque saturation remain.
+//! The arm: a URDF robot holding a bat, simulated as a rapier multibody under gravity whose
+//! revolute joints are driven by force-based motors: the arm's servo loop, PD on the
+//! commanded position and velocity plus a gravity feedforward computed from the links'
+//! masses and centres of mass, within the URDF's position, velocity and effort limits.
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rapier3d::prelude::*;
@@ -130,6 +127,11 @@ pub struct Arm {
     bat_body: RigidBodyHandle,
     bat_collider: ColliderHandle,
     gains: ServoGains,
+    /// Whether the servo adds the gravity feedforward (on; off only to measure the sag).
+    pub gravity_feedforward: bool,
+    /// Each link body's mass and centre of mass in its own frame, from the URDF `<inertial>`
+    /// (rapier's own mass properties are only settled inside a step).
+    inertials: Vec<(RigidBodyHandle, f32, Vector)>,
 }
 
 fn to_f32(v: &Vector3<f64>) -> Vector {
@@ -153,12 +155,21 @@ impl Arm {
         let options = UrdfLoaderOptions { make_roots_fixed: true, shift, rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false), ..Default::default() };
         let robot = UrdfRobot::from_robot(&model.urdf, options, std::path::Path::new("."));
         let mut world = PhysicsWorld::new();
-        world.gravity = Vector::ZERO;
+        world.gravity = Vector::new(0.0, 0.0, -crate::ball::GRAVITY as f32);
         world.integration_parameters.dt = dt as f32;
-        // One solver iteration suffices for a contact-free multibody driven by its motors:
-        // ~3x faster than rapier's default of 4 with the same tracking (see the tests).
-        world.integration_parameters.num_solver_iterations = 1;
+        // Two solver iterations suffice for a contact-free multibody driven by its motors:
+        // ~2x faster than rapier's default of 4 with the same tracking (see the tests; one
+        // iteration leaves the motors too soft under gravity).
+        world.integration_parameters.num_solver_iterations = 2;
         let link_names: Vec<String> = robot.links.iter().map(|l| model.urdf.links[l.urdf_link_index].name.clone()).collect();
+        let robot_inertials: Vec<(f32, Vector)> = robot
+            .links
+            .iter()
+            .map(|l| {
+                let i = &model.urdf.links[l.urdf_link_index].inertial;
+                (i.mass.value as f32, Vector::new(i.origin.xyz[0] as f32, i.origin.xyz[1] as f32, i.origin.xyz[2] as f32))
+            })
+            .collect();
         let joint_names: Vec<String> = robot.joints.iter().map(|j| model.urdf.joints[j.source_urdf_joint_index()].name.clone()).collect();
         let handles = robot.insert_using_multibody_joints(
             &mut world.bodies,
@@ -166,6 +177,7 @@ impl Arm {
             &mut world.multibody_joints,
             UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
         );
+        let inertials: Vec<(RigidBodyHandle, f32, Vector)> = robot_inertials.iter().zip(&handles.links).map(|((m, c), h)| (h.body, *m, *c)).collect();
         let bat_index = link_names.iter().position(|n| *n == model.bat_link).expect("validated in ArmModel");
         let bat_body = handles.links[bat_index].body;
         let bat_collider = handles.links[bat_index].colliders.first().map(|c| c.handle).expect("the bat link has a collision shape");
@@ -185,7 +197,7 @@ impl Arm {
                 handles.joints[i].joint.expect("a multibody joint")
             })
             .collect();
-        let mut arm = Self { world, joints, limits: model.joints.clone(), bat_body, bat_collider, gains };
+        let mut arm = Self { world, joints, limits: model.joints.clone(), bat_body, bat_collider, gains, gravity_feedforward: true, inertials };
         arm.set_q(q0);
         arm
     }
@@ -213,7 +225,7 @@ impl Arm {
     pub fn dof(&self) -> usize {
         self.joints.len()
     }
-    /// rapier's constraint-solver iterations per step (1 by default here).
+    /// rapier's constraint-solver iterations per step (2 by default here).
     pub fn set_solver_iterations(&mut self, n: usize) {
         self.world.integration_parameters.num_solver_iterations = n.max(1);
     }
@@ -244,12 +256,40 @@ impl Arm {
             .collect()
     }
 
+    /// The joint torques (N m) that hold the arm against gravity at its current pose:
+    /// tau_i = -sum over the links beyond joint i of ((c_k - p_i) x m_k g) . z_i.
+    pub fn gravity_torques(&self) -> Vec<f64> {
+        let g = self.world.gravity;
+        let (mb, _) = self.world.multibody_joints.get(self.joints[0]).expect("arm multibody");
+        self.joints
+            .iter()
+            .map(|h| {
+                let (_, lid) = self.world.multibody_joints.get(*h).expect("joint");
+                let link = mb.link(lid).expect("link");
+                let frame = *self.world.bodies[link.rigid_body_handle()].position() * link.joint().data.local_frame2;
+                let axis = frame.rotation * Vector::X;
+                let torque: f32 = (lid..mb.num_links())
+                    .filter_map(|k| {
+                        let body = mb.link(k)?.rigid_body_handle();
+                        let (_, m, c_local) = self.inertials.iter().find(|(h, _, _)| *h == body)?;
+                        let c = self.world.bodies[body].position().transform_point(*c_local);
+                        Some((c - frame.translation).cross(*m * g).dot(axis))
+                    })
+                    .sum();
+                -(torque as f64)
+            })
+            .collect()
+    }
+
     /// Sets the servo targets for the next step; targets are clamped into the position and
-    /// velocity limits, and the motor torque is capped at the effort limit.
+    /// velocity limits, and the motor torque is capped at the effort limit. The gravity
+    /// feedforward enters as a shift of the position target by tau_ff / k_p, which adds exactly
+    /// tau_ff to the PD torque k_p (q_t - q) + k_d (qd_t - qd) below saturation.
     pub fn set_targets(&mut self, q: &[f64], qd: &[f64]) {
+        let ff = if self.gravity_feedforward { self.gravity_torques() } else { vec![0.0; self.joints.len()] };
         for (i, h) in self.joints.iter().enumerate() {
             let lim = &self.limits[i];
-            let q_t = q[i].clamp(lim.lower, lim.upper);
+            let q_t = q[i].clamp(lim.lower, lim.upper) + ff[i] / self.gains.stiffness;
             let qd_t = qd[i].clamp(-lim.velocity, lim.velocity);
             let (mb, l) = self.world.multibody_joints.get_mut(*h).expect("joint");
             let link = mb.link_mut(l).expect("link");
@@ -365,7 +405,7 @@ mod tests {
     }
 
     #[test]
-    fn one_solver_iteration_tracks_like_four() {
+    fn two_solver_iterations_track_like_four() {
         // 0.3 rad, 2 Hz sine on every joint with velocity feed-forward, as the follow
         // commands stream it: peak speed 3.8 rad/s, acceleration 47 rad/s^2. The PD servo lags
         // by about I a / k_p (tens of mrad here); what matters is that the cheap solver
@@ -390,12 +430,40 @@ mod tests {
             }
             (path, worst)
         };
-        let (one, worst_one) = run(1);
+        let (one, worst_one) = run(2);
         let (four, worst_four) = run(4);
         let apart = one.iter().zip(&four).flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs())).fold(0.0, f64::max);
-        // within a third of the lag itself (measured 6.7 mrad against a 35 mrad lag)
-        assert!(apart < 0.01, "1 vs 4 iterations differ by {apart} rad");
+        // within a third of the lag itself
+        assert!(apart < 0.01, "2 vs 4 iterations differ by {apart} rad");
         assert!(worst_one < 0.05 && worst_four < 0.05, "{worst_one} {worst_four}");
+        eprintln!("tracking lag: {worst_one} rad (2 iterations), {worst_four} rad (4), apart {apart}");
+    }
+
+    #[test]
+    fn gravity_feedforward_removes_the_sag() {
+        // Arm stretched forward: gravity pulls hardest on the shoulder. Without the feedforward
+        // the PD settles where k_p e = tau_g; with it the pose holds.
+        let model = rm65(base());
+        let q0 = [0.0, 1.2, 0.3, 0.0, 0.2, 0.0];
+        let hold = |ff: bool| {
+            let mut arm = Arm::new(&model, &q0, ServoGains::default(), 1e-3);
+            arm.gravity_feedforward = ff;
+            let tau = arm.gravity_torques();
+            for _ in 0..1500 {
+                arm.set_targets(&q0, &[0.0; 6]);
+                arm.step();
+            }
+            (arm.q()[1] - q0[1], tau[1])
+        };
+        let (sag, tau_g) = hold(false);
+        // a 1.2 rad lean of a ~5 kg arm: several N m at the shoulder
+        assert!(tau_g.abs() > 3.0, "{tau_g}");
+        // the PD alone sags by about tau / k_p
+        let expect = -tau_g / ServoGains::default().stiffness;
+        // (within 25 %: the other joints sag too, which changes the shoulder's load)
+        assert!((sag - expect).abs() < 0.25 * expect.abs(), "sag {sag} vs {expect}");
+        let (err, _) = hold(true);
+        assert!(err.abs() < 0.05 * sag.abs(), "with feedforward {err} vs {sag}");
     }
 
     #[test]
