@@ -8,10 +8,14 @@ pub mod bbox;
 pub mod estimate;
 pub mod event;
 pub mod latency;
+pub mod metrics;
 pub mod pinhole;
+pub mod representation;
+pub mod runner;
 pub mod stare;
 pub mod stream;
 pub mod tracker;
+pub mod trackers;
 pub mod triangulation;
 
 pub use bbox::BBox;

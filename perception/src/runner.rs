@@ -1,0 +1,342 @@
+//! The three evaluation loops over a recorded (or simulated) event stream: STARE continuous
+//! sampling, frame-based latency-ignored and frame-based latency-aware (Methods, eqs. 12-22;
+//! Supplementary Note 5, Algo. 1).
+//!
+//! One loop per mode, one clock (integer microseconds). The tracker is initialised with the
+//! first GT box on the template events `[t0, t0 + W]`; the first stored output is that box.
+//! A tracker returning `None` keeps the last box (the official loop always emits a box). The
+//! wall clock is read only when the latency model is `Measured`, and then only around the
+//! tracker call itself.
+
+use std::time::{Duration, Instant};
+
+use crate::stare::Sampling;
+use crate::{BBox, EventStream, Latency, LatencyModel, Tracker};
+
+/// One tracking step: the window ending at `t_us`, timed only for a measured latency model.
+fn step(
+    stream: &EventStream,
+    tracker: &mut dyn Tracker,
+    measure: bool,
+    t_us: i64,
+    window_us: i64,
+    last: BBox,
+) -> (BBox, Duration) {
+    let events = stream.window(t_us, window_us); // phi_tau, eqs. 3-5
+    let start = measure.then(Instant::now);
+    let out = tracker.track(events, Some(last));
+    let took = start.map_or(Duration::ZERO, |s| s.elapsed());
+    (out.unwrap_or(last), took)
+}
+
+fn init(stream: &EventStream, tracker: &mut dyn Tracker, window_us: i64, gt_first: BBox, t0_us: i64) {
+    tracker.init(gt_first, stream.window(t0_us + window_us, window_us));
+}
+
+fn measures(latency: &Latency) -> bool {
+    matches!(latency.model(), LatencyModel::Measured { .. })
+}
+
+/// STARE (eqs. 20-22): the first cycle starts when the init completes (`t0 + init_us`); each
+/// cycle samples `phi_tau(t, W)` at its start `t`, and its output is stamped `t + latency`;
+/// the next cycle starts at that stamp (at least 1 us later, for a zero-latency oracle). Runs
+/// while the start time is `<= t_end_us`. The result starts with `(t0_us, gt_first)`; stamps
+/// are non-decreasing, strictly increasing after the init output when every latency is >= 1 us
+/// (strictly increasing throughout when `init_us` is also >= 1).
+pub fn run_stare(
+    stream: &EventStream,
+    tracker: &mut dyn Tracker,
+    latency: &mut Latency,
+    window_us: i64,
+    gt_first: BBox,
+    t0_us: i64,
+    t_end_us: i64,
+) -> Vec<(i64, BBox)> {
+    init(stream, tracker, window_us, gt_first, t0_us);
+    let measure = measures(latency);
+    let mut out = vec![(t0_us, gt_first)];
+    let mut last = gt_first;
+    let mut t = t0_us + latency.init_us();
+    while t <= t_end_us {
+        let (b, took) = step(stream, tracker, measure, t, window_us, last);
+        let t_out = t + latency.cycle_us(took);
+        out.push((t_out, b));
+        last = b;
+        t = Sampling::Continuous.next_start(t, t_out, 1);
+    }
+    out
+}
+
+/// The frame period (us) of `fps`, rounded to the microsecond.
+pub fn frame_period_us(fps: f64) -> i64 {
+    assert!(fps.is_finite() && fps > 0.0, "fps must be finite and > 0, got {fps}");
+    (1e6 / fps).round() as i64
+}
+
+/// Frame-based latency-ignored (eqs. 12-16): frame k ends at `t_k = t0 + k * period` with
+/// `t0 = gt_times_s[0] * 1e6`, holds the events `[t_k - W, t_k]`, and every frame is processed
+/// in order, each step receiving the previous frame's box. One box per GT row: box 0 is the
+/// init box, box k is frame k's output, scored against GT row k (so `gt_times_s` is the GT at
+/// the frame rate, e.g. every 25th 500 Hz row at 20 fps).
+pub fn run_frames_latency_ignored(
+    stream: &EventStream,
+    tracker: &mut dyn Tracker,
+    window_us: i64,
+    fps: f64,
+    gt_first: BBox,
+    gt_times_s: &[f64],
+) -> Vec<BBox> {
+    let Some(&t0_s) = gt_times_s.first() else { return Vec::new() };
+    let t0_us = (t0_s * 1e6).round() as i64;
+    let period = frame_period_us(fps);
+    init(stream, tracker, window_us, gt_first, t0_us);
+    let mut out = vec![gt_first];
+    let mut last = gt_first;
+    for k in 1..gt_times_s.len() as i64 {
+        let (b, _) = step(stream, tracker, false, t0_us + k * period, window_us, last);
+        out.push(b);
+        last = b;
+    }
+    out
+}
+
+/// Frame-based latency-aware (eqs. 17-19, Fig. 9): frames at `t0 + k * period`; the first frame
+/// taken is the first one at or after the init completes (and after `t0`), each output is
+/// stamped with its completion time `t_k + latency`, frames that arrive while the model is busy
+/// are skipped, and the next frame taken is the first at or after completion. Runs while the
+/// frame time is `<= t_end_us`; the result starts with `(t0_us, gt_first)`.
+#[allow(clippy::too_many_arguments)]
+pub fn run_frames_latency_aware(
+    stream: &EventStream,
+    tracker: &mut dyn Tracker,
+    latency: &mut Latency,
+    window_us: i64,
+    fps: f64,
+    gt_first: BBox,
+    t0_us: i64,
+    t_end_us: i64,
+) -> Vec<(i64, BBox)> {
+    let frames = Sampling::Frames { period_us: frame_period_us(fps) };
+    init(stream, tracker, window_us, gt_first, t0_us);
+    let measure = measures(latency);
+    let mut out = vec![(t0_us, gt_first)];
+    let mut last = gt_first;
+    // frame instants relative to t0
+    let mut t = t0_us + frames.next_start(0, latency.init_us(), 1);
+    while t <= t_end_us {
+        let (b, took) = step(stream, tracker, measure, t, window_us, last);
+        let t_out = t + latency.cycle_us(took);
+        out.push((t_out, b));
+        last = b;
+        t = t0_us + frames.next_start(t - t0_us, t_out - t0_us, 1);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::metrics::{align, score_sequence, to_row};
+    use crate::{CentroidTracker, Event};
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    const R_PX: f64 = 4.0;
+    const DURATION_US: i64 = 2_000_000;
+
+    /// The blob's centre at `t_us`: a circle of radius 60 px around the sensor centre at
+    /// 100 px/s (omega = 100/60 rad/s).
+    fn centre(t_us: i64) -> (f64, f64) {
+        let a = t_us as f64 * 1e-6 * 100.0 / 60.0;
+        (173.0 + 60.0 * a.cos(), 130.0 + 60.0 * a.sin())
+    }
+
+    /// 10 blob events per ms on a 4 px disk plus 5 noise events per ms, for 2 s.
+    fn blob_stream(seed: u64) -> EventStream {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut events = Vec::new();
+        for ms in 0..=DURATION_US / 1_000 {
+            let t = ms * 1_000;
+            let (cx, cy) = centre(t);
+            let mut batch = Vec::new();
+            while batch.len() < 10 {
+                let (dx, dy) = (rng.random_range(-R_PX..R_PX), rng.random_range(-R_PX..R_PX));
+                if dx * dx + dy * dy <= R_PX * R_PX {
+                    let (x, y) = ((cx + dx).floor() as u16, (cy + dy).floor() as u16);
+                    batch.push(Event { t_us: t + rng.random_range(0..1_000), x, y, on: true });
+                }
+            }
+            for _ in 0..5 {
+                let (x, y) = (rng.random_range(0..346), rng.random_range(0..260));
+                batch.push(Event { t_us: t + rng.random_range(0..1_000), x, y, on: rng.random() });
+            }
+            batch.sort();
+            events.extend(batch);
+        }
+        events.sort();
+        EventStream::from_sorted(events).unwrap()
+    }
+
+    /// 500 Hz integer GT: the 8x8 box around the centre (pixel-inclusive: x..x+7).
+    fn gt_500hz() -> (Vec<f64>, Vec<[i64; 4]>) {
+        let n = (DURATION_US / 2_000) as usize;
+        let times: Vec<f64> = (0..n).map(|j| j as f64 / 500.0).collect();
+        let rows = times
+            .iter()
+            .map(|&t| {
+                let (cx, cy) = centre((t * 1e6).round() as i64);
+                [(cx - R_PX).round() as i64, (cy - R_PX).round() as i64, 8, 8]
+            })
+            .collect();
+        (times, rows)
+    }
+
+    fn first_box(gt: &[[i64; 4]]) -> BBox {
+        let g = gt[0];
+        BBox { x: g[0] as f64, y: g[1] as f64, w: g[2] as f64, h: g[3] as f64 }
+    }
+
+    fn stare_auc(stream: &EventStream, latency_us: i64) -> f32 {
+        let (times, gt) = gt_500hz();
+        let mut lat = Latency::new(LatencyModel::Fixed { latency_us }, 0, 0);
+        let mut tr = CentroidTracker::default();
+        let outs = run_stare(stream, &mut tr, &mut lat, 20_000, first_box(&gt), 0, DURATION_US);
+        let pred: Vec<[f64; 4]> = align(&times, &outs).iter().map(to_row).collect();
+        score_sequence(&gt, &pred).unwrap().auc
+    }
+
+    #[test]
+    fn stare_auc_falls_as_latency_grows_and_frames_hide_it() {
+        let stream = blob_stream(1);
+        let aucs: Vec<f32> = [5_000, 50_000, 200_000].iter().map(|&l| stare_auc(&stream, l)).collect();
+        // at 100 px/s a stale output is off by 0.1 px per ms of latency: 0.5-1 px at 5 ms
+        // (IoU ~0.8 on 8 px boxes), 5-10 px at 50 ms (little overlap), at 200 ms the blob is
+        // 20 px away when the next cycle starts: beyond the 8 px search margin, lost.
+        // Measured over seeds 1-6: [60.1-61.8, 5.9-6.4, 1.60]
+        assert!(aucs[0] > 55.0, "{aucs:?}");
+        assert!(aucs[0] > aucs[1] + 40.0 && aucs[1] > aucs[2], "{aucs:?}");
+
+        // latency-ignored at 20 fps with the 50 ms tracker: each frame is scored against its
+        // own GT row, as if the output were instantaneous; every frame moves the blob 5 px,
+        // within the search margin
+        let (times, gt) = gt_500hz();
+        let (t20, g20): (Vec<f64>, Vec<[i64; 4]>) = times.iter().zip(&gt).step_by(25).map(|(t, g)| (*t, *g)).unzip();
+        let mut tr = CentroidTracker::default();
+        let boxes = run_frames_latency_ignored(&stream, &mut tr, 20_000, 20.0, first_box(&gt), &t20);
+        assert_eq!(boxes.len(), t20.len());
+        let pred: Vec<[f64; 4]> = boxes.iter().map(to_row).collect();
+        let ignored = score_sequence(&g20, &pred).unwrap().auc;
+        // measured over seeds 1-6: 69.3-73.1
+        assert!(ignored > aucs[1] + 40.0, "latency-ignored {ignored} vs STARE at 50 ms {}", aucs[1]);
+
+        // latency-aware frames at 20 fps with 50 ms latency: every other frame, outputs 50 ms
+        // stale on arrival -> no better than STARE at the same latency
+        let mut lat = Latency::new(LatencyModel::Fixed { latency_us: 50_000 }, 0, 0);
+        let mut tr = CentroidTracker::default();
+        let outs = run_frames_latency_aware(&stream, &mut tr, &mut lat, 20_000, 20.0, first_box(&gt), 0, DURATION_US);
+        let pred: Vec<[f64; 4]> = align(&times, &outs).iter().map(to_row).collect();
+        let aware = score_sequence(&gt, &pred).unwrap().auc;
+        assert!(aware <= aucs[1] + 1.0 && aware < ignored, "aware {aware}, stare {}, ignored {ignored}", aucs[1]);
+    }
+
+    /// Records, per call, the time range of the events it was given.
+    struct Spy {
+        inner: CentroidTracker,
+        seen: Vec<Option<(i64, i64)>>,
+    }
+
+    impl Tracker for Spy {
+        fn name(&self) -> &'static str {
+            "spy"
+        }
+        fn init(&mut self, first: BBox, events: &[Event]) {
+            self.inner.init(first, events)
+        }
+        fn track(&mut self, events: &[Event], last: Option<BBox>) -> Option<BBox> {
+            self.seen.push(events.first().map(|f| (f.t_us, events.last().unwrap().t_us)));
+            self.inner.track(events, last)
+        }
+    }
+
+    #[test]
+    fn stare_schedule_is_continuous_and_causal() {
+        let stream = blob_stream(2);
+        let (w, init_us, lat_us) = (8_000, 26_000, 15_000);
+        let mut lat = Latency::new(LatencyModel::Fixed { latency_us: lat_us }, init_us, 0);
+        let mut spy = Spy { inner: CentroidTracker::default(), seen: Vec::new() };
+        let first = BBox::from_center(233.0, 130.0, 8.0, 8.0);
+        let outs = run_stare(&stream, &mut spy, &mut lat, w, first, 0, 500_000);
+        // init output at 0; first cycle starts at 26 ms -> 41 ms, then every 15 ms: 56, 71, ...
+        assert_eq!(outs[0], (0, first));
+        assert_eq!(outs[1].0, 41_000);
+        assert_eq!(outs[2].0, 56_000);
+        // starts 26, 41, ..., <= 500 ms: (500 - 26) / 15 + 1 = 32 cycles
+        assert_eq!(outs.len(), 1 + 32);
+        assert!(outs.windows(2).all(|p| p[0].0 < p[1].0), "strictly increasing");
+        for (i, seen) in spy.seen.iter().enumerate() {
+            let start = if i == 0 { init_us } else { outs[i].0 };
+            let (lo, hi) = seen.expect("events in every window");
+            assert!(hi <= start && lo >= start - w, "cycle {i} at {start}: events {lo}..={hi}");
+        }
+    }
+
+    #[test]
+    fn frames_latency_aware_skips_frames_while_busy() {
+        let stream = blob_stream(3);
+        let mut lat = Latency::new(LatencyModel::Fixed { latency_us: 30_000 }, 0, 0);
+        let mut spy = Spy { inner: CentroidTracker::default(), seen: Vec::new() };
+        let first = BBox::from_center(233.0, 130.0, 8.0, 8.0);
+        let outs = run_frames_latency_aware(&stream, &mut spy, &mut lat, 10_000, 40.0, first, 0, 200_000);
+        // 25 ms frames, 30 ms per step: frame 25 -> out 55; 50 is skipped, frame 75 -> 105,
+        // 125 -> 155, 175 -> 205; the frame at 225 is past the end
+        let stamps: Vec<i64> = outs.iter().map(|o| o.0).collect();
+        assert_eq!(stamps, vec![0, 55_000, 105_000, 155_000, 205_000]);
+        for (i, seen) in spy.seen.iter().enumerate() {
+            let frame = 25_000 + 50_000 * i as i64;
+            let (lo, hi) = seen.expect("events");
+            assert!(hi <= frame && lo >= frame - 10_000, "frame {frame}: {lo}..={hi}");
+        }
+        // a fast model (10 ms) takes every frame after the first
+        let mut fast = Latency::new(LatencyModel::Fixed { latency_us: 10_000 }, 0, 0);
+        let outs = run_frames_latency_aware(&stream, &mut CentroidTracker::default(), &mut fast, 10_000, 40.0, first, 0, 100_000);
+        assert_eq!(outs.iter().map(|o| o.0).collect::<Vec<_>>(), vec![0, 35_000, 60_000, 85_000, 110_000]);
+    }
+
+    #[test]
+    fn frames_latency_ignored_runs_every_frame_on_its_window() {
+        let stream = blob_stream(4);
+        let mut spy = Spy { inner: CentroidTracker::default(), seen: Vec::new() };
+        let times: Vec<f64> = (0..10).map(|k| k as f64 * 0.05).collect();
+        let boxes = run_frames_latency_ignored(&stream, &mut spy, 20_000, 20.0, BBox::from_center(233.0, 130.0, 8.0, 8.0), &times);
+        assert_eq!(boxes.len(), 10);
+        assert_eq!(spy.seen.len(), 9);
+        for (k, seen) in spy.seen.iter().enumerate() {
+            let t = 50_000 * (k as i64 + 1);
+            let (lo, hi) = seen.expect("events");
+            assert!(hi <= t && lo >= t - 20_000, "frame {t}: {lo}..={hi}");
+        }
+    }
+
+    #[test]
+    fn none_keeps_the_last_box() {
+        struct Never;
+        impl Tracker for Never {
+            fn name(&self) -> &'static str {
+                "never"
+            }
+            fn init(&mut self, _: BBox, _: &[Event]) {}
+            fn track(&mut self, _: &[Event], _: Option<BBox>) -> Option<BBox> {
+                None
+            }
+        }
+        let stream = blob_stream(5);
+        let first = BBox { x: 1.0, y: 2.0, w: 3.0, h: 4.0 };
+        let mut lat = Latency::new(LatencyModel::Fixed { latency_us: 10_000 }, 0, 0);
+        let outs = run_stare(&stream, &mut Never, &mut lat, 5_000, first, 0, 100_000);
+        assert!(outs.len() == 12 && outs.iter().all(|o| o.1 == first), "{}", outs.len());
+        // a measured model times the call: a do-nothing tracker costs >= the 1 us floor
+        let mut m = Latency::new(LatencyModel::Measured { multiplier: 1.0 }, 0, 0);
+        let outs = run_stare(&stream, &mut Never, &mut m, 5_000, first, 0, 1_000);
+        assert!(outs.windows(2).all(|p| p[0].0 < p[1].0 || p[0].0 == 0));
+    }
+}
