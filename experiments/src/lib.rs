@@ -3,6 +3,8 @@
 
 pub mod batch;
 pub mod config;
+pub mod evaluation;
+pub mod export;
 #[cfg(feature = "rerun")]
 pub mod replay;
 pub mod rig;

@@ -78,6 +78,67 @@ enum Command {
         #[command(flatten)]
         cfg: ConfigArgs,
     },
+    /// Run a tracker over an ESOT500-layout dataset and write official-layout predictions.
+    Stare {
+        /// The dataset folder (aedat4/, anno_t/, test.txt).
+        #[arg(long)]
+        dataset: PathBuf,
+        /// A split file (one sequence name a line); default <dataset>/test.txt.
+        #[arg(long)]
+        split: Option<PathBuf>,
+        /// centroid, circle-fit or correlation.
+        #[arg(long, default_value = "centroid")]
+        tracker: String,
+        /// Sampling window W (ms).
+        #[arg(long, default_value_t = 20.0)]
+        window_ms: f64,
+        #[arg(long, value_enum, default_value = "stare")]
+        mode: experiments::evaluation::Mode,
+        /// Frame rate of the frame-based modes (Hz); 500 matches the GT rate.
+        #[arg(long, default_value_t = 500.0)]
+        fps: f64,
+        /// fixed:MS, profile:MEAN_MS,SIGMA_MS or measured:MULTIPLIER (the wall time of each
+        /// call; not reproducible run to run).
+        #[arg(long, default_value = "measured:1")]
+        latency: String,
+        /// Extra latency of the initialisation (ms).
+        #[arg(long, default_value_t = 0.0)]
+        init_ms: f64,
+        /// Seed of the latency profile.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Output folder for <seq>.txt and metrics.csv.
+        #[arg(long, default_value = "out/stare")]
+        out: PathBuf,
+    },
+    /// Write simulated ping-pong sequences in the ESOT500 layout (aedat4/, anno_t/, test.txt).
+    Export {
+        /// The dataset folder to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// Number of sequences.
+        #[arg(long, default_value_t = 8)]
+        sequences: usize,
+        #[arg(long, value_enum, default_value = "davis346")]
+        camera: experiments::export::Sensor,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Simulated seconds per sequence.
+        #[arg(long, default_value_t = 1.0)]
+        duration: f64,
+        #[command(flatten)]
+        cfg: ConfigArgs,
+    },
+    /// Score existing official-layout prediction files against a dataset's ground truth.
+    Eval {
+        #[arg(long)]
+        dataset: PathBuf,
+        /// The folder with <seq>.txt prediction files.
+        #[arg(long)]
+        results: PathBuf,
+        #[arg(long)]
+        split: Option<PathBuf>,
+    },
     /// Forward kinematics of the configured arm: link frames at joint positions, as JSON.
     Fk {
         /// Joint positions "q1,q2,..." (rad).
@@ -187,6 +248,80 @@ fn run(command: Command) -> Result<(), ExitCode> {
             }
             write(&out, text.as_bytes())?;
             eprintln!("wrote {}", out.display());
+        }
+        Command::Stare { dataset, split, tracker, window_ms, mode, fps, latency, init_ms, seed, out } => {
+            use experiments::evaluation as ev;
+            if !(window_ms > 0.0 && window_ms <= 1000.0) {
+                return Err(bad_input(format!("--window-ms {window_ms}: allowed 0 < W <= 1000")));
+            }
+            if !(fps > 0.0 && fps <= 10_000.0) {
+                return Err(bad_input(format!("--fps {fps}: allowed 0 < fps <= 10000")));
+            }
+            let spec = ev::RunSpec {
+                tracker,
+                window_us: (window_ms * 1000.0).round() as i64,
+                mode,
+                fps,
+                latency: ev::parse_latency(&latency).map_err(bad_input)?,
+                init_us: (init_ms * 1000.0).round() as i64,
+                seed,
+            };
+            ev::make_tracker(&spec.tracker, 1, 1).map_err(bad_input)?;
+            let names = ev::split(&dataset, split.as_deref()).map_err(bad_input)?;
+            // Everything is read and run before anything is written.
+            let mut preds = Vec::new();
+            let mut rows = Vec::new();
+            for (i, name) in names.iter().enumerate() {
+                let seq = perception::dataset::load_sequence(&dataset, name).map_err(bad_input)?;
+                let boxes = ev::run_sequence(&seq, &spec).map_err(bad_input)?;
+                let text = perception::dataset::format_predictions(&boxes);
+                let rows_f: Vec<[f64; 4]> = boxes.iter().map(perception::metrics::to_row).collect();
+                let scores = ev::score(&seq.gt, &rows_f, &out.join(format!("{name}.txt"))).map_err(bad_input)?;
+                rows.push((name.clone(), scores));
+                preds.push((name.clone(), text));
+                if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+                    eprint!("\rsequence {}/{}", i + 1, names.len());
+                }
+            }
+            let t = ev::table(rows);
+            std::fs::create_dir_all(&out).map_err(|e| bad_input(format!("--out {}: {e}", out.display())))?;
+            for (name, text) in &preds {
+                write(&out.join(format!("{name}.txt")), text.as_bytes())?;
+            }
+            write(&out.join("metrics.csv"), t.csv().as_bytes())?;
+            print!("{}", t.pretty());
+            eprintln!("wrote {} prediction files and {}", preds.len(), out.join("metrics.csv").display());
+        }
+        Command::Export { out, sequences, camera, seed, duration, cfg } => {
+            if sequences == 0 || sequences > 10_000 {
+                return Err(bad_input(format!("--sequences {sequences}: allowed 1 ..= 10000")));
+            }
+            if !(duration > 0.0 && duration <= 60.0) {
+                return Err(bad_input(format!("--duration {duration}: allowed 0 < duration <= 60 s")));
+            }
+            let rig = Rig::new(load(&cfg, None, &[])?).map_err(bad_input)?;
+            let seqs: Vec<_> = (0..sequences).map(|i| experiments::export::sequence(&rig, camera, seed, i, duration)).collect();
+            let names = experiments::export::write_dataset(&out, &seqs).map_err(|e| {
+                eprintln!("error: writing {}: {e}", out.display());
+                ExitCode::from(1)
+            })?;
+            let events: usize = seqs.iter().map(|s| s.events.len()).sum();
+            eprintln!("wrote {} sequences ({events} events) to {}", names.len(), out.display());
+        }
+        Command::Eval { dataset, results, split } => {
+            use experiments::evaluation as ev;
+            let names = ev::split(&dataset, split.as_deref()).map_err(bad_input)?;
+            let mut rows = Vec::new();
+            for name in &names {
+                let gt_path = dataset.join("anno_t").join(format!("{name}.txt"));
+                let gt_text = std::fs::read_to_string(&gt_path).map_err(|e| bad_input(format!("{}: {e}", gt_path.display())))?;
+                let (_, gt) = perception::dataset::parse_annotations(&gt_path, &gt_text).map_err(bad_input)?;
+                let p = results.join(format!("{name}.txt"));
+                let text = std::fs::read_to_string(&p).map_err(|e| bad_input(format!("{}: {e}", p.display())))?;
+                let pred = perception::dataset::parse_predictions(&p, &text).map_err(bad_input)?;
+                rows.push((name.clone(), ev::score(&gt, &pred, &p).map_err(bad_input)?));
+            }
+            print!("{}", ev::table(rows).pretty());
         }
         Command::Fk { q, cfg } => {
             let rig = Rig::new(load(&cfg, None, &[])?).map_err(bad_input)?;

@@ -5,8 +5,10 @@
 //! of the workspace, so it can run on recorded datasets as well as in the closed loop.
 
 pub mod bbox;
+pub mod dataset;
 pub mod estimate;
 pub mod event;
+pub mod formats;
 pub mod latency;
 pub mod metrics;
 pub mod pinhole;

@@ -1,0 +1,131 @@
+//! `pingpong stare` / `pingpong eval`: a tracker over an ESOT500-layout dataset under STARE or
+//! the two frame-based modes, official-layout prediction files, and the metrics table.
+
+use perception::dataset::{self, DatasetError, Sequence};
+use perception::metrics::{self, SequenceScores};
+use perception::runner;
+use perception::trackers::{CircleFitConfig, CircleFitTracker, CorrelationConfig, CorrelationTracker};
+use perception::{BBox, CentroidConfig, CentroidTracker, Latency, LatencyModel, Tracker};
+use std::path::{Path, PathBuf};
+
+pub const TRACKERS: &[&str] = &["centroid", "circle-fit", "correlation"];
+
+/// The evaluation mode.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Mode {
+    /// STARE: continuous sampling, latency-aware matching.
+    Stare,
+    /// Frame-based, latency ignored: every frame processed, frame k scored against GT k.
+    FramesIgnored,
+    /// Frame-based, latency aware: frames arriving while busy are skipped.
+    FramesAware,
+}
+
+pub fn make_tracker(name: &str, width: u16, height: u16) -> Result<Box<dyn Tracker>, String> {
+    Ok(match name {
+        "centroid" => Box::new(CentroidTracker::new(CentroidConfig { width, height, ..CentroidConfig::default() })),
+        "circle-fit" => Box::new(CircleFitTracker::new(CircleFitConfig::default())),
+        "correlation" => Box::new(CorrelationTracker::new(CorrelationConfig::default())),
+        other => return Err(format!("--tracker {other:?} is unknown: allowed {}", TRACKERS.join(", "))),
+    })
+}
+
+/// Parses `--latency`: `fixed:MS`, `profile:MEAN_MS,SIGMA_MS` (clipped to mean +- 5 sigma,
+/// at least 1 us) or `measured:MULTIPLIER`.
+pub fn parse_latency(s: &str) -> Result<LatencyModel, String> {
+    let err = || format!("--latency {s:?}: expected fixed:MS, profile:MEAN_MS,SIGMA_MS or measured:MULTIPLIER");
+    let (kind, arg) = s.split_once(':').ok_or_else(err)?;
+    let nums: Vec<f64> = arg.split(',').map(|x| x.trim().parse::<f64>()).collect::<Result<_, _>>().map_err(|_| err())?;
+    let model = match (kind, nums.as_slice()) {
+        ("fixed", [ms]) => LatencyModel::Fixed { latency_us: (ms * 1000.0).round() as i64 },
+        ("profile", [mean, sigma]) => LatencyModel::Profile {
+            mean_us: mean * 1000.0,
+            sigma_us: sigma * 1000.0,
+            min_us: ((mean - 5.0 * sigma) * 1000.0).round().max(1.0) as i64,
+            max_us: ((mean + 5.0 * sigma) * 1000.0).round().max(1.0) as i64,
+        },
+        ("measured", [m]) => LatencyModel::Measured { multiplier: *m },
+        _ => return Err(err()),
+    };
+    model.validate().map_err(|m| format!("--latency {s:?}: {m}"))?;
+    Ok(model)
+}
+
+/// What a run needs besides the dataset.
+pub struct RunSpec {
+    pub tracker: String,
+    pub window_us: i64,
+    pub mode: Mode,
+    pub fps: f64,
+    pub latency: LatencyModel,
+    pub init_us: i64,
+    pub seed: u64,
+}
+
+/// Runs the tracker on one sequence; returns one predicted box per GT row.
+pub fn run_sequence(seq: &Sequence, spec: &RunSpec) -> Result<Vec<BBox>, String> {
+    let mut tracker = make_tracker(&spec.tracker, seq.width, seq.height)?;
+    let g = seq.gt[0];
+    let first = BBox { x: g[0] as f64, y: g[1] as f64, w: g[2] as f64, h: g[3] as f64 };
+    let t0 = (seq.gt_times_s[0] * 1e6).round() as i64;
+    let t_end = (seq.gt_times_s.last().copied().unwrap_or(0.0) * 1e6).round() as i64;
+    let mut latency = Latency::try_new(spec.latency.clone(), spec.init_us, spec.seed)?;
+    Ok(match spec.mode {
+        Mode::Stare => {
+            let out = runner::run_stare(&seq.events, tracker.as_mut(), &mut latency, spec.window_us, first, t0, t_end);
+            metrics::align(&seq.gt_times_s, &out)
+        }
+        Mode::FramesAware => {
+            let out = runner::run_frames_latency_aware(&seq.events, tracker.as_mut(), &mut latency, spec.window_us, spec.fps, first, t0, t_end);
+            metrics::align(&seq.gt_times_s, &out)
+        }
+        Mode::FramesIgnored => {
+            // One frame per GT row at the GT's own rate: frame k is scored against GT k.
+            runner::run_frames_latency_ignored(&seq.events, tracker.as_mut(), spec.window_us, spec.fps, first, &seq.gt_times_s)
+        }
+    })
+}
+
+/// The sequence names: `--split FILE`, else `<dataset>/test.txt`.
+pub fn split(dataset: &Path, split: Option<&Path>) -> Result<Vec<String>, DatasetError> {
+    let path: PathBuf = split.map_or_else(|| dataset.join("test.txt"), Path::to_path_buf);
+    dataset::read_split(&path)
+}
+
+/// Per-sequence scores and the mean (official aggregation).
+pub struct Table {
+    pub rows: Vec<(String, SequenceScores)>,
+    pub overall: SequenceScores,
+}
+
+pub fn table(rows: Vec<(String, SequenceScores)>) -> Table {
+    let overall = metrics::aggregate(&rows.iter().map(|(_, s)| s.clone()).collect::<Vec<_>>());
+    Table { rows, overall }
+}
+
+impl Table {
+    pub fn csv(&self) -> String {
+        let mut s = String::from("sequence,auc,op50,op75,precision20,norm_precision20\n");
+        let line = |name: &str, m: &SequenceScores| format!("{name},{:.2},{:.2},{:.2},{:.2},{:.2}\n", m.auc, m.op50, m.op75, m.precision20, m.norm_precision20);
+        for (n, m) in &self.rows {
+            s += &line(n, m);
+        }
+        s += &line("overall", &self.overall);
+        s
+    }
+
+    pub fn pretty(&self) -> String {
+        let mut s = format!("{:<24} {:>7} {:>7} {:>7} {:>7} {:>7}\n", "sequence", "AUC", "OP50", "OP75", "P@20", "NP@.2");
+        let line = |name: &str, m: &SequenceScores| format!("{name:<24} {:>7.2} {:>7.2} {:>7.2} {:>7.2} {:>7.2}\n", m.auc, m.op50, m.op75, m.precision20, m.norm_precision20);
+        for (n, m) in &self.rows {
+            s += &line(n, m);
+        }
+        s += &line("overall", &self.overall);
+        s
+    }
+}
+
+/// Scores predictions against a sequence's GT; errors name the prediction file.
+pub fn score(seq_gt: &[[i64; 4]], pred: &[[f64; 4]], pred_path: &Path) -> Result<SequenceScores, String> {
+    metrics::score_sequence(seq_gt, pred).map_err(|e| format!("{}: {e}", pred_path.display()))
+}

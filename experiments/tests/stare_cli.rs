@@ -1,0 +1,128 @@
+//! `pingpong stare` and `pingpong eval` on a small ESOT500-layout dataset written here: a
+//! blob circling at ~94 px/s on a 346x260 sensor, 500 Hz ground truth.
+
+use perception::Event;
+use perception::formats::aedat4::write_aedat4;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn pingpong() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_pingpong"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("pingpong-stare-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// Centre of the blob at t seconds.
+fn centre(t: f64) -> (f64, f64) {
+    let w = 2.0 * std::f64::consts::PI * 0.5; // 0.5 turns per second, radius 30 px: ~94 px/s
+    (173.0 + 30.0 * (w * t).cos(), 130.0 + 30.0 * (w * t).sin())
+}
+
+/// Writes one sequence of `secs` seconds: events on the blob's rim every 100 us (with a little
+/// deterministic scatter), and GT boxes 10x10 at 500 Hz.
+fn write_sequence(dir: &Path, name: &str, secs: f64, t_offset_us: i64) {
+    let mut events = Vec::new();
+    let mut k: u64 = 0;
+    let mut t_us = 0i64;
+    while (t_us as f64) < secs * 1e6 {
+        let (cx, cy) = centre(t_us as f64 * 1e-6);
+        for j in 0..8 {
+            k = k.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            let a = j as f64 * std::f64::consts::PI / 4.0 + (k >> 40) as f64 * 1e-7;
+            // a 3.5 px rim: 4 std per axis (the centroid tracker's size) = 9.9 px, the GT's 10
+            let (x, y) = (cx + 3.5 * a.cos(), cy + 3.5 * a.sin());
+            events.push(Event { t_us: t_offset_us + t_us, x: x as u16, y: y as u16, on: j % 2 == 0 });
+        }
+        t_us += 100;
+    }
+    std::fs::create_dir_all(dir.join("aedat4")).unwrap();
+    std::fs::create_dir_all(dir.join("anno_t")).unwrap();
+    let mut f = std::fs::File::create(dir.join("aedat4").join(format!("{name}.aedat4"))).unwrap();
+    write_aedat4(&mut f, 346, 260, &events).unwrap();
+    let mut anno = String::new();
+    for i in 0..(secs * 500.0) as usize {
+        let t = i as f64 / 500.0;
+        let (cx, cy) = centre(t);
+        anno += &format!("{t:.3} {} {} 10 10\n", (cx - 5.0).round() as i64, (cy - 5.0).round() as i64);
+    }
+    std::fs::write(dir.join("anno_t").join(format!("{name}.txt")), anno).unwrap();
+}
+
+fn dataset(name: &str) -> PathBuf {
+    let d = tmp(name);
+    write_sequence(&d, "circle_a", 2.0, 1_000_000);
+    write_sequence(&d, "circle_b", 1.5, 0);
+    std::fs::write(d.join("test.txt"), "circle_a\ncircle_b\n").unwrap();
+    d
+}
+
+fn overall_auc(out: &Path) -> f64 {
+    let csv = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
+    let last = csv.lines().last().unwrap();
+    assert!(last.starts_with("overall,"));
+    last.split(',').nth(1).unwrap().parse().unwrap()
+}
+
+fn stare(ds: &Path, out: &Path, args: &[&str]) {
+    let o = pingpong().args(["stare", "--dataset"]).arg(ds).arg("--out").arg(out).args(args).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn stare_auc_falls_with_latency_and_frames_ignored_hides_it() {
+    let ds = dataset("ds_latency");
+    let mut aucs = Vec::new();
+    for ms in ["5", "50", "200"] {
+        let out = tmp(&format!("lat{ms}"));
+        stare(&ds, &out, &["--latency", &format!("fixed:{ms}")]);
+        aucs.push(overall_auc(&out));
+        // one prediction row per GT row, tab-separated integers
+        let p = std::fs::read_to_string(out.join("circle_b.txt")).unwrap();
+        assert_eq!(p.lines().count(), 750);
+        assert!(p.lines().all(|l| l.split('\t').count() == 4 && l.split('\t').all(|x| x.parse::<i64>().is_ok())));
+    }
+    assert!(aucs[0] > aucs[1] + 10.0 && aucs[1] > aucs[2], "STARE AUC at 5/50/200 ms: {aucs:?}");
+    let ignored = tmp("ignored");
+    stare(&ds, &ignored, &["--mode", "frames-ignored", "--latency", "fixed:50"]);
+    let auc_ignored = overall_auc(&ignored);
+    assert!(auc_ignored > aucs[1] + 10.0, "latency-ignored {auc_ignored} vs STARE at 50 ms {}", aucs[1]);
+
+    // eval re-scores the written files to the same numbers
+    let kept = tmp("lat50b");
+    stare(&ds, &kept, &["--latency", "fixed:50"]);
+    let o = pingpong().args(["eval", "--dataset"]).arg(&ds).arg("--results").arg(&kept).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let table = String::from_utf8_lossy(&o.stdout);
+    let overall = table.lines().find(|l| l.starts_with("overall")).unwrap();
+    let auc: f64 = overall.split_whitespace().nth(1).unwrap().parse().unwrap();
+    assert!((auc - aucs[1]).abs() < 0.005, "eval {auc} vs stare {}", aucs[1]);
+}
+
+#[test]
+fn malformed_datasets_are_named_and_nothing_is_written() {
+    let ds = dataset("ds_bad");
+    let anno = ds.join("anno_t").join("circle_b.txt");
+    let mut text = std::fs::read_to_string(&anno).unwrap();
+    text = text.replacen("\n", "\n0.002 oops 1 10 10\n", 1);
+    std::fs::write(&anno, text).unwrap();
+    let out = tmp("bad");
+    let o = pingpong().args(["stare", "--latency", "fixed:5", "--dataset"]).arg(&ds).arg("--out").arg(&out).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("circle_b.txt:2") && err.contains("oops"), "{err}");
+    assert!(!out.exists(), "nothing written");
+    // a truncated event file: the error names it
+    let ev = ds.join("aedat4").join("circle_a.aedat4");
+    let bytes = std::fs::read(&ev).unwrap();
+    std::fs::write(&ev, &bytes[..bytes.len() / 2]).unwrap();
+    let o = pingpong().args(["stare", "--latency", "fixed:5", "--dataset"]).arg(&ds).arg("--out").arg(&out).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("circle_a.aedat4"));
+    let o = pingpong().args(["stare", "--latency", "soon", "--dataset"]).arg(&ds).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("fixed:MS"));
+}
