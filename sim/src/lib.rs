@@ -8,6 +8,7 @@
 pub mod arm;
 pub mod ball;
 pub mod camera;
+pub mod optics;
 pub mod contact;
 pub mod launcher;
 pub mod library;
