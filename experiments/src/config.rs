@@ -10,12 +10,19 @@ use std::collections::BTreeMap;
 use toml::Value;
 
 pub const DEFAULT_TOML: &str = include_str!("../configs/default.toml");
+/// The paper's scenario (`pingpong reproduce`), an overlay on the defaults.
+pub const PAPER_TOML: &str = include_str!("../configs/paper.toml");
 
 /// Built-in perception presets (`--perception NAME`): name -> TOML overlay.
 pub fn perception_presets() -> BTreeMap<&'static str, &'static str> {
     BTreeMap::from([
         ("events", include_str!("../configs/perception/events.toml")),
         ("oracle", include_str!("../configs/perception/oracle.toml")),
+        ("mixformer-23hz", include_str!("../configs/perception/mixformer-23hz.toml")),
+        ("mixformer-40hz", include_str!("../configs/perception/mixformer-40hz.toml")),
+        ("mixformer-55hz", include_str!("../configs/perception/mixformer-55hz.toml")),
+        ("mixformer-frames-40hz", include_str!("../configs/perception/mixformer-frames-40hz.toml")),
+        ("keeptrack-33hz", include_str!("../configs/perception/keeptrack-33hz.toml")),
     ])
 }
 
@@ -261,6 +268,8 @@ pub fn parse_set(s: &str) -> Result<toml::Table, ConfigError> {
 /// Where the pieces of a configuration come from.
 #[derive(Default)]
 pub struct Sources<'a> {
+    /// Embedded overlays applied first (e.g. the paper's scenario): (name, contents).
+    pub scenario: Option<(&'a str, &'a str)>,
     /// A user file: (path for messages, contents).
     pub file: Option<(&'a str, &'a str)>,
     pub perception: Option<&'a str>,
@@ -270,6 +279,10 @@ pub struct Sources<'a> {
 /// Builds the configuration: defaults, then the file, the preset, and the `--set`s.
 pub fn load(src: &Sources) -> Result<Config, ConfigError> {
     let mut base: toml::Table = toml::from_str(DEFAULT_TOML).expect("embedded defaults parse");
+    if let Some((name, text)) = src.scenario {
+        let over: toml::Table = toml::from_str(text).expect("embedded scenarios parse");
+        merge(&mut base, &over, "", name)?;
+    }
     if let Some((path, text)) = src.file {
         let over: toml::Table = toml::from_str(text).map_err(|e| ConfigError(format!("{path}: {}", e.to_string().trim())))?;
         merge(&mut base, &over, "", path)?;

@@ -57,6 +57,21 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         rerun_trial: usize,
     },
+    /// Reproduce Fig. 5c: the paper's five perception conditions on its scenario, in batches
+    /// of 20 trials; writes fig5c.csv and fig5c.svg.
+    Reproduce {
+        /// Batches of 20 trials per condition.
+        #[arg(long, default_value_t = 1)]
+        batches: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, default_value = "out/reproduce")]
+        out: PathBuf,
+        #[command(flatten)]
+        cfg: ConfigArgs,
+        #[arg(long)]
+        threads: Option<usize>,
+    },
     /// Roll a ball out alone (flight and table, net, floor contacts) and write it as CSV.
     Ball {
         /// The initial state "x,y,z,vx,vy,vz,wx,wy,wz" (m, m/s, rad/s; table frame).
@@ -161,7 +176,7 @@ fn load(cfg: &ConfigArgs, perception: Option<&str>, extra: &[String]) -> Result<
         None => None,
     };
     let sets: Vec<String> = cfg.sets.iter().chain(extra).cloned().collect();
-    let src = Sources { file: file_text.as_ref().map(|(p, t)| (p.as_str(), t.as_str())), perception, sets: &sets };
+    let src = Sources { file: file_text.as_ref().map(|(p, t)| (p.as_str(), t.as_str())), perception, sets: &sets, scenario: None };
     config::load(&src).map_err(bad_input)
 }
 
@@ -217,6 +232,24 @@ fn run(command: Command) -> Result<(), ExitCode> {
                 })?;
                 eprintln!("wrote {} (trial {rerun_trial}; open it with `rerun {}`)", path.display(), path.display());
             }
+        }
+        Command::Reproduce { batches, seed, out, cfg, threads } => {
+            if batches == 0 || batches > 1000 {
+                return Err(bad_input(format!("--batches {batches}: allowed 1 ..= 1000")));
+            }
+            let file_text = match &cfg.config {
+                Some(p) => Some((p.display().to_string(), std::fs::read_to_string(p).map_err(|e| bad_input(format!("--config {}: {e}", p.display())))?)),
+                None => None,
+            };
+            let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+            let wall = Instant::now();
+            let progress = std::io::IsTerminal::is_terminal(&std::io::stderr());
+            let rs = experiments::reproduce::run(file_text.as_ref().map(|(p, t)| (p.as_str(), t.as_str())), &cfg.sets, batches, seed, threads, progress).map_err(bad_input)?;
+            std::fs::create_dir_all(&out).map_err(|e| bad_input(format!("--out {}: {e}", out.display())))?;
+            write(&out.join("fig5c.csv"), experiments::reproduce::csv(&rs).as_bytes())?;
+            write(&out.join("fig5c.svg"), experiments::reproduce::svg(&rs).as_bytes())?;
+            print!("{}", experiments::reproduce::table(&rs));
+            eprintln!("wall {:.1} s; wrote {} and {}", wall.elapsed().as_secs_f64(), out.join("fig5c.csv").display(), out.join("fig5c.svg").display());
         }
         Command::Ball { state, state_file, duration, dt, out, cfg } => {
             if !(duration > 0.0 && duration <= 60.0) {
