@@ -72,6 +72,28 @@ enum Command {
         #[arg(long)]
         threads: Option<usize>,
     },
+    /// Sweep one configuration key over values: a batch per value, sweep.csv with the success
+    /// rate, its Wilson interval and the perception rate for each.
+    Sweep {
+        /// The dotted key to vary, e.g. perception.latency.mean_ms.
+        #[arg(long)]
+        key: String,
+        /// Comma-separated values (TOML syntax each, e.g. 10,20,40 or "continuous","frames").
+        #[arg(long, allow_hyphen_values = true)]
+        values: String,
+        #[arg(long, default_value_t = 60)]
+        trials: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, default_value = "out/sweep")]
+        out: PathBuf,
+        #[command(flatten)]
+        cfg: ConfigArgs,
+        #[arg(long)]
+        perception: Option<String>,
+        #[arg(long)]
+        threads: Option<usize>,
+    },
     /// Roll a ball out alone (flight and table, net, floor contacts) and write it as CSV.
     Ball {
         /// The initial state "x,y,z,vx,vy,vz,wx,wy,wz" (m, m/s, rad/s; table frame).
@@ -250,6 +272,35 @@ fn run(command: Command) -> Result<(), ExitCode> {
             write(&out.join("fig5c.svg"), experiments::reproduce::svg(&rs).as_bytes())?;
             print!("{}", experiments::reproduce::table(&rs));
             eprintln!("wall {:.1} s; wrote {} and {}", wall.elapsed().as_secs_f64(), out.join("fig5c.csv").display(), out.join("fig5c.svg").display());
+        }
+        Command::Sweep { key, values, trials, seed, out, cfg, perception, threads } => {
+            if trials == 0 {
+                return Err(bad_input("--trials must be at least 1"));
+            }
+            let values: Vec<String> = values.split(',').map(|v| v.trim().to_string()).filter(|v| !v.is_empty()).collect();
+            if values.is_empty() {
+                return Err(bad_input("--values lists no value"));
+            }
+            // Every point's configuration is checked before any trial runs.
+            let rigs: Vec<Rig> = values
+                .iter()
+                .map(|v| load(&cfg, perception.as_deref(), &[format!("{key}={v}")]).and_then(|c| Rig::new(c).map_err(bad_input)))
+                .collect::<Result<_, _>>()?;
+            let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+            let mut csv = format!("{key},trials,returns,success_rate,ci95_low,ci95_high,rate_hz,latency_mean_ms\n");
+            println!("{:>16} {:>7} {:>10} {:>14} {:>9}", key.rsplit('.').next().unwrap_or(&key), "trials", "returns", "Wilson 95 %", "rate Hz");
+            for (v, rig) in values.iter().zip(&rigs) {
+                let recs = batch::run(rig, trials, seed, threads, false);
+                let s = batch::summary(rig, &recs, seed);
+                let (k, lo, hi) = (s["returns"].as_u64().unwrap_or(0), s["ci95"][0].as_f64().unwrap_or(0.0), s["ci95"][1].as_f64().unwrap_or(0.0));
+                let hz = s["perception"]["rate_hz"].as_f64().unwrap_or(0.0);
+                let lat = s["perception"]["latency_ms"]["mean"].as_f64().unwrap_or(0.0);
+                csv += &format!("{v},{trials},{k},{:.6},{lo:.6},{hi:.6},{hz:.3},{lat:.3}\n", k as f64 / trials as f64);
+                println!("{v:>16} {trials:>7} {k:>10} {:>6.0}-{:<5.0}% {hz:>9.1}", 100.0 * lo, 100.0 * hi);
+            }
+            std::fs::create_dir_all(&out).map_err(|e| bad_input(format!("--out {}: {e}", out.display())))?;
+            write(&out.join("sweep.csv"), csv.as_bytes())?;
+            eprintln!("wrote {}", out.join("sweep.csv").display());
         }
         Command::Ball { state, state_file, duration, dt, out, cfg } => {
             if !(duration > 0.0 && duration <= 60.0) {

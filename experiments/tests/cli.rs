@@ -76,3 +76,22 @@ fn batch_writes_a_rerun_replay_of_the_chosen_trial() {
     let bad = pingpong().args(["batch", "--trials", "2", "--rerun-trial", "2", "--out"]).arg(&d).arg("--rerun").arg(&rrd).output().unwrap();
     assert_eq!(bad.status.code(), Some(2));
 }
+
+#[test]
+fn sweep_writes_one_row_per_value_and_checks_every_value_first() {
+    let d = tmp("sweep");
+    let out = pingpong().args(["sweep", "--key", "perception.latency.mean_ms", "--values", "15,30", "--set", "perception.latency.max_ms=60", "--trials", "4", "--out"]).arg(&d).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let csv = std::fs::read_to_string(d.join("sweep.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().collect();
+    assert_eq!(rows.len(), 3);
+    assert!(rows[1].starts_with("15,4,") && rows[2].starts_with("30,4,"), "{csv}");
+    // the simulated rate follows the latency: ~1/15 ms and ~1/30 ms
+    let hz: Vec<f64> = rows[1..].iter().map(|r| r.split(',').nth(6).unwrap().parse().unwrap()).collect();
+    assert!((hz[0] - 66.7).abs() < 3.0 && (hz[1] - 33.3).abs() < 2.0, "{hz:?}");
+    let bad = tmp("sweep-bad");
+    let out = pingpong().args(["sweep", "--key", "trial.dt_us", "--values", "1000,9999", "--trials", "2", "--out"]).arg(&bad).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("trial.dt_us"));
+    assert!(!bad.exists(), "nothing ran, nothing written");
+}
