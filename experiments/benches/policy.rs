@@ -1,0 +1,62 @@
+//! `cargo bench -p experiments --bench policy`: the cost of the policy's 2 kHz tick, split into
+//! ticks that only follow the current plan, ticks that take a new estimate and replan the hit
+//! (prediction, aim, IK, swing LP/QP) and the trajectory (Ruckig). The inputs are the estimates
+//! a real trial published (events perception), replayed in order; medians of 5 runs.
+
+use control::ArmState;
+use experiments::config::{self, Sources};
+use experiments::rig::Rig;
+use experiments::scheduler::{Trace, make_policy, run_trial, trial_seed};
+use perception::Estimate;
+use std::time::Instant;
+
+fn main() {
+    let rig = Rig::new(config::load(&Sources::default()).unwrap()).unwrap();
+    // Record what perception published in a few trials.
+    let mut trials: Vec<Vec<(i64, Option<Estimate>)>> = Vec::new();
+    for i in 0..4 {
+        let mut trace = Trace::default();
+        run_trial(&rig, i, trial_seed(1, i as u64), Some(&mut trace));
+        let published: Vec<(i64, [f64; 3], i64)> = trace.cycles.iter().filter(|c| c.published).map(|c| (c.t_out_us, [0.0; 3], c.t_in_us)).collect();
+        let est: Vec<(i64, Estimate)> = trace
+            .estimates
+            .iter()
+            .zip(published.iter())
+            .map(|((t_out, xyz), (_, _, t_in))| (*t_out, Estimate { t_in_us: *t_in, t_out_us: *t_out, xyz: *xyz, boxes: vec![] }))
+            .collect();
+        let ticks: Vec<(i64, Option<Estimate>)> = trace
+            .policy_ticks
+            .iter()
+            .map(|(now, _)| (*now, est.iter().rev().find(|(t, _)| t <= now).map(|(_, e)| e.clone())))
+            .collect();
+        trials.push(ticks);
+    }
+    let q = rig.ready_q.clone();
+    let qd = vec![0.0; q.len()];
+    let mut follow = Vec::new();
+    let mut replan = Vec::new();
+    for _ in 0..5 {
+        let (mut f, mut r) = (Vec::new(), Vec::new());
+        for ticks in &trials {
+            let mut policy = make_policy(&rig);
+            let mut last_t_in = None;
+            for (now, est) in ticks {
+                let fresh = est.as_ref().map(|e| e.t_in_us) != last_t_in;
+                last_t_in = est.as_ref().map(|e| e.t_in_us);
+                let t = Instant::now();
+                std::hint::black_box(policy.tick(*now, est.as_ref(), &ArmState { q: &q, qd: &qd }));
+                let us = t.elapsed().as_secs_f64() * 1e6;
+                if fresh { r.push(us) } else { f.push(us) }
+            }
+        }
+        follow.push(f.iter().sum::<f64>() / f.len() as f64);
+        r.sort_by(f64::total_cmp);
+        replan.push((r.iter().sum::<f64>() / r.len() as f64, r[r.len() * 95 / 100]));
+    }
+    follow.sort_by(f64::total_cmp);
+    replan.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let all_ticks: usize = trials.iter().map(|t| t.len()).sum();
+    println!("policy planner-kf, {} ticks of 4 recorded trials (median of 5 runs):", all_ticks);
+    println!("  tick following the plan         mean {:>8.2} us", follow[2]);
+    println!("  tick with a new estimate        mean {:>8.2} us   p95 {:>8.2} us   (prediction + aim + IK + LP/QP + Ruckig)", replan[2].0, replan[2].1);
+}
