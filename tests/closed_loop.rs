@@ -95,11 +95,12 @@ fn oracle_is_ground_truth_at_zero_latency_every_min_period() {
 fn batches_are_identical_whatever_the_thread_count() {
     let rig = Rig::new(config(None, &[])).unwrap();
     let a = batch::run(&rig, 6, 11, 1, false);
-    let b = batch::run(&rig, 6, 11, 2, false);
-    assert_eq!(batch::csv(&a), batch::csv(&b));
     let sa = serde_json::to_string(&batch::summary(&rig, &a, 11)).unwrap();
-    let sb = serde_json::to_string(&batch::summary(&rig, &b, 11)).unwrap();
-    assert_eq!(sa, sb);
+    for threads in [2, 4] {
+        let b = batch::run(&rig, 6, 11, threads, false);
+        assert_eq!(batch::csv(&a), batch::csv(&b), "{threads} threads");
+        assert_eq!(sa, serde_json::to_string(&batch::summary(&rig, &b, 11)).unwrap(), "{threads} threads");
+    }
 }
 
 #[test]
