@@ -4,8 +4,10 @@
 //! continuous-sampling runner and stereo triangulation. This crate depends on no other member
 //! of the workspace, so it can run on recorded datasets as well as in the closed loop.
 
+pub mod asynchronous;
 pub mod bbox;
 pub mod dataset;
+pub mod enhancements;
 pub mod estimate;
 pub mod event;
 pub mod formats;
