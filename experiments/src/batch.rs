@@ -14,18 +14,45 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 /// Runs `n` trials of `rig` with batch seed `seed` on `threads` threads; records come back
 /// in trial order, each a pure function of (rig, seed, index).
 pub fn run(rig: &Rig, n: usize, seed: u64, threads: usize, progress: bool) -> Vec<TrialRecord> {
+    run_journaled(rig, n, seed, threads, progress, Vec::new(), None).expect("no journal, no I/O")
+}
+
+/// [`run`], skipping the trials of `done_records` (from a journal) and appending each new
+/// record to `journal` as it finishes.
+pub fn run_journaled(
+    rig: &Rig,
+    n: usize,
+    seed: u64,
+    threads: usize,
+    progress: bool,
+    done_records: Vec<TrialRecord>,
+    journal: Option<crate::records::Journal>,
+) -> std::io::Result<Vec<TrialRecord>> {
+    let mut initial: Vec<Option<TrialRecord>> = vec![None; n];
+    for r in done_records {
+        if r.trial < n {
+            let i = r.trial;
+            initial[i] = Some(r);
+        }
+    }
+    let todo: Vec<usize> = (0..n).filter(|i| initial[*i].is_none()).collect();
     let next = AtomicUsize::new(0);
-    let done = AtomicUsize::new(0);
-    let slots: Mutex<Vec<Option<TrialRecord>>> = Mutex::new(vec![None; n]);
+    let done = AtomicUsize::new(n - todo.len());
+    let slots: Mutex<Vec<Option<TrialRecord>>> = Mutex::new(initial);
+    let journal = Mutex::new(journal);
+    let io_error: Mutex<Option<std::io::Error>> = Mutex::new(None);
     std::thread::scope(|s| {
-        for _ in 0..threads.max(1).min(n.max(1)) {
+        for _ in 0..threads.max(1).min(todo.len().max(1)) {
             s.spawn(|| {
                 loop {
-                    let i = next.fetch_add(1, Ordering::Relaxed);
-                    if i >= n {
-                        break;
-                    }
+                    let k = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(&i) = todo.get(k) else { break };
                     let r = run_trial(rig, i, trial_seed(seed, i as u64), None);
+                    if let Some(j) = journal.lock().expect("no panics while holding").as_mut() {
+                        if let Err(e) = j.push(&r) {
+                            io_error.lock().expect("no panics while holding").get_or_insert(e);
+                        }
+                    }
                     slots.lock().expect("no panics while holding")[i] = Some(r);
                     let d = done.fetch_add(1, Ordering::Relaxed) + 1;
                     if progress {
@@ -35,10 +62,13 @@ pub fn run(rig: &Rig, n: usize, seed: u64, threads: usize, progress: bool) -> Ve
             });
         }
     });
+    if let Some(e) = io_error.into_inner().expect("threads joined") {
+        return Err(e);
+    }
     if progress {
         eprintln!();
     }
-    slots.into_inner().expect("threads joined").into_iter().map(|r| r.expect("every trial ran")).collect()
+    Ok(slots.into_inner().expect("threads joined").into_iter().map(|r| r.expect("every trial ran")).collect())
 }
 
 /// The batch summary (no wall-clock values: same seed and config, same bytes).

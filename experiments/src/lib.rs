@@ -7,6 +7,7 @@ pub mod evaluation;
 pub mod export;
 #[cfg(feature = "rerun")]
 pub mod replay;
+pub mod records;
 pub mod reproduce;
 pub mod rig;
 pub mod rollout;

@@ -56,6 +56,10 @@ enum Command {
         /// The trial the replay shows.
         #[arg(long, default_value_t = 0)]
         rerun_trial: usize,
+        /// Continue an interrupted batch from DIR/trials.partial (same configuration, seed
+        /// and trial count), running only the trials it lacks.
+        #[arg(long)]
+        resume: bool,
     },
     /// Reproduce Fig. 5c: the paper's five perception conditions on its scenario, in batches
     /// of 20 trials; writes fig5c.csv and fig5c.svg.
@@ -218,7 +222,7 @@ fn main() -> ExitCode {
 
 fn run(command: Command) -> Result<(), ExitCode> {
     match command {
-        Command::Batch { trials, seed, out, cfg, perception, policy, threads, rerun, rerun_trial } => {
+        Command::Batch { trials, seed, out, cfg, perception, policy, threads, rerun, rerun_trial, resume } => {
             if trials == 0 {
                 return Err(bad_input("--trials must be at least 1"));
             }
@@ -233,12 +237,28 @@ fn run(command: Command) -> Result<(), ExitCode> {
             std::fs::create_dir_all(&out).map_err(|e| bad_input(format!("--out {}: {e}", out.display())))?;
             let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
             let wall = Instant::now();
-            let records = batch::run(&rig, trials, seed, threads, std::io::IsTerminal::is_terminal(&std::io::stderr()));
+            let partial = experiments::records::partial_path(&out);
+            let fp = experiments::records::fingerprint(&serde_json::to_string(&rig.cfg).expect("config serialises"), seed, trials);
+            let io = |e: std::io::Error| {
+                eprintln!("error: {}: {e}", partial.display());
+                ExitCode::from(1)
+            };
+            let (done, journal) = if resume && partial.exists() {
+                let (done, len) = experiments::records::read(&partial, &fp).map_err(bad_input)?;
+                eprintln!("resuming: {} of {trials} trials already done", done.len());
+                (done, experiments::records::Journal::append(&partial, len).map_err(io)?)
+            } else {
+                (Vec::new(), experiments::records::Journal::create(&partial, &fp).map_err(io)?)
+            };
+            let progress = std::io::IsTerminal::is_terminal(&std::io::stderr());
+            let records = batch::run_journaled(&rig, trials, seed, threads, progress, done, Some(journal)).map_err(io)?;
             let wall_s = wall.elapsed().as_secs_f64();
             let summary = batch::summary(&rig, &records, seed);
             let json = serde_json::to_string_pretty(&summary).expect("summary serialises") + "\n";
             write(&out.join("summary.json"), json.as_bytes())?;
             write(&out.join("trials.csv"), batch::csv(&records).as_bytes())?;
+            // The outputs are complete: the journal has served its purpose.
+            let _ = std::fs::remove_file(&partial);
             print!("{}", batch::table(&summary));
             let sim_s = summary["simulated_s"].as_f64().unwrap_or(0.0);
             eprintln!("wall {wall_s:.2} s on {threads} threads; simulated {sim_s:.2} s ({:.1}x real time overall)", sim_s / wall_s.max(1e-9));

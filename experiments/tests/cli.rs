@@ -95,3 +95,43 @@ fn sweep_writes_one_row_per_value_and_checks_every_value_first() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("trial.dt_us"));
     assert!(!bad.exists(), "nothing ran, nothing written");
 }
+
+#[test]
+fn a_batch_killed_and_resumed_ends_byte_identical() {
+    let (full, cut) = (tmp("full"), tmp("cut"));
+    let args = |d: &PathBuf| {
+        let mut c = pingpong();
+        c.args(["batch", "--trials", "40", "--seed", "9", "--threads", "2", "--out"]).arg(d);
+        c
+    };
+    assert!(args(&full).output().unwrap().status.success());
+    // Kill it with SIGKILL three times at different points, resuming each time.
+    let mut kills = 0;
+    for delay_ms in [120, 250, 180] {
+        let mut c = args(&cut);
+        if kills > 0 {
+            c.arg("--resume");
+        }
+        let mut child = c.stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null()).spawn().unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(delay_ms));
+        if child.try_wait().unwrap().is_none() {
+            child.kill().unwrap(); // SIGKILL
+            kills += 1;
+        }
+        child.wait().unwrap();
+    }
+    assert!(kills >= 2, "the batch finished before it could be killed");
+    let done_before = std::fs::read_to_string(cut.join("trials.partial")).map(|t| t.lines().count().saturating_sub(1)).unwrap_or(40);
+    let out = args(&cut).arg("--resume").output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(done_before > 0 && done_before < 40, "the kills left {done_before} of 40 trials done");
+    for f in ["summary.json", "trials.csv"] {
+        assert_eq!(std::fs::read(full.join(f)).unwrap(), std::fs::read(cut.join(f)).unwrap(), "{f}");
+    }
+    assert!(!cut.join("trials.partial").exists());
+    // a journal of another batch is refused
+    std::fs::write(cut.join("trials.partial"), "pingpong-batch v1 seed=1 trials=3 config={}\n").unwrap();
+    let out = args(&cut).arg("--resume").output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("trials.partial"));
+}
