@@ -115,65 +115,25 @@ mod tests {
     use crate::metrics::{align, score_sequence, to_row};
     use crate::runner::run_stare;
     use crate::CentroidTracker;
-    use rand::{RngExt, SeedableRng};
-    use rand_chacha::ChaCha8Rng;
 
-    const R_PX: f64 = 4.0;
+    use crate::synthetic::{blob_gt_500hz, row_box};
+
     const DURATION_US: i64 = 2_000_000;
     const WINDOW_US: i64 = 20_000;
     const BASE_US: i64 = 60_000;
     const RES_US: i64 = 2_000;
 
-    /// The blob's centre at `t_us`: a circle of radius 60 px around the sensor centre at
-    /// 100 px/s.
-    fn centre(t_us: i64) -> (f64, f64) {
-        let a = t_us as f64 * 1e-6 * 100.0 / 60.0;
-        (173.0 + 60.0 * a.cos(), 130.0 + 60.0 * a.sin())
-    }
-
-    /// 10 blob events per ms on a 4 px disk at its current position plus 5 noise events per ms.
+    /// The shared circling blob (crate::synthetic) for 2 s.
     fn blob_stream(seed: u64) -> EventStream {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let mut events = Vec::new();
-        for ms in 0..=DURATION_US / 1_000 {
-            let t = ms * 1_000;
-            let mut n = 0;
-            while n < 10 {
-                let dt = rng.random_range(0..1_000);
-                let (cx, cy) = centre(t + dt);
-                let (dx, dy) = (rng.random_range(-R_PX..R_PX), rng.random_range(-R_PX..R_PX));
-                if dx * dx + dy * dy <= R_PX * R_PX {
-                    let (x, y) = ((cx + dx).floor() as u16, (cy + dy).floor() as u16);
-                    events.push(Event { t_us: t + dt, x, y, on: true });
-                    n += 1;
-                }
-            }
-            for _ in 0..5 {
-                let (x, y) = (rng.random_range(0..346), rng.random_range(0..260));
-                events.push(Event { t_us: t + rng.random_range(0..1_000), x, y, on: rng.random() });
-            }
-        }
-        events.sort();
-        EventStream::from_sorted(events).unwrap()
+        crate::synthetic::blob_stream(seed, DURATION_US)
     }
 
-    /// 500 Hz integer GT: the 8x8 box around the centre.
     fn gt_500hz() -> (Vec<f64>, Vec<[i64; 4]>) {
-        let n = (DURATION_US / 2_000) as usize;
-        let times: Vec<f64> = (0..n).map(|j| j as f64 / 500.0).collect();
-        let rows = times
-            .iter()
-            .map(|&t| {
-                let (cx, cy) = centre((t * 1e6).round() as i64);
-                [(cx - R_PX).round() as i64, (cy - R_PX).round() as i64, 8, 8]
-            })
-            .collect();
-        (times, rows)
+        blob_gt_500hz(DURATION_US)
     }
 
     fn first_box(gt: &[[i64; 4]]) -> BBox {
-        let g = gt[0];
-        BBox { x: g[0] as f64, y: g[1] as f64, w: g[2] as f64, h: g[3] as f64 }
+        row_box(gt[0])
     }
 
     fn auc(outs: &[(i64, BBox)]) -> f32 {

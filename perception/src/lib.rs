@@ -18,6 +18,7 @@ pub mod representation;
 pub mod runner;
 pub mod stare;
 pub mod stream;
+pub mod synthetic;
 pub mod tracker;
 pub mod trackers;
 pub mod triangulation;

@@ -312,27 +312,10 @@ impl Tracker for CorrelationTracker {
 mod tests {
     use super::*;
     use crate::CentroidTracker;
-    use rand::{RngExt, SeedableRng};
+    use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 
-    /// `n` events uniformly over a disk of `radius` px at `(cx, cy)` (pixel-centre coordinates).
-    fn disk(rng: &mut ChaCha8Rng, cx: f64, cy: f64, radius: f64, n: usize, t_us: i64) -> Vec<Event> {
-        let mut out = Vec::with_capacity(n);
-        while out.len() < n {
-            let (dx, dy) = (rng.random_range(-radius..radius), rng.random_range(-radius..radius));
-            if dx * dx + dy * dy <= radius * radius {
-                let (x, y) = ((cx + dx).floor(), (cy + dy).floor());
-                out.push(Event { t_us, x: x as u16, y: y as u16, on: true });
-            }
-        }
-        out
-    }
-
-    fn noise(rng: &mut ChaCha8Rng, n: usize, t_us: i64) -> Vec<Event> {
-        (0..n)
-            .map(|_| Event { t_us, x: rng.random_range(0..346), y: rng.random_range(0..260), on: rng.random() })
-            .collect()
-    }
+    use crate::synthetic::{disk, noise};
 
     /// One window per step: a 4 px disk (160 events) at a new centre plus 150 noise events.
     fn run_moving_disk(t: &mut dyn Tracker, seed: u64, bound_px: f64) -> f64 {
