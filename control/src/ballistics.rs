@@ -82,7 +82,7 @@ pub fn fly_to(b: &Ball, t: f64, dt: f64) -> (Ball, bool) {
 fn bounce(n: &mut Ball) -> bool {
     if n.p.z < RADIUS && n.v.z < 0.0 && n.p.x.abs() <= HALF_W && n.p.y.abs() <= HALF_L {
         n.p.z = 2.0 * RADIUS - n.p.z;
-        n.v.z = -TABLE_E * n.v.z;
+        n.v.z *= -TABLE_E;
         n.v.x *= TABLE_KEEP_T;
         n.v.y *= TABLE_KEEP_T;
         true

@@ -290,10 +290,10 @@ impl Policy for Planner {
                 // Keep the current swing unless the new one still arrives on time (2 ms slack):
                 // a late swing meets the ball nowhere near its plan.
                 let on_time = |t: &JointTrajectory| t.end_us() <= plan.t_hit_us + 2_000;
-                if let Ok(t) = JointTrajectory::plan(now_us, &from, &plan.q, &plan.qd, &self.traj_limits, min_s) {
-                    if on_time(&t) || !self.traj.as_ref().is_some_and(|old| old.end_us() > now_us) {
-                        self.traj = Some(t);
-                    }
+                if let Ok(t) = JointTrajectory::plan(now_us, &from, &plan.q, &plan.qd, &self.traj_limits, min_s)
+                    && (on_time(&t) || self.traj.as_ref().is_none_or(|old| old.end_us() <= now_us))
+                {
+                    self.traj = Some(t);
                 }
                 self.plan_dirty = false;
                 self.last_replan_us = now_us;
