@@ -399,35 +399,4 @@ mod tests {
         assert_eq!(t.track(&[], Some(first)), None, "flat frame: NCC undefined -> 0 < min_ncc");
         assert_eq!(CircleFitTracker::default().track(&[], None), None);
     }
-
-    /// Per-call cost of the three trackers on a typical window (160 ball + 300 noise events).
-    /// Run with `cargo test --release -p perception -- --ignored --nocapture per_call_cost`.
-    #[test]
-    #[ignore]
-    fn per_call_cost() {
-        use std::time::Instant;
-        let mut rng = ChaCha8Rng::seed_from_u64(1);
-        let first = BBox::from_center(120.0, 90.0, 8.0, 8.0);
-        let template = disk(&mut rng, 120.0, 90.0, 4.0, 160, 0);
-        let mut events = disk(&mut rng, 122.0, 91.0, 4.0, 160, 1_000);
-        events.extend(noise(&mut rng, 300, 1_000));
-        let mut trackers: Vec<Box<dyn Tracker>> = vec![
-            Box::new(CentroidTracker::default()),
-            Box::new(CircleFitTracker::default()),
-            Box::new(CorrelationTracker::default()),
-        ];
-        let n = 20_000;
-        let mut base = None;
-        for t in &mut trackers {
-            t.init(first, &template);
-            let start = Instant::now();
-            let mut hits = 0usize;
-            for _ in 0..n {
-                hits += usize::from(std::hint::black_box(t.track(std::hint::black_box(&events), Some(first))).is_some());
-            }
-            let us = start.elapsed().as_secs_f64() * 1e6 / n as f64;
-            let b = *base.get_or_insert(us);
-            println!("{:<12} {us:8.2} us/call  ({:.1}x centroid, {hits} hits)", t.name(), us / b);
-        }
-    }
 }
