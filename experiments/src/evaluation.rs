@@ -4,6 +4,7 @@
 use perception::dataset::{self, DatasetError, Sequence};
 use perception::metrics::{self, SequenceScores};
 use perception::runner;
+use perception::enhancements::{CasConfig, ContextAwareSampling, PredictiveExtrapolation};
 use perception::trackers::{CircleFitConfig, CircleFitTracker, CorrelationConfig, CorrelationTracker};
 use perception::{BBox, CentroidConfig, CentroidTracker, Latency, LatencyModel, Tracker};
 use std::path::{Path, PathBuf};
@@ -51,8 +52,21 @@ pub fn parse_latency(s: &str) -> Result<LatencyModel, String> {
     Ok(model)
 }
 
+/// The paper's enhancements, as `pingpong stare` flags.
+#[derive(Clone, Debug, Default)]
+pub struct Enhancements {
+    /// Predictive Motion Extrapolation lookahead (us); None = off.
+    pub pme_us: Option<f64>,
+    /// Context-Aware Sampling with the paper's alpha, beta, gamma.
+    pub cas: bool,
+    /// Asynchronous tracking: a centroid residual tracker run k times per base cycle, with
+    /// its own latency model.
+    pub asynchronous: Option<(usize, LatencyModel)>,
+}
+
 /// What a run needs besides the dataset.
 pub struct RunSpec {
+    pub enhancements: Enhancements,
     pub tracker: String,
     pub window_us: i64,
     pub mode: Mode,
@@ -65,6 +79,13 @@ pub struct RunSpec {
 /// Runs the tracker on one sequence; returns one predicted box per GT row.
 pub fn run_sequence(seq: &Sequence, spec: &RunSpec) -> Result<Vec<BBox>, String> {
     let mut tracker = make_tracker(&spec.tracker, seq.width, seq.height)?;
+    let e = &spec.enhancements;
+    if e.cas {
+        tracker = Box::new(ContextAwareSampling::new(tracker, CasConfig::default()));
+    }
+    if let Some(dt) = e.pme_us {
+        tracker = Box::new(PredictiveExtrapolation::new(tracker, dt));
+    }
     let g = seq.gt[0];
     let first = BBox { x: g[0] as f64, y: g[1] as f64, w: g[2] as f64, h: g[3] as f64 };
     let t0 = (seq.gt_times_s[0] * 1e6).round() as i64;
@@ -72,7 +93,14 @@ pub fn run_sequence(seq: &Sequence, spec: &RunSpec) -> Result<Vec<BBox>, String>
     let mut latency = Latency::try_new(spec.latency.clone(), spec.init_us, spec.seed)?;
     Ok(match spec.mode {
         Mode::Stare => {
-            let out = runner::run_stare(&seq.events, tracker.as_mut(), &mut latency, spec.window_us, first, t0, t_end);
+            let out = match &e.asynchronous {
+                Some((k, residual_model)) => {
+                    let mut residual = make_tracker("centroid", seq.width, seq.height)?;
+                    let mut residual_latency = Latency::try_new(residual_model.clone(), 0, spec.seed ^ 0xa5)?;
+                    perception::asynchronous::run_stare_async(&seq.events, tracker.as_mut(), residual.as_mut(), &mut latency, &mut residual_latency, *k, spec.window_us, first, t0, t_end)
+                }
+                None => runner::run_stare(&seq.events, tracker.as_mut(), &mut latency, spec.window_us, first, t0, t_end),
+            };
             metrics::align(&seq.gt_times_s, &out)
         }
         Mode::FramesAware => {

@@ -148,6 +148,18 @@ enum Command {
         /// Seed of the latency profile.
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Predictive Motion Extrapolation (eq. 30) with this lookahead (ms).
+        #[arg(long)]
+        pme_ms: Option<f64>,
+        /// Context-Aware Sampling (eqs. 37-39; alpha 0.5, beta 0.05, gamma 50 ms).
+        #[arg(long)]
+        cas: bool,
+        /// Asynchronous tracking: run a centroid residual tracker K times per base cycle (STARE mode).
+        #[arg(long, value_name = "K")]
+        asynchronous: Option<usize>,
+        /// The residual tracker's latency (with --asynchronous).
+        #[arg(long, default_value = "fixed:1")]
+        residual_latency: String,
         /// Output folder for <seq>.txt and metrics.csv.
         #[arg(long, default_value = "out/stare")]
         out: PathBuf,
@@ -353,7 +365,7 @@ fn run(command: Command) -> Result<(), ExitCode> {
             write(&out, text.as_bytes())?;
             eprintln!("wrote {}", out.display());
         }
-        Command::Stare { dataset, split, tracker, window_ms, mode, fps, latency, init_ms, seed, out } => {
+        Command::Stare { dataset, split, tracker, window_ms, mode, fps, latency, init_ms, seed, pme_ms, cas, asynchronous, residual_latency, out } => {
             use experiments::evaluation as ev;
             if !(window_ms > 0.0 && window_ms <= 1000.0) {
                 return Err(bad_input(format!("--window-ms {window_ms}: allowed 0 < W <= 1000")));
@@ -361,7 +373,24 @@ fn run(command: Command) -> Result<(), ExitCode> {
             if !(fps > 0.0 && fps <= 10_000.0) {
                 return Err(bad_input(format!("--fps {fps}: allowed 0 < fps <= 10000")));
             }
+            if let Some(ms) = pme_ms
+                && !(ms.is_finite() && (0.0..=1000.0).contains(&ms))
+            {
+                return Err(bad_input(format!("--pme-ms {ms}: allowed 0 ..= 1000")));
+            }
+            if asynchronous.is_some() && mode != ev::Mode::Stare {
+                return Err(bad_input("--asynchronous runs under --mode stare only"));
+            }
+            let enhancements = ev::Enhancements {
+                pme_us: pme_ms.map(|ms| ms * 1000.0),
+                cas,
+                asynchronous: match asynchronous {
+                    Some(0) | None => None,
+                    Some(k) => Some((k, ev::parse_latency(&residual_latency).map_err(bad_input)?)),
+                },
+            };
             let spec = ev::RunSpec {
+                enhancements,
                 tracker,
                 window_us: (window_ms * 1000.0).round() as i64,
                 mode,

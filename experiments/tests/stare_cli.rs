@@ -146,3 +146,23 @@ fn on_exported_ping_pong_sequences_latency_costs_accuracy() {
     assert!(a1 > a10 && a10 > a40, "STARE AUC at 1/10/40 ms: {a1} {a10} {a40}");
     assert!(ignored > a40 + 20.0, "latency-ignored {ignored} vs STARE at 40 ms {a40}");
 }
+
+#[test]
+fn predictive_extrapolation_and_asynchronous_tracking_recover_what_latency_costs() {
+    // On exported sequences at 10 ms latency: extrapolating the box by its velocity (eq. 30)
+    // and refining it with a fast residual tracker between base cycles both beat plain STARE.
+    let ds = tmp("export-enh");
+    let o = pingpong().args(["export", "--sequences", "4", "--seed", "1", "--out"]).arg(&ds).output().unwrap();
+    assert!(o.status.success());
+    let run = |name: &str, extra: &[&str]| {
+        let out = tmp(name);
+        stare(&ds, &out, &[&["--window-ms", "2", "--latency", "fixed:10"], extra].concat());
+        overall_auc(&out)
+    };
+    let plain = run("enh-plain", &[]);
+    let pme = run("enh-pme", &["--pme-ms", "10"]);
+    let asy = run("enh-async", &["--asynchronous", "3", "--residual-latency", "fixed:1"]);
+    assert!(pme > plain + 10.0 && asy > plain + 10.0, "plain {plain}, PME {pme}, async {asy}");
+    let o = pingpong().args(["stare", "--dataset"]).arg(&ds).args(["--mode", "frames-aware", "--asynchronous", "3"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+}

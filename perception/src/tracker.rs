@@ -15,6 +15,19 @@ pub trait Tracker: Send {
     fn track(&mut self, events: &[Event], last: Option<BBox>) -> Option<BBox>;
 }
 
+/// A boxed tracker is a tracker, so wrappers (CAS, PME) compose with trackers chosen at run time.
+impl<T: Tracker + ?Sized> Tracker for Box<T> {
+    fn name(&self) -> &'static str {
+        (**self).name()
+    }
+    fn init(&mut self, first: BBox, events: &[Event]) {
+        (**self).init(first, events)
+    }
+    fn track(&mut self, events: &[Event], last: Option<BBox>) -> Option<BBox> {
+        (**self).track(events, last)
+    }
+}
+
 /// Parameters of [`CentroidTracker`].
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CentroidConfig {
