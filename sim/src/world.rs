@@ -44,9 +44,9 @@ fn table_top() -> (rapier3d::math::Pose, rapier3d::parry::shape::Cuboid) {
     (Pose::from_translation(Vector::new(0.0, 0.0, -0.5 * TABLE_THICKNESS as f32)), rapier3d::parry::shape::Cuboid::new(half))
 }
 
-/// Whether the step's swept ball can touch the table top anywhere but its face: it comes
-/// within reach of the top's height range and of its outline. Keeps the shape cast off the
-/// hot path (it costs far more than a flight step).
+/// Whether the step's swept ball can touch the table top anywhere but its upper face: its
+/// edges and sides (near the outline, within the top's height range) or its underside (below
+/// the outline). Keeps the shape cast off the hot path (it costs far more than a flight step).
 fn near_table_rim(s: &BallState, s1: &BallState) -> bool {
     let reach = RADIUS + (s1.p - s.p).norm() + 1e-3;
     let z_lo = s.p.z.min(s1.p.z);
@@ -58,7 +58,9 @@ fn near_table_rim(s: &BallState, s1: &BallState) -> bool {
     let (hw, hl) = (0.5 * table::WIDTH, 0.5 * table::LENGTH);
     let inside_x = s.p.x.abs().min(s1.p.x.abs()) < hw + reach;
     let inside_y = s.p.y.abs().min(s1.p.y.abs()) < hl + reach;
-    (inside_x && (near(s.p.y, hl) || near(s1.p.y, hl))) || (inside_y && (near(s.p.x, hw) || near(s1.p.x, hw)))
+    let rim = (inside_x && (near(s.p.y, hl) || near(s1.p.y, hl))) || (inside_y && (near(s.p.x, hw) || near(s1.p.x, hw)));
+    let underside = inside_x && inside_y && z_lo < -TABLE_THICKNESS + reach;
+    rim || underside
 }
 
 /// Table-top thickness (m): ITTF tables are at least 25 mm.
@@ -223,6 +225,51 @@ mod tests {
                 assert!((s.p - bat.center.coords).dot(&bat.normal) > 0.0 && s.v.dot(&bat.normal) > 0.0, "{speed} m/s");
             }
         }
+    }
+
+    #[test]
+    fn random_launches_never_explode() {
+        random_launches(1_500, 42);
+    }
+
+    /// The full robustness sweep: `cargo test --release -p sim -- --ignored random_launches_100k`.
+    #[test]
+    #[ignore]
+    fn random_launches_100k() {
+        random_launches(100_000, 7);
+    }
+
+    fn random_launches(n: usize, seed: u64) {
+        // Launches over and around the table at up to 30 m/s in any direction with up to
+        // 1000 rad/s of spin, 2 s each: finite states, mechanical energy (translation, spin,
+        // height) never gained over a step, never below the floor or inside the table top,
+        // contacts in time order.
+        use rand::{RngExt, SeedableRng};
+        let m = WorldModel::default();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut contacts_seen = 0;
+        for _ in 0..n {
+            let p = Vector3::new(rng.random_range(-1.2..1.2), rng.random_range(-2.0..2.0), rng.random_range(0.0..1.0));
+            let dir = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+            let v = dir.normalize() * rng.random_range(0.0..30.0);
+            let w = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)) * 1000.0;
+            let mut s = BallState { p: p + Vector3::new(0.0, 0.0, RADIUS + 0.001), v, w };
+            let mut contacts = Vec::new();
+            // Mechanical energy: drag and contacts only take it; Magnus does no work.
+            let energy = |b: &BallState| crate::contact::kinetic_energy(b) + crate::ball::MASS * crate::ball::GRAVITY * b.p.z;
+            for k in 0..2_000 {
+                let e0 = energy(&s);
+                s = m.advance_ball(&s, 1e-3, k * 1000, None, &mut contacts);
+                assert!(energy(&s) <= e0 + 1e-9, "energy gained: {e0} -> {} ({s:?})", energy(&s));
+                assert!(s.p.iter().chain(s.v.iter()).chain(s.w.iter()).all(|x| x.is_finite()), "{s:?}");
+                assert!(s.p.z >= table::FLOOR_Z + RADIUS - 1e-6, "below the floor: {s:?}");
+                let in_top = table::on_surface(s.p.x, s.p.y) && s.p.z < RADIUS - 1e-4 && s.p.z > -TABLE_THICKNESS + 1e-4;
+                assert!(!in_top, "inside the table top: {s:?}");
+            }
+            assert!(contacts.windows(2).all(|w| w[0].t_us <= w[1].t_us));
+            contacts_seen += contacts.len();
+        }
+        assert!(contacts_seen > n, "the launches did meet the table and floor ({contacts_seen})");
     }
 
     #[test]
