@@ -4,7 +4,7 @@
 //! first event; invisible rows are `0 0 0 0`), and the split list `test.txt`.
 
 use crate::rig::Rig;
-use crate::scheduler::trial_seed;
+use crate::scheduler::{History, trial_seed};
 use perception::formats::aedat4::write_aedat4;
 use perception::{Event, Pinhole};
 use rand::SeedableRng;
@@ -55,16 +55,9 @@ pub fn sequence(rig: &Rig, sensor: Sensor, seed: u64, index: usize, duration_s: 
     let c = &rig.cfg.camera;
     let pin = Pinhole::look_at(w, h, f, c.left_eye.into(), c.target.into(), nalgebra::Vector3::z());
     let mut cam = EventCamera::new(pin, c.sensor.clone(), s ^ 0x5eed, 0);
-    // Cubic Hermite between the 1 ms samples, as the closed loop does.
-    let at = |t_us: f64| -> nalgebra::Point3<f64> {
-        let i = ((t_us * 1e-3).floor() as usize).min(rows.len() - 2);
-        let (t0, a) = rows[i];
-        let (t1, b) = rows[i + 1];
-        let hh = t1 - t0;
-        let u = ((t_us * 1e-6 - t0) / hh).clamp(0.0, 1.0);
-        let (u2, u3) = (u * u, u * u * u);
-        nalgebra::Point3::from((2.0 * u3 - 3.0 * u2 + 1.0) * a.p + (u3 - 2.0 * u2 + u) * hh * a.v + (-2.0 * u3 + 3.0 * u2) * b.p + (u3 - u2) * hh * b.v)
-    };
+    // Interpolated between the 1 ms samples as in the closed loop.
+    let history = History::from_samples(rows.iter().map(|(t, b)| ((t * 1e6).round() as i64, *b)).collect());
+    let at = |t_us: f64| history.at(t_us);
     let end_us = (duration_s * 1e6).round() as i64;
     let mut events = Vec::new();
     cam.advance(end_us, RADIUS, &at, &mut events);

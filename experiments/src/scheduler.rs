@@ -67,6 +67,11 @@ pub struct History {
 }
 
 impl History {
+    /// A history from time-ordered samples (t_us, state).
+    pub fn from_samples(samples: Vec<(i64, BallState)>) -> Self {
+        Self { samples }
+    }
+
     fn push(&mut self, t_us: i64, s: BallState) {
         self.samples.push((t_us, s));
     }
