@@ -1,7 +1,7 @@
 //! The controller's own model of the ball: nominal gravity, drag and table bounce.
 //!
 //! Deliberately separate from the simulator's physics: a real robot predicts with nominal
-//! parameters, not with the world's truth. Spin is not estimated here (issue: spin estimation),
+//! parameters, not with the world's truth. Spin is not estimated yet,
 //! so Magnus lift is left out of the prediction.
 
 use nalgebra::Vector3;
