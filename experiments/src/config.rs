@@ -110,9 +110,19 @@ pub struct LatencyConfig {
     pub init_ms: f64,
 }
 
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TrackerKind {
+    Centroid,
+    CircleFit,
+    Correlation,
+}
+
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrackerConfig {
+    /// The tracker that follows the ball once the centroid detector has found it.
+    pub kind: TrackerKind,
     pub search_margin_px: f64,
     pub min_events: usize,
     pub min_size_px: f64,

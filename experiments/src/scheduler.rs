@@ -21,6 +21,8 @@ use control::planner::Planner;
 use control::{ArmState, JointCommand, Policy};
 use nalgebra::{Point3, Vector3};
 use perception::stare::Sampling;
+use crate::config::TrackerKind;
+use perception::trackers::{CircleFitConfig, CircleFitTracker, CorrelationConfig, CorrelationTracker};
 use perception::{BBox, CentroidConfig, CentroidTracker, Estimate, Event, EventStream, Latency, Tracker, triangulate};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -161,7 +163,10 @@ struct PerceptionState {
     first: bool,
     cams: Vec<EventCamera>,
     streams: Vec<EventStream>,
-    trackers: Vec<CentroidTracker>,
+    /// Per camera: the configured tracker, and the centroid detector that (re)acquires the
+    /// ball when there is no box to follow (the loop has no ground truth to initialise on).
+    trackers: Vec<Box<dyn Tracker>>,
+    detectors: Vec<CentroidTracker>,
     last_boxes: Vec<Option<BBox>>,
     scratch: Vec<Event>,
     oracle: Option<(ChaCha8Rng, Normal<f64>)>,
@@ -177,6 +182,7 @@ impl PerceptionState {
         };
         let latency_seed = rand::Rng::next_u64(&mut rng(seed, Stream::Latency));
         let latency = Latency::new(p.latency.model(), (p.latency.init_ms * 1000.0).round() as i64, latency_seed);
+        let mut detectors = Vec::new();
         let (cams, streams, trackers, last_boxes, oracle) = match p.source {
             Source::Events => {
                 let tc = &p.tracker;
@@ -194,7 +200,15 @@ impl PerceptionState {
                     .zip([Stream::LeftCamera, Stream::RightCamera])
                     .map(|(c, s)| EventCamera::new(c.clone(), rig.cfg.camera.sensor.clone(), rand::Rng::next_u64(&mut rng(seed, s)), 0))
                     .collect();
-                (cams, vec![EventStream::new(), EventStream::new()], vec![CentroidTracker::new(cfg.clone()), CentroidTracker::new(cfg)], vec![None, None], None)
+                let make = || -> Box<dyn Tracker> {
+                    match tc.kind {
+                        TrackerKind::Centroid => Box::new(CentroidTracker::new(cfg.clone())),
+                        TrackerKind::CircleFit => Box::new(CircleFitTracker::new(CircleFitConfig { width: cfg.width, height: cfg.height, ..CircleFitConfig::default() })),
+                        TrackerKind::Correlation => Box::new(CorrelationTracker::new(CorrelationConfig { width: cfg.width, height: cfg.height, ..CorrelationConfig::default() })),
+                    }
+                };
+                detectors = vec![CentroidTracker::new(cfg.clone()), CentroidTracker::new(cfg.clone())];
+                (cams, vec![EventStream::new(), EventStream::new()], vec![make(), make()], vec![None, None], None)
             }
             Source::Oracle => {
                 let normal = Normal::new(0.0, p.oracle_noise_m).expect("validated noise");
@@ -212,6 +226,7 @@ impl PerceptionState {
             cams,
             streams,
             trackers,
+            detectors,
             last_boxes,
             scratch: Vec::new(),
             oracle,
@@ -248,7 +263,17 @@ impl PerceptionState {
                 if trace.is_some() {
                     windows.push(window.to_vec());
                 }
-                self.last_boxes[k] = self.trackers[k].track(window, self.last_boxes[k]);
+                self.last_boxes[k] = match self.last_boxes[k] {
+                    Some(last) => self.trackers[k].track(window, Some(last)),
+                    None => {
+                        // acquire with the detector, then hand the box to the tracker
+                        let found = self.detectors[k].track(window, None);
+                        if let Some(b) = found {
+                            self.trackers[k].init(b, window);
+                        }
+                        found
+                    }
+                };
                 boxes.extend(self.last_boxes[k]);
             }
             (boxes.len() == 2)
