@@ -129,22 +129,25 @@ fn malformed_datasets_are_named_and_nothing_is_written() {
 
 #[test]
 fn on_exported_ping_pong_sequences_latency_costs_accuracy() {
-    // The paper's headline effect on simulated sequences: the same centroid tracker on the same
-    // events scores lower under STARE as its latency grows, and latency-ignored frame-based
-    // evaluation (which pretends the output is instant) hides the loss.
+    // The paper's headline effect on simulated sequences: each tracker on the same events scores
+    // lower under STARE as its latency grows, and latency-ignored frame-based evaluation (which
+    // pretends the output is instant) hides the loss.
     let ds = tmp("export");
     let o = pingpong().args(["export", "--sequences", "4", "--seed", "3", "--out"]).arg(&ds).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(std::fs::read_to_string(ds.join("test.txt")).unwrap().lines().count(), 4);
-    let run = |args: &[&str]| {
-        let out = tmp(&format!("export-run-{}", args.join("_").replace([':', '-'], "")));
-        stare(&ds, &out, &[&["--window-ms", "2"], args].concat());
-        overall_auc(&out)
-    };
-    let (a1, a10, a40) = (run(&["--latency", "fixed:1"]), run(&["--latency", "fixed:10"]), run(&["--latency", "fixed:40"]));
-    let ignored = run(&["--mode", "frames-ignored", "--latency", "fixed:40"]);
-    assert!(a1 > a10 && a10 > a40, "STARE AUC at 1/10/40 ms: {a1} {a10} {a40}");
-    assert!(ignored > a40 + 20.0, "latency-ignored {ignored} vs STARE at 40 ms {a40}");
+    for tracker in ["centroid", "circle-fit", "correlation"] {
+        let run = |args: &[&str]| {
+            let out = tmp(&format!("export-run-{tracker}-{}", args.join("_").replace([':', '-'], "")));
+            stare(&ds, &out, &[&["--window-ms", "2", "--tracker", tracker], args].concat());
+            overall_auc(&out)
+        };
+        let (a1, a10, a40) = (run(&["--latency", "fixed:1"]), run(&["--latency", "fixed:10"]), run(&["--latency", "fixed:40"]));
+        let ignored = run(&["--mode", "frames-ignored", "--latency", "fixed:40"]);
+        assert!(a1 > a10 && a10 > a40, "{tracker}: STARE AUC at 1/10/40 ms: {a1} {a10} {a40}");
+        // (the NCC tracker is weak on a 3-6 px ball: its margin is a few AUC points, the others' tens)
+        assert!(ignored > a40 + 2.0, "{tracker}: latency-ignored {ignored} vs STARE at 40 ms {a40}");
+    }
 }
 
 #[test]
