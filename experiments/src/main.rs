@@ -192,7 +192,7 @@ enum Command {
         #[arg(long)]
         split: Option<PathBuf>,
     },
-    /// Forward kinematics of the configured arm: link frames at joint positions, as JSON.
+    /// Forward kinematics of the configured arm: the bat frame at joint positions, as JSON.
     Fk {
         /// Joint positions "q1,q2,..." (rad).
         #[arg(long, allow_hyphen_values = true)]
