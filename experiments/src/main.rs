@@ -62,7 +62,7 @@ enum Command {
         resume: bool,
     },
     /// Reproduce Fig. 5c: the paper's five perception conditions on its scenario, in batches
-    /// of 20 trials; writes fig5c.csv and fig5c.svg.
+    /// of 20 trials; writes fig5c.csv, fig5c.svg and fig5c.png.
     Reproduce {
         /// Batches of 20 trials per condition.
         #[arg(long, default_value_t = 1)]
@@ -301,9 +301,15 @@ fn run(command: Command) -> Result<(), ExitCode> {
             let rs = experiments::reproduce::run(file_text.as_ref().map(|(p, t)| (p.as_str(), t.as_str())), &cfg.sets, batches, seed, threads, progress).map_err(bad_input)?;
             std::fs::create_dir_all(&out).map_err(|e| bad_input(format!("--out {}: {e}", out.display())))?;
             write(&out.join("fig5c.csv"), experiments::reproduce::csv(&rs).as_bytes())?;
-            write(&out.join("fig5c.svg"), experiments::reproduce::svg(&rs).as_bytes())?;
+            let svg = experiments::reproduce::svg(&rs);
+            write(&out.join("fig5c.svg"), svg.as_bytes())?;
+            let png = experiments::reproduce::png_from_svg(&svg).map_err(|e| {
+                eprintln!("error: rendering fig5c.png: {e}");
+                ExitCode::from(1)
+            })?;
+            write(&out.join("fig5c.png"), &png)?;
             print!("{}", experiments::reproduce::table(&rs));
-            eprintln!("wall {:.1} s; wrote {} and {}", wall.elapsed().as_secs_f64(), out.join("fig5c.csv").display(), out.join("fig5c.svg").display());
+            eprintln!("wall {:.1} s; wrote fig5c.csv, fig5c.svg and fig5c.png in {}", wall.elapsed().as_secs_f64(), out.display());
         }
         Command::Sweep { key, values, trials, seed, out, cfg, perception, threads } => {
             if trials == 0 {

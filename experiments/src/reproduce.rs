@@ -95,7 +95,7 @@ pub fn csv(rs: &[ConditionResult]) -> String {
 /// Fig. 5c as an SVG bar chart: our success rate per condition with its Wilson interval, and
 /// the paper's hits/20 as markers.
 pub fn svg(rs: &[ConditionResult]) -> String {
-    let (w, h, left, bottom, top) = (760.0, 420.0, 70.0, 110.0, 40.0);
+    let (w, h, left, bottom, top) = (920.0, 420.0, 70.0, 110.0, 40.0);
     let plot_h = h - bottom - top;
     let y = |rate: f64| top + plot_h * (1.0 - rate);
     let bw = (w - left - 30.0) / rs.len() as f64;
@@ -120,4 +120,38 @@ pub fn svg(rs: &[ConditionResult]) -> String {
     s += &format!("<circle cx=\"{}\" cy=\"{}\" r=\"5\" fill=\"#e07b24\"/><text x=\"{}\" y=\"{}\">paper, hits / 20</text>\n", left + 286.0, h - 34.0, left + 296.0, h - 30.0);
     s += "</svg>\n";
     s
+}
+
+/// Rasterises an SVG (ours) to PNG with resvg; text uses the system's fonts (without any,
+/// the bars and markers still render).
+pub fn png_from_svg(svg: &str) -> Result<Vec<u8>, String> {
+    use resvg::{tiny_skia, usvg};
+    let mut opt = usvg::Options::default();
+    let db = opt.fontdb_mut();
+    db.load_system_fonts();
+    // usvg maps sans-serif to Arial; use a sans face this system has.
+    let families: Vec<String> = db.faces().flat_map(|f| f.families.iter().map(|(n, _)| n.clone())).collect();
+    if let Some(f) = ["DejaVu Sans", "Liberation Sans", "Noto Sans", "FreeSans", "Arial"].iter().find(|f| families.iter().any(|n| n == *f)) {
+        db.set_sans_serif_family(*f);
+    }
+    let tree = usvg::Tree::from_str(svg, &opt).map_err(|e| format!("svg: {e}"))?;
+    let size = tree.size().to_int_size();
+    let mut pixmap = tiny_skia::Pixmap::new(size.width(), size.height()).ok_or("empty figure")?;
+    resvg::render(&tree, tiny_skia::Transform::default(), &mut pixmap.as_mut());
+    pixmap.encode_png().map_err(|e| format!("png: {e}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_figure_rasterises_to_a_png_of_its_size() {
+        let r = ConditionResult { preset: "p", label: "L", paper_hits: 5, per_batch: vec![4], returns: 4, trials: 20, ci95: wilson95(4, 20), rate_hz: 40.0, latency_ms: 25.0 };
+        let png = png_from_svg(&svg(&[r])).unwrap();
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+        // IHDR: width and height, big-endian, at bytes 16..24
+        let (w, h) = (u32::from_be_bytes(png[16..20].try_into().unwrap()), u32::from_be_bytes(png[20..24].try_into().unwrap()));
+        assert_eq!((w, h), (920, 420));
+    }
 }
