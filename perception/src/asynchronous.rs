@@ -146,31 +146,7 @@ mod tests {
         Latency::new(LatencyModel::Fixed { latency_us }, 0, 0)
     }
 
-    /// Records, per call, the time range of the events it was given; the test checks it
-    /// against each output's start (stamp - latency).
-    struct Spy {
-        inner: CentroidTracker,
-        seen: Vec<Option<(i64, i64)>>,
-    }
-
-    impl Spy {
-        fn new() -> Self {
-            Self { inner: CentroidTracker::default(), seen: Vec::new() }
-        }
-    }
-
-    impl Tracker for Spy {
-        fn name(&self) -> &'static str {
-            "spy"
-        }
-        fn init(&mut self, first: BBox, events: &[Event]) {
-            self.inner.init(first, events)
-        }
-        fn track(&mut self, events: &[Event], last: Option<BBox>) -> Option<BBox> {
-            self.seen.push(events.first().map(|f| (f.t_us, events.last().unwrap().t_us)));
-            self.inner.track(events, last)
-        }
-    }
+    use crate::synthetic::WindowRecorder as Spy;
 
     #[test]
     fn async_beats_the_base_alone_with_four_times_the_outputs() {
@@ -181,7 +157,7 @@ mod tests {
         let mut alone = CentroidTracker::default();
         let base_only = run_stare(&stream, &mut alone, &mut fixed(BASE_US), WINDOW_US, first, 0, DURATION_US);
 
-        let (mut base, mut res) = (Spy::new(), Spy::new());
+        let (mut base, mut res) = (Spy::default(), Spy::default());
         let outs = run_stare_async(
             &stream, &mut base, &mut res, &mut fixed(BASE_US), &mut fixed(RES_US), 3, WINDOW_US, first, 0, DURATION_US,
         );
@@ -245,7 +221,7 @@ mod tests {
     fn busy_and_late_residual_runs_are_skipped_or_dropped() {
         let stream = blob_stream(2);
         let first = BBox::from_center(233.0, 130.0, 8.0, 8.0);
-        let (mut base, mut res) = (Spy::new(), Spy::new());
+        let (mut base, mut res) = (Spy::default(), Spy::default());
         // residual 20 ms: the run at +15 publishes at +35; +30 is busy (skipped); +45 would
         // publish at +65, after the base at +60 (run, dropped)
         let outs = run_stare_async(&stream, &mut base, &mut res, &mut fixed(60_000), &mut fixed(20_000), 3, 10_000, first, 0, 200_000);
@@ -255,7 +231,7 @@ mod tests {
         // residual runs at 15, 45, 75, 105, 135, 165, 195 ms (the run at 225 is past the end)
         assert_eq!(res.seen.len(), 7);
         // k = 0 is the base alone
-        let outs0 = run_stare_async(&stream, &mut Spy::new(), &mut Spy::new(), &mut fixed(60_000), &mut fixed(2_000), 0, 10_000, first, 0, 200_000);
+        let outs0 = run_stare_async(&stream, &mut Spy::default(), &mut Spy::default(), &mut fixed(60_000), &mut fixed(2_000), 0, 10_000, first, 0, 200_000);
         let alone = run_stare(&stream, &mut CentroidTracker::default(), &mut fixed(60_000), 10_000, first, 0, 200_000);
         assert_eq!(outs0, alone);
     }
@@ -264,7 +240,7 @@ mod tests {
     fn zero_latency_outputs_stay_strictly_increasing() {
         let stream = blob_stream(3);
         let first = BBox::from_center(233.0, 130.0, 8.0, 8.0);
-        let outs = run_stare_async(&stream, &mut Spy::new(), &mut Spy::new(), &mut fixed(0), &mut fixed(0), 3, 5_000, first, 0, 20);
+        let outs = run_stare_async(&stream, &mut Spy::default(), &mut Spy::default(), &mut fixed(0), &mut fixed(0), 3, 5_000, first, 0, 20);
         // base cycles every 1 us (the minimum period), no residual slot fits in a zero span;
         // the first base output at 0 replaces the init output's slot
         assert!(outs.windows(2).all(|p| p[0].0 < p[1].0), "{:?}", outs.iter().map(|o| o.0).collect::<Vec<_>>());

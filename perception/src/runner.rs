@@ -199,31 +199,14 @@ mod tests {
         assert!(aware <= aucs[1] + 1.0 && aware < ignored, "aware {aware}, stare {}, ignored {ignored}", aucs[1]);
     }
 
-    /// Records, per call, the time range of the events it was given.
-    struct Spy {
-        inner: CentroidTracker,
-        seen: Vec<Option<(i64, i64)>>,
-    }
-
-    impl Tracker for Spy {
-        fn name(&self) -> &'static str {
-            "spy"
-        }
-        fn init(&mut self, first: BBox, events: &[Event]) {
-            self.inner.init(first, events)
-        }
-        fn track(&mut self, events: &[Event], last: Option<BBox>) -> Option<BBox> {
-            self.seen.push(events.first().map(|f| (f.t_us, events.last().unwrap().t_us)));
-            self.inner.track(events, last)
-        }
-    }
+    use crate::synthetic::WindowRecorder as Spy;
 
     #[test]
     fn stare_schedule_is_continuous_and_causal() {
         let stream = blob_stream(2);
         let (w, init_us, lat_us) = (8_000, 26_000, 15_000);
         let mut lat = Latency::new(LatencyModel::Fixed { latency_us: lat_us }, init_us, 0);
-        let mut spy = Spy { inner: CentroidTracker::default(), seen: Vec::new() };
+        let mut spy = Spy::default();
         let first = BBox::from_center(233.0, 130.0, 8.0, 8.0);
         let outs = run_stare(&stream, &mut spy, &mut lat, w, first, 0, 500_000);
         // init output at 0; first cycle starts at 26 ms -> 41 ms, then every 15 ms: 56, 71, ...
@@ -244,7 +227,7 @@ mod tests {
     fn frames_latency_aware_skips_frames_while_busy() {
         let stream = blob_stream(3);
         let mut lat = Latency::new(LatencyModel::Fixed { latency_us: 30_000 }, 0, 0);
-        let mut spy = Spy { inner: CentroidTracker::default(), seen: Vec::new() };
+        let mut spy = Spy::default();
         let first = BBox::from_center(233.0, 130.0, 8.0, 8.0);
         let outs = run_frames_latency_aware(&stream, &mut spy, &mut lat, 10_000, 40.0, first, 0, 200_000);
         // 25 ms frames, 30 ms per step: frame 25 -> out 55; 50 is skipped, frame 75 -> 105,
@@ -265,7 +248,7 @@ mod tests {
     #[test]
     fn frames_latency_ignored_runs_every_frame_on_its_window() {
         let stream = blob_stream(4);
-        let mut spy = Spy { inner: CentroidTracker::default(), seen: Vec::new() };
+        let mut spy = Spy::default();
         let times: Vec<f64> = (0..10).map(|k| k as f64 * 0.05).collect();
         let boxes = run_frames_latency_ignored(&stream, &mut spy, 20_000, 20.0, BBox::from_center(233.0, 130.0, 8.0, 8.0), &times);
         assert_eq!(boxes.len(), 10);

@@ -2,7 +2,7 @@
 //! circling a DAVIS346-sized sensor (radius 60 px, 100 px/s) over uniform noise, its 500 Hz
 //! ground-truth boxes, and event disks.
 
-use crate::{BBox, Event, EventStream};
+use crate::{BBox, CentroidTracker, Event, EventStream, Tracker};
 use rand::{Rng, RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -73,4 +73,25 @@ pub fn blob_gt_500hz(duration_us: i64) -> (Vec<f64>, Vec<[i64; 4]>) {
 /// A ground-truth row as a box.
 pub fn row_box(g: [i64; 4]) -> BBox {
     BBox { x: g[0] as f64, y: g[1] as f64, w: g[2] as f64, h: g[3] as f64 }
+}
+
+/// A centroid tracker that records, per call, the time range of the events it was given, so
+/// tests can check that no cycle used an event later than its start.
+#[derive(Default)]
+pub struct WindowRecorder {
+    pub inner: CentroidTracker,
+    pub seen: Vec<Option<(i64, i64)>>,
+}
+
+impl Tracker for WindowRecorder {
+    fn name(&self) -> &'static str {
+        "window-recorder"
+    }
+    fn init(&mut self, first: BBox, events: &[Event]) {
+        self.inner.init(first, events)
+    }
+    fn track(&mut self, events: &[Event], last: Option<BBox>) -> Option<BBox> {
+        self.seen.push(events.first().zip(events.last()).map(|(f, l)| (f.t_us, l.t_us)));
+        self.inner.track(events, last)
+    }
 }
