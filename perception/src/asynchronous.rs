@@ -116,28 +116,15 @@ mod tests {
     use crate::runner::run_stare;
     use crate::CentroidTracker;
 
-    use crate::synthetic::{blob_gt_500hz, row_box};
+    use crate::synthetic::{blob_gt_500hz, blob_stream, row_box};
 
     const DURATION_US: i64 = 2_000_000;
     const WINDOW_US: i64 = 20_000;
     const BASE_US: i64 = 60_000;
     const RES_US: i64 = 2_000;
 
-    /// The shared circling blob (crate::synthetic) for 2 s.
-    fn blob_stream(seed: u64) -> EventStream {
-        crate::synthetic::blob_stream(seed, DURATION_US)
-    }
-
-    fn gt_500hz() -> (Vec<f64>, Vec<[i64; 4]>) {
-        blob_gt_500hz(DURATION_US)
-    }
-
-    fn first_box(gt: &[[i64; 4]]) -> BBox {
-        row_box(gt[0])
-    }
-
     fn auc(outs: &[(i64, BBox)]) -> f32 {
-        let (times, gt) = gt_500hz();
+        let (times, gt) = blob_gt_500hz(DURATION_US);
         let pred: Vec<[f64; 4]> = align(&times, outs).iter().map(to_row).collect();
         score_sequence(&gt, &pred).unwrap().auc
     }
@@ -150,9 +137,9 @@ mod tests {
 
     #[test]
     fn async_beats_the_base_alone_with_four_times_the_outputs() {
-        let stream = blob_stream(1);
-        let (_, gt) = gt_500hz();
-        let first = first_box(&gt);
+        let stream = blob_stream(1, DURATION_US);
+        let (_, gt) = blob_gt_500hz(DURATION_US);
+        let first = row_box(gt[0]);
 
         let mut alone = CentroidTracker::default();
         let base_only = run_stare(&stream, &mut alone, &mut fixed(BASE_US), WINDOW_US, first, 0, DURATION_US);
@@ -219,7 +206,7 @@ mod tests {
 
     #[test]
     fn busy_and_late_residual_runs_are_skipped_or_dropped() {
-        let stream = blob_stream(2);
+        let stream = blob_stream(2, DURATION_US);
         let first = BBox::from_center(233.0, 130.0, 8.0, 8.0);
         let (mut base, mut res) = (Spy::default(), Spy::default());
         // residual 20 ms: the run at +15 publishes at +35; +30 is busy (skipped); +45 would
@@ -238,7 +225,7 @@ mod tests {
 
     #[test]
     fn zero_latency_outputs_stay_strictly_increasing() {
-        let stream = blob_stream(3);
+        let stream = blob_stream(3, DURATION_US);
         let first = BBox::from_center(233.0, 130.0, 8.0, 8.0);
         let outs = run_stare_async(&stream, &mut Spy::default(), &mut Spy::default(), &mut fixed(0), &mut fixed(0), 3, 5_000, first, 0, 20);
         // base cycles every 1 us (the minimum period), no residual slot fits in a zero span;

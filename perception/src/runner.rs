@@ -139,35 +139,22 @@ mod tests {
     use crate::metrics::{align, score_sequence, to_row};
     use crate::{CentroidTracker, Event};
 
-    use crate::synthetic::{blob_gt_500hz, row_box};
+    use crate::synthetic::{blob_gt_500hz, blob_stream, row_box};
 
     const DURATION_US: i64 = 2_000_000;
 
-    /// The shared circling blob (crate::synthetic) for 2 s.
-    fn blob_stream(seed: u64) -> EventStream {
-        crate::synthetic::blob_stream(seed, DURATION_US)
-    }
-
-    fn gt_500hz() -> (Vec<f64>, Vec<[i64; 4]>) {
-        blob_gt_500hz(DURATION_US)
-    }
-
-    fn first_box(gt: &[[i64; 4]]) -> BBox {
-        row_box(gt[0])
-    }
-
     fn stare_auc(stream: &EventStream, latency_us: i64) -> f32 {
-        let (times, gt) = gt_500hz();
+        let (times, gt) = blob_gt_500hz(DURATION_US);
         let mut lat = Latency::new(LatencyModel::Fixed { latency_us }, 0, 0);
         let mut tr = CentroidTracker::default();
-        let outs = run_stare(stream, &mut tr, &mut lat, 20_000, first_box(&gt), 0, DURATION_US);
+        let outs = run_stare(stream, &mut tr, &mut lat, 20_000, row_box(gt[0]), 0, DURATION_US);
         let pred: Vec<[f64; 4]> = align(&times, &outs).iter().map(to_row).collect();
         score_sequence(&gt, &pred).unwrap().auc
     }
 
     #[test]
     fn stare_auc_falls_as_latency_grows_and_frames_hide_it() {
-        let stream = blob_stream(1);
+        let stream = blob_stream(1, DURATION_US);
         let aucs: Vec<f32> = [5_000, 50_000, 200_000].iter().map(|&l| stare_auc(&stream, l)).collect();
         // at 100 px/s a stale output is off by 0.1 px per ms of latency: 0.5-1 px at 5 ms
         // (IoU ~0.8 on 8 px boxes), 5-10 px at 50 ms (little overlap), at 200 ms the blob is
@@ -179,10 +166,10 @@ mod tests {
         // latency-ignored at 20 fps with the 50 ms tracker: each frame is scored against its
         // own GT row, as if the output were instantaneous; every frame moves the blob 5 px,
         // within the search margin
-        let (times, gt) = gt_500hz();
+        let (times, gt) = blob_gt_500hz(DURATION_US);
         let (t20, g20): (Vec<f64>, Vec<[i64; 4]>) = times.iter().zip(&gt).step_by(25).map(|(t, g)| (*t, *g)).unzip();
         let mut tr = CentroidTracker::default();
-        let boxes = run_frames_latency_ignored(&stream, &mut tr, 20_000, 20.0, first_box(&gt), &t20);
+        let boxes = run_frames_latency_ignored(&stream, &mut tr, 20_000, 20.0, row_box(gt[0]), &t20);
         assert_eq!(boxes.len(), t20.len());
         let pred: Vec<[f64; 4]> = boxes.iter().map(to_row).collect();
         let ignored = score_sequence(&g20, &pred).unwrap().auc;
@@ -193,7 +180,7 @@ mod tests {
         // stale on arrival -> no better than STARE at the same latency
         let mut lat = Latency::new(LatencyModel::Fixed { latency_us: 50_000 }, 0, 0);
         let mut tr = CentroidTracker::default();
-        let outs = run_frames_latency_aware(&stream, &mut tr, &mut lat, 20_000, 20.0, first_box(&gt), 0, DURATION_US);
+        let outs = run_frames_latency_aware(&stream, &mut tr, &mut lat, 20_000, 20.0, row_box(gt[0]), 0, DURATION_US);
         let pred: Vec<[f64; 4]> = align(&times, &outs).iter().map(to_row).collect();
         let aware = score_sequence(&gt, &pred).unwrap().auc;
         assert!(aware <= aucs[1] + 1.0 && aware < ignored, "aware {aware}, stare {}, ignored {ignored}", aucs[1]);
@@ -203,7 +190,7 @@ mod tests {
 
     #[test]
     fn stare_schedule_is_continuous_and_causal() {
-        let stream = blob_stream(2);
+        let stream = blob_stream(2, DURATION_US);
         let (w, init_us, lat_us) = (8_000, 26_000, 15_000);
         let mut lat = Latency::new(LatencyModel::Fixed { latency_us: lat_us }, init_us, 0);
         let mut spy = Spy::default();
@@ -225,7 +212,7 @@ mod tests {
 
     #[test]
     fn frames_latency_aware_skips_frames_while_busy() {
-        let stream = blob_stream(3);
+        let stream = blob_stream(3, DURATION_US);
         let mut lat = Latency::new(LatencyModel::Fixed { latency_us: 30_000 }, 0, 0);
         let mut spy = Spy::default();
         let first = BBox::from_center(233.0, 130.0, 8.0, 8.0);
@@ -247,7 +234,7 @@ mod tests {
 
     #[test]
     fn frames_latency_ignored_runs_every_frame_on_its_window() {
-        let stream = blob_stream(4);
+        let stream = blob_stream(4, DURATION_US);
         let mut spy = Spy::default();
         let times: Vec<f64> = (0..10).map(|k| k as f64 * 0.05).collect();
         let boxes = run_frames_latency_ignored(&stream, &mut spy, 20_000, 20.0, BBox::from_center(233.0, 130.0, 8.0, 8.0), &times);
@@ -272,7 +259,7 @@ mod tests {
                 None
             }
         }
-        let stream = blob_stream(5);
+        let stream = blob_stream(5, DURATION_US);
         let first = BBox { x: 1.0, y: 2.0, w: 3.0, h: 4.0 };
         let mut lat = Latency::new(LatencyModel::Fixed { latency_us: 10_000 }, 0, 0);
         let outs = run_stare(&stream, &mut Never, &mut lat, 5_000, first, 0, 100_000);
