@@ -202,6 +202,11 @@ enum Command {
     },
 }
 
+/// `--threads`, defaulting to all cores.
+fn worker_threads(threads: Option<usize>) -> usize {
+    threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+}
+
 /// Bad input: message on stderr, exit code 2.
 fn bad_input(msg: impl std::fmt::Display) -> ExitCode {
     eprintln!("error: {msg}");
@@ -247,7 +252,7 @@ fn run(command: Command) -> Result<(), ExitCode> {
             let extra: Vec<String> = policy.iter().map(|p| format!("policy.name=\"{p}\"")).collect();
             let rig = Rig::new(load(&cfg, perception.as_deref(), &extra)?).map_err(bad_input)?;
             std::fs::create_dir_all(&out).map_err(|e| bad_input(format!("--out {}: {e}", out.display())))?;
-            let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+            let threads = worker_threads(threads);
             let wall = Instant::now();
             let partial = experiments::records::partial_path(&out);
             let fp = experiments::records::fingerprint(&serde_json::to_string(&rig.cfg).expect("config serialises"), seed, trials);
@@ -295,7 +300,7 @@ fn run(command: Command) -> Result<(), ExitCode> {
                 Some(p) => Some((p.display().to_string(), std::fs::read_to_string(p).map_err(|e| bad_input(format!("--config {}: {e}", p.display())))?)),
                 None => None,
             };
-            let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+            let threads = worker_threads(threads);
             let wall = Instant::now();
             let progress = std::io::IsTerminal::is_terminal(&std::io::stderr());
             let rs = experiments::reproduce::run(file_text.as_ref().map(|(p, t)| (p.as_str(), t.as_str())), &cfg.sets, batches, seed, threads, progress).map_err(bad_input)?;
@@ -324,7 +329,7 @@ fn run(command: Command) -> Result<(), ExitCode> {
                 .iter()
                 .map(|v| load(&cfg, perception.as_deref(), &[format!("{key}={v}")]).and_then(|c| Rig::new(c).map_err(bad_input)))
                 .collect::<Result<_, _>>()?;
-            let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+            let threads = worker_threads(threads);
             let mut csv = format!("{key},trials,returns,success_rate,ci95_low,ci95_high,rate_hz,latency_mean_ms\n");
             println!("{:>16} {:>7} {:>10} {:>14} {:>9}", key.rsplit('.').next().unwrap_or(&key), "trials", "returns", "Wilson 95 %", "rate Hz");
             for (v, rig) in values.iter().zip(&rigs) {
