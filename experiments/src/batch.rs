@@ -2,23 +2,43 @@
 //! the outputs `summary.json` and `trials.csv` (written atomically).
 
 use crate::rig::Rig;
-use crate::scheduler::{TrialRecord, run_trial, trial_seed};
+use crate::scheduler::{TrialRecord, trial_seed, try_run_trial};
 use crate::stats::{moments, wilson95};
 use serde_json::json;
 use sim::outcome::Outcome;
 use std::io::Write;
 use std::path::Path;
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-/// Runs `n` trials of `rig` with batch seed `seed` on `threads` threads; records come back
-/// in trial order, each a pure function of (rig, seed, index).
-pub fn run(rig: &Rig, n: usize, seed: u64, threads: usize, progress: bool) -> Vec<TrialRecord> {
-    run_journaled(rig, n, seed, threads, progress, Vec::new(), None).expect("no journal, no I/O")
+/// Why a batch ended before all its trials ran.
+#[derive(Debug)]
+pub enum Stopped {
+    /// Appending to the journal failed.
+    Io(std::io::Error),
+    /// The external tracker of trial `trial` could not start or faulted; `records` are the
+    /// trials that completed (in trial order, not necessarily contiguous).
+    Tracker { trial: usize, message: String, records: Vec<TrialRecord> },
 }
 
-/// [`run`], skipping the trials of `done_records` (from a journal) and appending each new
-/// record to `journal` as it finishes.
+/// Runs `n` trials of `rig` with batch seed `seed` on `threads` threads; records come back
+/// in trial order, each a pure function of (rig, seed, index). Panics if a tracker faults,
+/// which only an external one can: use [`try_run`] for those.
+pub fn run(rig: &Rig, n: usize, seed: u64, threads: usize, progress: bool) -> Vec<TrialRecord> {
+    try_run(rig, n, seed, threads, progress).unwrap_or_else(|e| match e {
+        Stopped::Tracker { trial, message, .. } => panic!("trial {trial}: {message}"),
+        Stopped::Io(e) => panic!("no journal, yet {e}"),
+    })
+}
+
+/// [`run`], stopping at the first tracker fault with the trials completed so far.
+pub fn try_run(rig: &Rig, n: usize, seed: u64, threads: usize, progress: bool) -> Result<Vec<TrialRecord>, Stopped> {
+    run_journaled(rig, n, seed, threads, progress, Vec::new(), None)
+}
+
+/// [`try_run`], skipping the trials of `done_records` (from a journal) and appending each
+/// new record to `journal` as it finishes. After a fault no new trial starts; the ones
+/// running finish and are kept.
 pub fn run_journaled(
     rig: &Rig,
     n: usize,
@@ -27,7 +47,7 @@ pub fn run_journaled(
     progress: bool,
     done_records: Vec<TrialRecord>,
     journal: Option<crate::records::Journal>,
-) -> std::io::Result<Vec<TrialRecord>> {
+) -> Result<Vec<TrialRecord>, Stopped> {
     let mut initial: Vec<Option<TrialRecord>> = vec![None; n];
     for r in done_records {
         if r.trial < n {
@@ -41,13 +61,25 @@ pub fn run_journaled(
     let slots: Mutex<Vec<Option<TrialRecord>>> = Mutex::new(initial);
     let journal = Mutex::new(journal);
     let io_error: Mutex<Option<std::io::Error>> = Mutex::new(None);
+    let fault: Mutex<Option<(usize, String)>> = Mutex::new(None);
+    let stop = AtomicBool::new(false);
     std::thread::scope(|s| {
         for _ in 0..threads.max(1).min(todo.len().max(1)) {
             s.spawn(|| {
-                loop {
+                while !stop.load(Ordering::Relaxed) {
                     let k = next.fetch_add(1, Ordering::Relaxed);
                     let Some(&i) = todo.get(k) else { break };
-                    let r = run_trial(rig, i, trial_seed(seed, i as u64), None);
+                    let r = match try_run_trial(rig, i, trial_seed(seed, i as u64), None) {
+                        Ok(r) => r,
+                        Err(why) => {
+                            stop.store(true, Ordering::Relaxed);
+                            let mut f = fault.lock().expect("no panics while holding");
+                            if f.as_ref().is_none_or(|(j, _)| i < *j) {
+                                *f = Some((i, why)); // the lowest trial's fault, whatever the thread timing
+                            }
+                            break;
+                        }
+                    };
                     if let Some(j) = journal.lock().expect("no panics while holding").as_mut() {
                         if let Err(e) = j.push(&r) {
                             io_error.lock().expect("no panics while holding").get_or_insert(e);
@@ -62,13 +94,17 @@ pub fn run_journaled(
             });
         }
     });
-    if let Some(e) = io_error.into_inner().expect("threads joined") {
-        return Err(e);
-    }
     if progress {
         eprintln!();
     }
-    Ok(slots.into_inner().expect("threads joined").into_iter().map(|r| r.expect("every trial ran")).collect())
+    if let Some(e) = io_error.into_inner().expect("threads joined") {
+        return Err(Stopped::Io(e));
+    }
+    let slots = slots.into_inner().expect("threads joined");
+    if let Some((trial, message)) = fault.into_inner().expect("threads joined") {
+        return Err(Stopped::Tracker { trial, message, records: slots.into_iter().flatten().collect() });
+    }
+    Ok(slots.into_iter().map(|r| r.expect("every trial ran")).collect())
 }
 
 /// The batch summary (no wall-clock values: same seed and config, same bytes).

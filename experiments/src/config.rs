@@ -116,6 +116,8 @@ pub enum TrackerKind {
     Centroid,
     CircleFit,
     Correlation,
+    /// A tracker in another process, over the tracker protocol (`command`).
+    External,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -127,6 +129,17 @@ pub struct TrackerConfig {
     pub min_events: usize,
     pub min_size_px: f64,
     pub cell_px: u16,
+    /// external: the program and its arguments, and its timeouts.
+    pub command: Vec<String>,
+    pub startup_timeout_ms: f64,
+    pub timeout_ms: f64,
+}
+
+impl TrackerConfig {
+    /// The external tracker's settings.
+    pub fn external(&self) -> perception::external::ExternalConfig {
+        perception::external::ExternalConfig { command: self.command.clone(), startup_timeout_ms: self.startup_timeout_ms, timeout_ms: self.timeout_ms }
+    }
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -218,6 +231,11 @@ impl Config {
         range("perception.tracker.min_events", t.min_events as f64, 1.0, 1e6)?;
         range("perception.tracker.min_size_px", t.min_size_px, 0.5, 1000.0)?;
         range("perception.tracker.cell_px", t.cell_px as f64, 1.0, 256.0)?;
+        range("perception.tracker.startup_timeout_ms", t.startup_timeout_ms, 1.0, 600_000.0)?;
+        range("perception.tracker.timeout_ms", t.timeout_ms, 1.0, 600_000.0)?;
+        if t.kind == TrackerKind::External && t.command.first().is_none_or(|p| p.is_empty()) {
+            return Err(ConfigError("perception.tracker.kind = \"external\" needs perception.tracker.command, e.g. [\"python3\", \"my_tracker.py\"]".into()));
+        }
         if !POLICIES.contains(&self.policy.name.as_str()) {
             return Err(ConfigError(format!("policy.name = {:?} is unknown: allowed {}", self.policy.name, POLICIES.join(", "))));
         }

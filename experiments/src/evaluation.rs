@@ -6,10 +6,11 @@ use perception::metrics::{self, SequenceScores};
 use perception::runner;
 use perception::enhancements::{CasConfig, ContextAwareSampling, PredictiveExtrapolation};
 use perception::trackers::{CircleFitConfig, CircleFitTracker, CorrelationConfig, CorrelationTracker};
+use perception::external::{CameraInfo, ExternalConfig, ExternalTracker};
 use perception::{BBox, CentroidConfig, CentroidTracker, Latency, LatencyModel, Tracker};
 use std::path::{Path, PathBuf};
 
-pub const TRACKERS: &[&str] = &["centroid", "circle-fit", "correlation"];
+pub const TRACKERS: &[&str] = &["centroid", "circle-fit", "correlation", "external"];
 
 /// The evaluation mode.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -27,6 +28,7 @@ pub fn make_tracker(name: &str, width: u16, height: u16) -> Result<Box<dyn Track
         "centroid" => Box::new(CentroidTracker::new(CentroidConfig { width, height, ..CentroidConfig::default() })),
         "circle-fit" => Box::new(CircleFitTracker::new(CircleFitConfig::default())),
         "correlation" => Box::new(CorrelationTracker::new(CorrelationConfig::default())),
+        "external" => return Err("--tracker external needs --tracker-command".into()),
         other => return Err(format!("--tracker {other:?} is unknown: allowed {}", TRACKERS.join(", "))),
     })
 }
@@ -74,11 +76,34 @@ pub struct RunSpec {
     pub latency: LatencyModel,
     pub init_us: i64,
     pub seed: u64,
+    /// The process to run for `--tracker external`.
+    pub external: Option<ExternalConfig>,
+}
+
+/// Why a sequence produced no predictions.
+#[derive(Debug)]
+pub enum RunError {
+    /// The specification does not fit the sequence (exit 2).
+    Input(String),
+    /// The external tracker could not start or faulted mid-sequence (exit 3).
+    Tracker(String),
+}
+
+/// The tracker of `spec` for a sequence: in-process, or a fresh external process.
+fn tracker_for(seq: &Sequence, spec: &RunSpec) -> Result<Box<dyn Tracker>, RunError> {
+    match (&spec.external, spec.tracker.as_str()) {
+        (Some(cfg), "external") => {
+            let cam = CameraInfo { id: 0, width: seq.width, height: seq.height };
+            let mut t = ExternalTracker::spawn(cfg, &[cam], spec.window_us).map_err(RunError::Tracker)?;
+            Ok(Box::new(t.pop().expect("one tracker per camera")))
+        }
+        (_, name) => make_tracker(name, seq.width, seq.height).map_err(RunError::Input),
+    }
 }
 
 /// Runs the tracker on one sequence; returns one predicted box per GT row.
-pub fn run_sequence(seq: &Sequence, spec: &RunSpec) -> Result<Vec<BBox>, String> {
-    let mut tracker = make_tracker(&spec.tracker, seq.width, seq.height)?;
+pub fn run_sequence(seq: &Sequence, spec: &RunSpec) -> Result<Vec<BBox>, RunError> {
+    let mut tracker = tracker_for(seq, spec)?;
     let e = &spec.enhancements;
     if e.cas {
         tracker = Box::new(ContextAwareSampling::new(tracker, CasConfig::default()));
@@ -90,13 +115,13 @@ pub fn run_sequence(seq: &Sequence, spec: &RunSpec) -> Result<Vec<BBox>, String>
     let first = BBox { x: g[0] as f64, y: g[1] as f64, w: g[2] as f64, h: g[3] as f64 };
     let t0 = (seq.gt_times_s[0] * 1e6).round() as i64;
     let t_end = (seq.gt_times_s.last().copied().unwrap_or(0.0) * 1e6).round() as i64;
-    let mut latency = Latency::try_new(spec.latency.clone(), spec.init_us, spec.seed)?;
-    Ok(match spec.mode {
+    let mut latency = Latency::try_new(spec.latency.clone(), spec.init_us, spec.seed).map_err(RunError::Input)?;
+    let boxes = match spec.mode {
         Mode::Stare => {
             let out = match &e.asynchronous {
                 Some((k, residual_model)) => {
-                    let mut residual = make_tracker("centroid", seq.width, seq.height)?;
-                    let mut residual_latency = Latency::try_new(residual_model.clone(), 0, spec.seed ^ 0xa5)?;
+                    let mut residual = make_tracker("centroid", seq.width, seq.height).map_err(RunError::Input)?;
+                    let mut residual_latency = Latency::try_new(residual_model.clone(), 0, spec.seed ^ 0xa5).map_err(RunError::Input)?;
                     perception::asynchronous::run_stare_async(&seq.events, tracker.as_mut(), residual.as_mut(), &mut latency, &mut residual_latency, *k, spec.window_us, first, t0, t_end)
                 }
                 None => runner::run_stare(&seq.events, tracker.as_mut(), &mut latency, spec.window_us, first, t0, t_end),
@@ -111,7 +136,11 @@ pub fn run_sequence(seq: &Sequence, spec: &RunSpec) -> Result<Vec<BBox>, String>
             // One frame per GT row at the GT's own rate: frame k is scored against GT k.
             runner::run_frames_latency_ignored(&seq.events, tracker.as_mut(), spec.window_us, spec.fps, first, &seq.gt_times_s)
         }
-    })
+    };
+    match tracker.fault() {
+        Some(why) => Err(RunError::Tracker(why)),
+        None => Ok(boxes),
+    }
 }
 
 /// The sequence names: `--split FILE`, else `<dataset>/test.txt`.

@@ -127,9 +127,19 @@ enum Command {
         /// A split file (one sequence name a line); default <dataset>/test.txt.
         #[arg(long)]
         split: Option<PathBuf>,
-        /// centroid, circle-fit or correlation.
+        /// centroid, circle-fit, correlation or external (see --tracker-command).
         #[arg(long, default_value = "centroid")]
         tracker: String,
+        /// The external tracker's command line, split like a shell would (no shell runs),
+        /// e.g. "python3 experiments/python/examples/centroid_tracker.py".
+        #[arg(long, value_name = "CMD")]
+        tracker_command: Option<String>,
+        /// How long the external tracker may take to start and answer the handshake (ms).
+        #[arg(long, default_value_t = 30_000.0)]
+        tracker_startup_timeout_ms: f64,
+        /// How long one external tracker reply may take before it counts as hung (ms).
+        #[arg(long, default_value_t = 2_000.0)]
+        tracker_timeout_ms: f64,
         /// Sampling window W (ms).
         #[arg(long, default_value_t = 20.0)]
         window_ms: f64,
@@ -192,6 +202,14 @@ enum Command {
         #[arg(long)]
         split: Option<PathBuf>,
     },
+    /// Serve a built-in tracker over the external-tracker protocol on stdin/stdout (the
+    /// protocol's reference implementation; run it as `--tracker-command` or
+    /// `perception.tracker.command`). Exits at BYE or end of input.
+    TrackerServer {
+        /// centroid, circle-fit or correlation.
+        #[arg(long, default_value = "centroid")]
+        tracker: String,
+    },
     /// Forward kinematics of the configured arm: the bat frame at joint positions, as JSON.
     Fk {
         /// Joint positions "q1,q2,..." (rad).
@@ -205,6 +223,24 @@ enum Command {
 /// `--threads`, defaulting to all cores.
 fn worker_threads(threads: Option<usize>) -> usize {
     threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+}
+
+/// `--tracker external` with its `--tracker-command`; `None` for an in-process tracker.
+fn external_tracker(tracker: &str, command: Option<&str>, startup_ms: f64, timeout_ms: f64) -> Result<Option<perception::external::ExternalConfig>, ExitCode> {
+    for (flag, v) in [("--tracker-startup-timeout-ms", startup_ms), ("--tracker-timeout-ms", timeout_ms)] {
+        if !(v.is_finite() && (1.0..=600_000.0).contains(&v)) {
+            return Err(bad_input(format!("{flag} {v}: allowed 1 ..= 600000")));
+        }
+    }
+    match (tracker, command) {
+        ("external", None) => Err(bad_input("--tracker external needs --tracker-command \"PROGRAM ARGS...\"")),
+        ("external", Some(c)) => {
+            let words = shlex::split(c).filter(|w| !w.is_empty()).ok_or_else(|| bad_input(format!("--tracker-command {c:?}: unbalanced quotes, or empty")))?;
+            Ok(Some(perception::external::ExternalConfig { command: words, startup_timeout_ms: startup_ms, timeout_ms }))
+        }
+        (other, Some(_)) => Err(bad_input(format!("--tracker-command needs --tracker external (got --tracker {other})"))),
+        (_, None) => Ok(None),
+    }
 }
 
 /// Bad input: message on stderr, exit code 2.
@@ -268,12 +304,33 @@ fn run(command: Command) -> Result<(), ExitCode> {
                 (Vec::new(), experiments::records::Journal::create(&partial, &fp).map_err(io)?)
             };
             let progress = std::io::IsTerminal::is_terminal(&std::io::stderr());
-            let records = batch::run_journaled(&rig, trials, seed, threads, progress, done, Some(journal)).map_err(io)?;
+            let (records, stopped) = match batch::run_journaled(&rig, trials, seed, threads, progress, done, Some(journal)) {
+                Ok(records) => (records, None),
+                Err(batch::Stopped::Io(e)) => return Err(io(e)),
+                Err(batch::Stopped::Tracker { trial, message, records }) => (records, Some((trial, message))),
+            };
             let wall_s = wall.elapsed().as_secs_f64();
-            let summary = batch::summary(&rig, &records, seed);
+            let mut summary = batch::summary(&rig, &records, seed);
+            summary["complete"] = serde_json::json!(stopped.is_none());
+            if let Some((trial, message)) = &stopped {
+                // the trials that finished are kept, marked, and still in the journal for --resume
+                summary["trials_requested"] = serde_json::json!(trials);
+                summary["failed_trial"] = serde_json::json!(trial);
+                summary["error"] = serde_json::json!(message);
+            }
             let json = serde_json::to_string_pretty(&summary).expect("summary serialises") + "\n";
             write(&out.join("summary.json"), json.as_bytes())?;
             write(&out.join("trials.csv"), batch::csv(&records).as_bytes())?;
+            if let Some((trial, message)) = stopped {
+                eprintln!("error: trial {trial}: {message}");
+                eprintln!(
+                    "the batch is incomplete: {} of {trials} trials kept in {} (\"complete\": false) and {}; fix the tracker and run again with --resume",
+                    records.len(),
+                    out.join("summary.json").display(),
+                    partial.display()
+                );
+                return Err(ExitCode::from(3));
+            }
             // The outputs are complete: the journal has served its purpose.
             let _ = std::fs::remove_file(&partial);
             print!("{}", batch::table(&summary));
@@ -284,7 +341,10 @@ fn run(command: Command) -> Result<(), ExitCode> {
             if let Some(path) = rerun {
                 // The trial is a pure function of (rig, seed, index): run it again with a trace.
                 let mut trace = experiments::scheduler::Trace::default();
-                experiments::scheduler::run_trial(&rig, rerun_trial, experiments::scheduler::trial_seed(seed, rerun_trial as u64), Some(&mut trace));
+                experiments::scheduler::try_run_trial(&rig, rerun_trial, experiments::scheduler::trial_seed(seed, rerun_trial as u64), Some(&mut trace)).map_err(|why| {
+                    eprintln!("error: the replay of trial {rerun_trial}: {why}");
+                    ExitCode::from(3)
+                })?;
                 experiments::replay::write(&rig, &trace, &path).map_err(|e| {
                     eprintln!("error: writing {}: {e}", path.display());
                     ExitCode::from(1)
@@ -332,8 +392,21 @@ fn run(command: Command) -> Result<(), ExitCode> {
             let threads = worker_threads(threads);
             let mut csv = format!("{key},trials,returns,success_rate,ci95_low,ci95_high,rate_hz,latency_mean_ms\n");
             println!("{:>16} {:>7} {:>10} {:>14} {:>9}", key.rsplit('.').next().unwrap_or(&key), "trials", "returns", "Wilson 95 %", "rate Hz");
+            std::fs::create_dir_all(&out).map_err(|e| bad_input(format!("--out {}: {e}", out.display())))?;
             for (v, rig) in values.iter().zip(&rigs) {
-                let recs = batch::run(rig, trials, seed, threads, false);
+                let recs = match batch::try_run(rig, trials, seed, threads, false) {
+                    Ok(recs) => recs,
+                    Err(e) => {
+                        // the points already measured are kept, the failed one is not written
+                        write(&out.join("sweep.partial.csv"), csv.as_bytes())?;
+                        let why = match e {
+                            batch::Stopped::Tracker { trial, message, .. } => format!("{key}={v}, trial {trial}: {message}"),
+                            batch::Stopped::Io(e) => e.to_string(),
+                        };
+                        eprintln!("error: {why}\nthe sweep is incomplete: the finished points are in {}", out.join("sweep.partial.csv").display());
+                        return Err(ExitCode::from(3));
+                    }
+                };
                 let s = batch::summary(rig, &recs, seed);
                 let (k, lo, hi) = (s["returns"].as_u64().unwrap_or(0), s["ci95"][0].as_f64().unwrap_or(0.0), s["ci95"][1].as_f64().unwrap_or(0.0));
                 let hz = s["perception"]["rate_hz"].as_f64().unwrap_or(0.0);
@@ -341,8 +414,8 @@ fn run(command: Command) -> Result<(), ExitCode> {
                 csv += &format!("{v},{trials},{k},{:.6},{lo:.6},{hi:.6},{hz:.3},{lat:.3}\n", k as f64 / trials as f64);
                 println!("{v:>16} {trials:>7} {k:>10} {:>6.0}-{:<5.0}% {hz:>9.1}", 100.0 * lo, 100.0 * hi);
             }
-            std::fs::create_dir_all(&out).map_err(|e| bad_input(format!("--out {}: {e}", out.display())))?;
             write(&out.join("sweep.csv"), csv.as_bytes())?;
+            let _ = std::fs::remove_file(out.join("sweep.partial.csv"));
             eprintln!("wrote {}", out.join("sweep.csv").display());
         }
         Command::Ball { state, state_file, duration, dt, out, cfg } => {
@@ -376,7 +449,7 @@ fn run(command: Command) -> Result<(), ExitCode> {
             write(&out, text.as_bytes())?;
             eprintln!("wrote {}", out.display());
         }
-        Command::Stare { dataset, split, tracker, window_ms, mode, fps, latency, init_ms, seed, pme_ms, cas, asynchronous, residual_latency, out } => {
+        Command::Stare { dataset, split, tracker, tracker_command, tracker_startup_timeout_ms, tracker_timeout_ms, window_ms, mode, fps, latency, init_ms, seed, pme_ms, cas, asynchronous, residual_latency, out } => {
             use experiments::evaluation as ev;
             if !(window_ms > 0.0 && window_ms <= 1000.0) {
                 return Err(bad_input(format!("--window-ms {window_ms}: allowed 0 < W <= 1000")));
@@ -400,6 +473,7 @@ fn run(command: Command) -> Result<(), ExitCode> {
                     Some(k) => Some((k, ev::parse_latency(&residual_latency).map_err(bad_input)?)),
                 },
             };
+            let external = external_tracker(&tracker, tracker_command.as_deref(), tracker_startup_timeout_ms, tracker_timeout_ms)?;
             let spec = ev::RunSpec {
                 enhancements,
                 tracker,
@@ -409,15 +483,27 @@ fn run(command: Command) -> Result<(), ExitCode> {
                 latency: ev::parse_latency(&latency).map_err(bad_input)?,
                 init_us: (init_ms * 1000.0).round() as i64,
                 seed,
+                external,
             };
-            ev::make_tracker(&spec.tracker, 1, 1).map_err(bad_input)?;
+            if spec.external.is_none() {
+                ev::make_tracker(&spec.tracker, 1, 1).map_err(bad_input)?;
+            }
             let names = ev::split(&dataset, split.as_deref()).map_err(bad_input)?;
-            // Everything is read and run before anything is written.
+            // Everything is read and run before anything is written; only a faulted external
+            // tracker writes early: the sequences it finished, marked incomplete.
             let mut preds = Vec::new();
             let mut rows = Vec::new();
+            let mut failed = None;
             for (i, name) in names.iter().enumerate() {
                 let seq = perception::dataset::load_sequence(&dataset, name).map_err(bad_input)?;
-                let boxes = ev::run_sequence(&seq, &spec).map_err(bad_input)?;
+                let boxes = match ev::run_sequence(&seq, &spec) {
+                    Ok(b) => b,
+                    Err(ev::RunError::Input(m)) => return Err(bad_input(m)),
+                    Err(ev::RunError::Tracker(m)) => {
+                        failed = Some((name.clone(), m));
+                        break;
+                    }
+                };
                 let text = perception::dataset::format_predictions(&boxes);
                 let rows_f: Vec<[f64; 4]> = boxes.iter().map(perception::metrics::to_row).collect();
                 let scores = ev::score(&seq.gt, &rows_f, &out.join(format!("{name}.txt"))).map_err(bad_input)?;
@@ -433,8 +519,19 @@ fn run(command: Command) -> Result<(), ExitCode> {
                 write(&out.join(format!("{name}.txt")), text.as_bytes())?;
             }
             write(&out.join("metrics.csv"), t.csv().as_bytes())?;
+            let done: Vec<&String> = preds.iter().map(|(n, _)| n).collect();
+            let status = match &failed {
+                None => serde_json::json!({ "complete": true, "sequences": done }),
+                Some((seq, why)) => serde_json::json!({ "complete": false, "sequences": done, "failed_sequence": seq, "error": why, "sequences_requested": names.len() }),
+            };
+            write(&out.join("status.json"), (serde_json::to_string_pretty(&status).expect("json") + "\n").as_bytes())?;
             print!("{}", t.pretty());
-            eprintln!("wrote {} prediction files and {}", preds.len(), out.join("metrics.csv").display());
+            eprintln!("wrote {} prediction files, {} and {}", preds.len(), out.join("metrics.csv").display(), out.join("status.json").display());
+            if let Some((seq, why)) = failed {
+                eprintln!("error: sequence {seq}: {why}");
+                eprintln!("the run is incomplete: {} of {} sequences scored (status.json: \"complete\": false)", preds.len(), names.len());
+                return Err(ExitCode::from(3));
+            }
         }
         Command::Export { out, sequences, camera, seed, duration, cfg } => {
             if sequences == 0 || sequences > 10_000 {
@@ -466,6 +563,16 @@ fn run(command: Command) -> Result<(), ExitCode> {
                 rows.push((name.clone(), ev::score(&gt, &pred, &p).map_err(bad_input)?));
             }
             print!("{}", ev::table(rows).pretty());
+        }
+        Command::TrackerServer { tracker } => {
+            experiments::evaluation::make_tracker(&tracker, 1, 1).map_err(bad_input)?;
+            let make = |c: &perception::external::CameraInfo| experiments::evaluation::make_tracker(&tracker, c.width, c.height).expect("checked above");
+            let mut input = std::io::stdin().lock();
+            let mut output = std::io::BufWriter::new(std::io::stdout().lock());
+            perception::external::serve(&tracker, make, &mut input, &mut output).map_err(|e| {
+                eprintln!("error: tracker-server: {e}");
+                ExitCode::from(1)
+            })?;
         }
         Command::Fk { q, cfg } => {
             let rig = Rig::new(load(&cfg, None, &[])?).map_err(bad_input)?;

@@ -23,6 +23,7 @@ use nalgebra::{Point3, Vector3};
 use perception::stare::Sampling;
 use crate::config::TrackerKind;
 use perception::trackers::{CircleFitConfig, CircleFitTracker, CorrelationConfig, CorrelationTracker};
+use perception::external::{CameraInfo, ExternalTracker};
 use perception::{BBox, CentroidConfig, CentroidTracker, Estimate, Event, EventStream, Latency, Tracker, triangulate};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -174,7 +175,8 @@ struct PerceptionState {
 }
 
 impl PerceptionState {
-    fn new(rig: &Rig, seed: u64) -> Self {
+    /// Fails only for an external tracker that cannot be started.
+    fn new(rig: &Rig, seed: u64) -> Result<Self, String> {
         let p = &rig.cfg.perception;
         let sampling = match p.sampling {
             SamplingMode::Continuous => Sampling::Continuous,
@@ -202,20 +204,28 @@ impl PerceptionState {
                     .collect();
                 let make = || -> Box<dyn Tracker> {
                     match tc.kind {
-                        TrackerKind::Centroid => Box::new(CentroidTracker::new(cfg.clone())),
                         TrackerKind::CircleFit => Box::new(CircleFitTracker::new(CircleFitConfig { width: cfg.width, height: cfg.height, ..CircleFitConfig::default() })),
                         TrackerKind::Correlation => Box::new(CorrelationTracker::new(CorrelationConfig { width: cfg.width, height: cfg.height, ..CorrelationConfig::default() })),
+                        TrackerKind::Centroid | TrackerKind::External => Box::new(CentroidTracker::new(cfg.clone())),
                     }
                 };
+                let trackers: Vec<Box<dyn Tracker>> = if tc.kind == TrackerKind::External {
+                    // one process for both cameras (a network loads once), started per trial
+                    let info = |id| CameraInfo { id, width: cfg.width, height: cfg.height };
+                    let window_us = (p.window_ms * 1000.0).round() as i64;
+                    ExternalTracker::spawn(&tc.external(), &[info(0), info(1)], window_us)?.into_iter().map(|t| Box::new(t) as Box<dyn Tracker>).collect()
+                } else {
+                    vec![make(), make()]
+                };
                 detectors = vec![CentroidTracker::new(cfg.clone()), CentroidTracker::new(cfg.clone())];
-                (cams, vec![EventStream::new(), EventStream::new()], vec![make(), make()], vec![None, None], None)
+                (cams, vec![EventStream::new(), EventStream::new()], trackers, vec![None, None], None)
             }
             Source::Oracle => {
                 let normal = Normal::new(0.0, p.oracle_noise_m).expect("validated noise");
                 (vec![], vec![], vec![], vec![], Some((rng(seed, Stream::Oracle), normal)))
             }
         };
-        Self {
+        Ok(Self {
             latency,
             sampling,
             min_period_us: p.min_period_us,
@@ -231,12 +241,13 @@ impl PerceptionState {
             scratch: Vec::new(),
             oracle,
             max_reprojection_px: p.max_reprojection_px,
-        }
+        })
     }
 
     /// Runs one cycle sampled at `t_in`: the algorithm runs for real on the events up to
-    /// t_in, the latency model says how much virtual time it took.
-    fn start_cycle(&mut self, t_in: i64, history: &History, trace: &mut Option<&mut Trace>, events_total: &mut u64) {
+    /// t_in, the latency model says how much virtual time it took. Fails when a tracker
+    /// faults (an external process crashed, hung or broke the protocol).
+    fn start_cycle(&mut self, t_in: i64, history: &History, trace: &mut Option<&mut Trace>, events_total: &mut u64) -> Result<(), String> {
         // The world synthesises the events up to t_in first: that is the sensor's work, not
         // the tracker's, so a measured latency times only what follows.
         let ball_at = |t: f64| history.at(t);
@@ -263,6 +274,7 @@ impl PerceptionState {
                 if trace.is_some() {
                     windows.push(window.to_vec());
                 }
+                self.trackers[k].sampled(t_in - self.window_us, t_in);
                 self.last_boxes[k] = match self.last_boxes[k] {
                     Some(last) => self.trackers[k].track(window, Some(last)),
                     None => {
@@ -274,6 +286,9 @@ impl PerceptionState {
                         found
                     }
                 };
+                if let Some(why) = self.trackers[k].fault() {
+                    return Err(why);
+                }
                 boxes.extend(self.last_boxes[k]);
             }
             (boxes.len() == 2)
@@ -297,6 +312,7 @@ impl PerceptionState {
             tr.cycles.push(CycleTrace { t_in_us: t_in, t_out_us: t_out, newest_event_us: newest, published: est.is_some(), boxes: self.last_boxes.clone(), events: windows });
         }
         self.pending = Some((t_in, t_out, est));
+        Ok(())
     }
 }
 
@@ -320,7 +336,15 @@ pub fn make_policy(rig: &Rig) -> Box<dyn Policy> {
 }
 
 /// Runs trial `index` with seed `seed` on the rig. `trace`, if given, records the clock.
-pub fn run_trial(rig: &Rig, index: usize, seed: u64, mut trace: Option<&mut Trace>) -> TrialRecord {
+/// Panics if the tracker faults, which only an external tracker can: use [`try_run_trial`]
+/// for those.
+pub fn run_trial(rig: &Rig, index: usize, seed: u64, trace: Option<&mut Trace>) -> TrialRecord {
+    try_run_trial(rig, index, seed, trace).unwrap_or_else(|why| panic!("trial {index}: {why}"))
+}
+
+/// [`run_trial`], failing with the message of an external tracker that could not be started
+/// or faulted during the trial.
+pub fn try_run_trial(rig: &Rig, index: usize, seed: u64, mut trace: Option<&mut Trace>) -> Result<TrialRecord, String> {
     let cfg = &rig.cfg;
     let dt_us = cfg.trial.dt_us;
     let dt = dt_us as f64 * 1e-6;
@@ -335,7 +359,7 @@ pub fn run_trial(rig: &Rig, index: usize, seed: u64, mut trace: Option<&mut Trac
     history.push(0, ball);
     let mut referee = Referee::new();
     let mut contacts: Vec<Contact> = Vec::new();
-    let mut perception = PerceptionState::new(rig, seed);
+    let mut perception = PerceptionState::new(rig, seed)?;
 
     let (mut encoder_q, mut encoder_qd) = (arm.q(), arm.qd());
     let mut latest: Option<Estimate> = None;
@@ -404,11 +428,11 @@ pub fn run_trial(rig: &Rig, index: usize, seed: u64, mut trace: Option<&mut Trac
             }
             perception.next_start_us = perception.sampling.next_start(t_in, t_out, perception.min_period_us);
             if perception.next_start_us == t {
-                perception.start_cycle(t, &history, &mut trace, &mut events_total);
+                perception.start_cycle(t, &history, &mut trace, &mut events_total)?;
             }
         }
         if perception.pending.is_none() && perception.next_start_us == t {
-            perception.start_cycle(t, &history, &mut trace, &mut events_total);
+            perception.start_cycle(t, &history, &mut trace, &mut events_total)?;
             // a zero-latency cycle publishes at once
             if perception.pending.as_ref().is_some_and(|p| p.1 == t) {
                 continue 'clock;
@@ -438,7 +462,7 @@ pub fn run_trial(rig: &Rig, index: usize, seed: u64, mut trace: Option<&mut Trac
     }
     let outcome = referee.finish();
     let bounce = contacts.iter().find(|c| c.kind == ContactKind::Table).copied();
-    TrialRecord {
+    Ok(TrialRecord {
         trial: index,
         seed,
         launch,
@@ -453,5 +477,5 @@ pub fn run_trial(rig: &Rig, index: usize, seed: u64, mut trace: Option<&mut Trac
         events: events_total,
         latencies_ms,
         unreachable_plans: policy.unreachable_plans(),
-    }
+    })
 }

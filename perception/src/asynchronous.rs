@@ -9,7 +9,7 @@
 use std::time::{Duration, Instant};
 
 use crate::stare::Sampling;
-use crate::{BBox, Event, EventStream, Latency, LatencyModel, Tracker};
+use crate::{BBox, EventStream, Latency, LatencyModel, Tracker};
 
 /// One published output: its stamp, its box and the sampling instant of its input.
 #[derive(Clone, Copy, Debug)]
@@ -19,11 +19,15 @@ struct Published {
     b: BBox,
 }
 
-/// A tracker call, timed only for a measured latency model; `None` keeps `last`.
-fn call(tracker: &mut dyn Tracker, events: &[Event], last: BBox, measure: bool) -> (BBox, Duration) {
+/// A tracker call on `phi_tau(t_us, w)`, timed only for a measured latency model; `None`
+/// keeps `last`; a faulted tracker gives no output (the run ends, the caller reports why).
+fn call(tracker: &mut dyn Tracker, stream: &EventStream, t_us: i64, w: i64, last: BBox, measure: bool) -> Option<(BBox, Duration)> {
+    let events = stream.window(t_us, w);
+    tracker.sampled(t_us - w, t_us);
     let start = measure.then(Instant::now);
     let out = tracker.track(events, Some(last));
-    (out.unwrap_or(last), start.map_or(Duration::ZERO, |s| s.elapsed()))
+    let took = start.map_or(Duration::ZERO, |s| s.elapsed());
+    tracker.fault().is_none().then(|| (out.unwrap_or(last), took))
 }
 
 /// The output published last at or before `t_us` (the first is published at `t0`).
@@ -69,7 +73,9 @@ pub fn run_stare_async(
     t_end_us: i64,
 ) -> Vec<(i64, BBox)> {
     let template = stream.window(t0_us + window_us, window_us);
+    base.sampled(t0_us, t0_us + window_us);
     base.init(gt_first, template);
+    residual.sampled(t0_us, t0_us + window_us);
     residual.init(gt_first, template);
     let (measure_base, measure_res) = (measures(base_latency), measures(residual_latency));
     let mut outs = vec![Published { t_out_us: t0_us, t_in_us: t0_us, b: gt_first }];
@@ -82,10 +88,10 @@ pub fn run_stare_async(
     };
     let mut residual_free_us = i64::MIN;
     let mut t = t0_us + base_latency.init_us().max(residual_latency.init_us());
-    while t <= t_end_us {
+    'cycles: while t <= t_end_us {
         // eqs. 33-34: the base model on phi_tau(t, W), from the latest output
         let reference = latest(&outs, t).b;
-        let (b_base, took) = call(base, stream.window(t, window_us), reference, measure_base);
+        let Some((b_base, took)) = call(base, stream, t, window_us, reference, measure_base) else { break };
         let t_base_out = t + base_latency.cycle_us(took);
         let span = t_base_out - t;
         for j in 1..=k as i64 {
@@ -96,7 +102,7 @@ pub fn run_stare_async(
             // eqs. 35-36: refine the latest output with the residual segment E_res
             let r = latest(&outs, t_j);
             let w_res = window_us.min(t_j - r.t_in_us - 1).max(0);
-            let (b_res, took) = call(residual, stream.window(t_j, w_res), r.b, measure_res);
+            let Some((b_res, took)) = call(residual, stream, t_j, w_res, r.b, measure_res) else { break 'cycles };
             let t_out = t_j + residual_latency.cycle_us(took);
             residual_free_us = t_out;
             if t_out < t_base_out {

@@ -120,6 +120,14 @@ impl<T: Tracker> Tracker for PredictiveExtrapolation<T> {
         "pme"
     }
 
+    fn sampled(&mut self, from_us: i64, to_us: i64) {
+        self.inner.sampled(from_us, to_us);
+    }
+
+    fn fault(&self) -> Option<String> {
+        self.inner.fault()
+    }
+
     fn init(&mut self, first: BBox, events: &[Event]) {
         self.inner.init(first, events);
         self.samples.clear();
@@ -145,6 +153,10 @@ impl<T: Tracker> Tracker for PredictiveExtrapolation<T> {
                 self.samples.pop_front();
             }
             self.velocity = self.fit_velocity();
+        }
+        // a tracker that measures its centre's velocity is believed over the fit (px/s -> px/us)
+        if let Some([vx, vy]) = self.inner.velocity_px_s() {
+            self.velocity = [vx * 1e-6, vy * 1e-6, 0.0, 0.0];
         }
         let mut p = kappa(b, self.velocity, self.lookahead_us); // eqs. 30, 32
         p.w = p.w.max(b.w.min(MIN_EXTRAPOLATED_SIZE_PX));
@@ -230,6 +242,8 @@ pub struct ContextAwareSampling<T: Tracker> {
     calls: u64,
     active_calls: u64,
     last_rho: usize,
+    /// The bounds of the window of the coming call.
+    window: Option<(i64, i64)>,
 }
 
 impl<T: Tracker> ContextAwareSampling<T> {
@@ -245,6 +259,7 @@ impl<T: Tracker> ContextAwareSampling<T> {
             calls: 0,
             active_calls: 0,
             last_rho: 0,
+            window: None,
         }
     }
 
@@ -287,7 +302,18 @@ impl<T: Tracker> Tracker for ContextAwareSampling<T> {
         "cas"
     }
 
+    fn sampled(&mut self, from_us: i64, to_us: i64) {
+        self.window = Some((from_us, to_us));
+    }
+
+    fn fault(&self) -> Option<String> {
+        self.inner.fault()
+    }
+
     fn init(&mut self, first: BBox, events: &[Event]) {
+        if let Some((from, to)) = self.window {
+            self.inner.sampled(from, to);
+        }
         self.inner.init(first, events);
         self.last_active_box = Some(first);
         self.rho_ref = event_density(events, &first) as f64;
@@ -324,8 +350,15 @@ impl<T: Tracker> Tracker for ContextAwareSampling<T> {
         }
         let out = if self.accumulating {
             accumulate(&mut self.buffer, events);
+            if let Some((from, to)) = self.window {
+                // the accumulated events reach back before this window
+                self.inner.sampled(self.buffer.first().map_or(from, |e| e.t_us.min(from)), to);
+            }
             self.inner.track(&self.buffer, last)
         } else {
+            if let Some((from, to)) = self.window {
+                self.inner.sampled(from, to);
+            }
             self.inner.track(events, last)
         };
         self.active_calls += 1;

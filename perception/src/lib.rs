@@ -10,6 +10,7 @@ pub mod dataset;
 pub mod enhancements;
 pub mod estimate;
 pub mod event;
+pub mod external;
 pub mod formats;
 pub mod latency;
 pub mod metrics;

@@ -21,15 +21,18 @@ fn step(
     t_us: i64,
     window_us: i64,
     last: BBox,
-) -> (BBox, Duration) {
+) -> Option<(BBox, Duration)> {
     let events = stream.window(t_us, window_us); // phi_tau, eqs. 3-5
+    tracker.sampled(t_us - window_us, t_us);
     let start = measure.then(Instant::now);
     let out = tracker.track(events, Some(last));
     let took = start.map_or(Duration::ZERO, |s| s.elapsed());
-    (out.unwrap_or(last), took)
+    // a faulted tracker's None is no output: the run ends before it (the caller reports why)
+    tracker.fault().is_none().then(|| (out.unwrap_or(last), took))
 }
 
 fn init(stream: &EventStream, tracker: &mut dyn Tracker, window_us: i64, gt_first: BBox, t0_us: i64) {
+    tracker.sampled(t0_us, t0_us + window_us);
     tracker.init(gt_first, stream.window(t0_us + window_us, window_us));
 }
 
@@ -58,7 +61,7 @@ pub fn run_stare(
     let mut last = gt_first;
     let mut t = t0_us + latency.init_us();
     while t <= t_end_us {
-        let (b, took) = step(stream, tracker, measure, t, window_us, last);
+        let Some((b, took)) = step(stream, tracker, measure, t, window_us, last) else { break };
         let t_out = t + latency.cycle_us(took);
         out.push((t_out, b));
         last = b;
@@ -93,7 +96,7 @@ pub fn run_frames_latency_ignored(
     let mut out = vec![gt_first];
     let mut last = gt_first;
     for k in 1..gt_times_s.len() as i64 {
-        let (b, _) = step(stream, tracker, false, t0_us + k * period, window_us, last);
+        let Some((b, _)) = step(stream, tracker, false, t0_us + k * period, window_us, last) else { break };
         out.push(b);
         last = b;
     }
@@ -124,7 +127,7 @@ pub fn run_frames_latency_aware(
     // frame instants relative to t0
     let mut t = t0_us + frames.next_start(0, latency.init_us(), 1);
     while t <= t_end_us {
-        let (b, took) = step(stream, tracker, measure, t, window_us, last);
+        let Some((b, took)) = step(stream, tracker, measure, t, window_us, last) else { break };
         let t_out = t + latency.cycle_us(took);
         out.push((t_out, b));
         last = b;

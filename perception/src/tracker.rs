@@ -13,6 +13,20 @@ pub trait Tracker: Send {
     fn init(&mut self, first: BBox, events: &[Event]);
     /// One tracking step on a window of events, given the last output box (None when lost or never initialised: then detect over the whole image). Returns None if no target is found.
     fn track(&mut self, events: &[Event], last: Option<BBox>) -> Option<BBox>;
+    /// Told before each `init` / `track` call: the bounds `[from_us, to_us]` of the window
+    /// its events were sampled from (`phi_tau(to_us, to_us - from_us)`), which an empty or
+    /// sparse window cannot tell. In-process trackers ignore it; an external one sends it.
+    fn sampled(&mut self, _from_us: i64, _to_us: i64) {}
+    /// Why this tracker cannot go on (an external process crashed, hung or broke the
+    /// protocol). Runners stop at the first fault; in-process trackers never fault.
+    fn fault(&self) -> Option<String> {
+        None
+    }
+    /// The image velocity (px/s) of the box centre the last `track` call reported with its
+    /// box, if the tracker estimates one.
+    fn velocity_px_s(&self) -> Option<[f64; 2]> {
+        None
+    }
 }
 
 /// A boxed tracker is a tracker, so wrappers (CAS, PME) compose with trackers chosen at run time.
@@ -25,6 +39,15 @@ impl<T: Tracker + ?Sized> Tracker for Box<T> {
     }
     fn track(&mut self, events: &[Event], last: Option<BBox>) -> Option<BBox> {
         (**self).track(events, last)
+    }
+    fn sampled(&mut self, from_us: i64, to_us: i64) {
+        (**self).sampled(from_us, to_us)
+    }
+    fn fault(&self) -> Option<String> {
+        (**self).fault()
+    }
+    fn velocity_px_s(&self) -> Option<[f64; 2]> {
+        (**self).velocity_px_s()
     }
 }
 
