@@ -287,6 +287,7 @@ fn run(command: Command) -> Result<(), ExitCode> {
             }
             let extra: Vec<String> = policy.iter().map(|p| format!("policy.name=\"{p}\"")).collect();
             let rig = Rig::new(load(&cfg, perception.as_deref(), &extra)?).map_err(bad_input)?;
+            experiments::scheduler::check_tracker(&rig).map_err(bad_input)?;
             std::fs::create_dir_all(&out).map_err(|e| bad_input(format!("--out {}: {e}", out.display())))?;
             let threads = worker_threads(threads);
             let wall = Instant::now();
@@ -389,6 +390,9 @@ fn run(command: Command) -> Result<(), ExitCode> {
                 .iter()
                 .map(|v| load(&cfg, perception.as_deref(), &[format!("{key}={v}")]).and_then(|c| Rig::new(c).map_err(bad_input)))
                 .collect::<Result<_, _>>()?;
+            for rig in &rigs {
+                experiments::scheduler::check_tracker(rig).map_err(bad_input)?;
+            }
             let threads = worker_threads(threads);
             let mut csv = format!("{key},trials,returns,success_rate,ci95_low,ci95_high,rate_hz,latency_mean_ms\n");
             println!("{:>16} {:>7} {:>10} {:>14} {:>9}", key.rsplit('.').next().unwrap_or(&key), "trials", "returns", "Wilson 95 %", "rate Hz");

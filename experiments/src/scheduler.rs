@@ -316,6 +316,20 @@ impl PerceptionState {
     }
 }
 
+/// Starts the configured external tracker once and completes its handshake, so that a
+/// command that cannot run is reported as bad configuration before any trial; Ok for the
+/// in-process trackers.
+pub fn check_tracker(rig: &Rig) -> Result<(), String> {
+    let p = &rig.cfg.perception;
+    if p.source != Source::Events || p.tracker.kind != TrackerKind::External {
+        return Ok(());
+    }
+    let info = |id| CameraInfo { id, width: rig.cfg.camera.width, height: rig.cfg.camera.height };
+    ExternalTracker::spawn(&p.tracker.external(), &[info(0), info(1)], (p.window_ms * 1000.0).round() as i64)
+        .map(drop)
+        .map_err(|e| format!("perception.tracker.command: {e}"))
+}
+
 /// A fresh policy of the configured name (`policy.name`, validated with the config).
 pub fn make_policy(rig: &Rig) -> Box<dyn Policy> {
     let p = &rig.cfg.policy;
