@@ -313,34 +313,39 @@ impl Session {
         if self.fault.is_some() {
             return None;
         }
-        self.calls += 1;
-        let call = self.calls;
+        // calls count the INIT/TRACK requests, as a tracker counts them
+        let at = if expect == kind::HELLO {
+            what.to_string()
+        } else {
+            self.calls += 1;
+            format!("{what} (call {})", self.calls)
+        };
         let sent = self.requests.as_ref().is_some_and(|r| r.send(request).is_ok());
         let reply = if sent { self.replies.recv_timeout(self.timeout) } else { Err(RecvTimeoutError::Disconnected) };
         match reply {
             Ok(Ok(body)) if body[0] == expect => Some(body),
             Ok(Ok(body)) if body[0] == kind::ERROR => {
                 let text = String::from_utf8_lossy(&body[1..]).trim().to_string();
-                self.fail(format!("reported an error at {what} (call {call}): {text}"));
+                self.fail(format!("reported an error at {at}: {text}"));
                 None
             }
             Ok(Ok(body)) => {
-                self.fail(format!("answered {what} (call {call}) with message kind {}, expected {expect}", body[0]));
+                self.fail(format!("answered {at} with message kind {}, expected {expect}", body[0]));
                 None
             }
             Ok(Err(e)) if e.kind() == io::ErrorKind::InvalidData => {
-                self.fail(format!("broke the protocol at {what} (call {call}): {e}"));
+                self.fail(format!("broke the protocol at {at}: {e}"));
                 None
             }
             Ok(Err(_)) | Err(RecvTimeoutError::Disconnected) => {
                 let status = self.exit_status();
-                self.fail(format!("exited ({status}) before answering {what} (call {call})"));
+                self.fail(format!("exited ({status}) before answering {at}"));
                 None
             }
             Err(RecvTimeoutError::Timeout) => {
                 let ms = self.timeout.as_secs_f64() * 1e3;
-                let key = if call == 1 { "startup_timeout_ms" } else { "timeout_ms" };
-                self.fail(format!("did not answer {what} (call {call}) within {ms:.0} ms (perception.tracker.{key}): hung, killed"));
+                let key = if expect == kind::HELLO { "startup_timeout_ms" } else { "timeout_ms" };
+                self.fail(format!("did not answer {at} within {ms:.0} ms (perception.tracker.{key}): hung, killed"));
                 None
             }
         }
