@@ -85,7 +85,9 @@ pub struct RunSpec {
 pub enum RunError {
     /// The specification does not fit the sequence (exit 2).
     Input(String),
-    /// The external tracker could not start or faulted mid-sequence (exit 3).
+    /// The external tracker could not be started or its handshake failed.
+    Start(String),
+    /// The external tracker faulted mid-sequence (exit 3).
     Tracker(String),
 }
 
@@ -94,7 +96,7 @@ fn tracker_for(seq: &Sequence, spec: &RunSpec) -> Result<Box<dyn Tracker>, RunEr
     match (&spec.external, spec.tracker.as_str()) {
         (Some(cfg), "external") => {
             let cam = CameraInfo { id: 0, width: seq.width, height: seq.height };
-            let mut t = ExternalTracker::spawn(cfg, &[cam], spec.window_us).map_err(RunError::Tracker)?;
+            let mut t = ExternalTracker::spawn(cfg, &[cam], spec.window_us).map_err(RunError::Start)?;
             Ok(Box::new(t.pop().expect("one tracker per camera")))
         }
         (_, name) => make_tracker(name, seq.width, seq.height).map_err(RunError::Input),

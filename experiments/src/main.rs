@@ -503,7 +503,9 @@ fn run(command: Command) -> Result<(), ExitCode> {
                 let boxes = match ev::run_sequence(&seq, &spec) {
                     Ok(b) => b,
                     Err(ev::RunError::Input(m)) => return Err(bad_input(m)),
-                    Err(ev::RunError::Tracker(m)) => {
+                    // a tracker that never ran is bad configuration; one that ran before, a fault
+                    Err(ev::RunError::Start(m)) if i == 0 => return Err(bad_input(format!("--tracker-command: {m}"))),
+                    Err(ev::RunError::Tracker(m) | ev::RunError::Start(m)) => {
                         failed = Some((name.clone(), m));
                         break;
                     }

@@ -162,6 +162,12 @@ fn hung_chatty_failing_and_nan_trackers_end_stare_with_the_reason() {
     let rows = |name: &str| read(&data.join("anno_t").join(format!("{name}.txt"))).lines().count() as u64;
     let first = rows("pingpong_0000") / 2 + 1;
     assert!(rows("pingpong_0001") / 2 > 10, "the second sequence is long enough to fail in");
+    // a tracker that never starts is bad input: exit 2, nothing written
+    let out = tmp("fault-nostart");
+    let o = stare(&data, &out, &["--tracker", "external", "--tracker-command", "/nonexistent/tracker --flag"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--tracker-command: cannot start the external tracker `/nonexistent/tracker --flag`"), "{}", stderr(&o));
+    assert!(!out.exists());
     for (mode, says) in [
         ("hang", "within 500 ms (perception.tracker.timeout_ms): hung, killed"),
         ("garbage", "a tracker must print to stderr, never stdout"),

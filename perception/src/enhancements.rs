@@ -156,7 +156,7 @@ impl<T: Tracker> Tracker for PredictiveExtrapolation<T> {
         }
         // a tracker that measures its centre's velocity is believed over the fit (px/s -> px/us)
         if let Some([vx, vy]) = self.inner.velocity_px_s() {
-            self.velocity = [vx * 1e-6, vy * 1e-6, 0.0, 0.0];
+            self.velocity = [vx / 1e6, vy / 1e6, 0.0, 0.0];
         }
         let mut p = kappa(b, self.velocity, self.lookahead_us); // eqs. 30, 32
         p.w = p.w.max(b.w.min(MIN_EXTRAPOLATED_SIZE_PX));
@@ -445,6 +445,31 @@ mod tests {
         for (p, b) in pme_run(0.0, vx, vy) {
             assert_eq!(p, b);
         }
+    }
+
+    #[test]
+    fn pme_believes_a_velocity_the_tracker_measures() {
+        // the inner tracker reports 400 px/s right, -100 px/s down with a box that stands still
+        struct Measuring;
+        impl Tracker for Measuring {
+            fn name(&self) -> &'static str {
+                "measuring"
+            }
+            fn init(&mut self, _: BBox, _: &[Event]) {}
+            fn track(&mut self, _: &[Event], _: Option<BBox>) -> Option<BBox> {
+                Some(BBox { x: 10.0, y: 20.0, w: 4.0, h: 4.0 })
+            }
+            fn velocity_px_s(&self) -> Option<[f64; 2]> {
+                Some([400.0, -100.0])
+            }
+        }
+        let mut pme = PredictiveExtrapolation::new(Measuring, 5_000.0);
+        pme.init(BBox::default(), &[]);
+        let ev = [Event { t_us: 1_000, x: 0, y: 0, on: true }];
+        // 5 ms ahead: +2 px, -0.5 px (the fit alone would give zero from one sample)
+        let p = pme.track(&ev, None).expect("a box");
+        assert!((p.x - 12.0).abs() < 1e-12 && (p.y - 19.5).abs() < 1e-12 && p.w == 4.0 && p.h == 4.0, "{p:?}");
+        assert_eq!(pme.velocity(), [400e-6, -100e-6, 0.0, 0.0]);
     }
 
     #[test]
