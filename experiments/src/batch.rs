@@ -9,7 +9,8 @@ use sim::outcome::Outcome;
 use std::io::Write;
 use std::path::Path;
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Why a batch ended before all its trials ran.
 #[derive(Debug)]
@@ -56,47 +57,41 @@ pub fn run_journaled(
         }
     }
     let todo: Vec<usize> = (0..n).filter(|i| initial[*i].is_none()).collect();
-    let next = AtomicUsize::new(0);
-    let done = AtomicUsize::new(n - todo.len());
     let slots: Mutex<Vec<Option<TrialRecord>>> = Mutex::new(initial);
     let journal = Mutex::new(journal);
     let io_error: Mutex<Option<std::io::Error>> = Mutex::new(None);
     let fault: Mutex<Option<(usize, String)>> = Mutex::new(None);
     let stop = AtomicBool::new(false);
-    std::thread::scope(|s| {
-        for _ in 0..threads.max(1).min(todo.len().max(1)) {
-            s.spawn(|| {
-                while !stop.load(Ordering::Relaxed) {
-                    let k = next.fetch_add(1, Ordering::Relaxed);
-                    let Some(&i) = todo.get(k) else { break };
-                    let r = match try_run_trial(rig, i, trial_seed(seed, i as u64), None) {
-                        Ok(r) => r,
-                        Err(why) => {
-                            stop.store(true, Ordering::Relaxed);
-                            let mut f = fault.lock().expect("no panics while holding");
-                            if f.as_ref().is_none_or(|(j, _)| i < *j) {
-                                *f = Some((i, why)); // the lowest trial's fault, whatever the thread timing
-                            }
-                            break;
-                        }
-                    };
-                    if let Some(j) = journal.lock().expect("no panics while holding").as_mut() {
-                        if let Err(e) = j.push(&r) {
-                            io_error.lock().expect("no panics while holding").get_or_insert(e);
-                        }
-                    }
-                    slots.lock().expect("no panics while holding")[i] = Some(r);
-                    let d = done.fetch_add(1, Ordering::Relaxed) + 1;
-                    if progress {
-                        eprint!("\rtrial {d}/{n}");
-                    }
-                }
-            });
+    let bar = progress_bar(n, n - todo.len(), progress);
+    let run_one = |i: usize| {
+        if stop.load(Ordering::Relaxed) {
+            return;
         }
-    });
-    if progress {
-        eprintln!();
+        match try_run_trial(rig, i, trial_seed(seed, i as u64), None) {
+            Ok(r) => {
+                if let Some(j) = journal.lock().expect("no panics while holding").as_mut()
+                    && let Err(e) = j.push(&r)
+                {
+                    io_error.lock().expect("no panics while holding").get_or_insert(e);
+                }
+                slots.lock().expect("no panics while holding")[i] = Some(r);
+                bar.inc(1);
+            }
+            Err(why) => {
+                stop.store(true, Ordering::Relaxed);
+                let mut f = fault.lock().expect("no panics while holding");
+                if f.as_ref().is_none_or(|(j, _)| i < *j) {
+                    *f = Some((i, why)); // the lowest trial's fault, whatever the thread timing
+                }
+            }
+        }
+    };
+    // one task per trial on a pool of `threads`: each record is a pure function of (rig, seed, i)
+    match rayon::ThreadPoolBuilder::new().num_threads(threads.max(1)).build() {
+        Ok(pool) => pool.install(|| todo.par_iter().with_max_len(1).for_each(|&i| run_one(i))),
+        Err(_) => todo.iter().for_each(|&i| run_one(i)),
     }
+    bar.finish_and_clear();
     if let Some(e) = io_error.into_inner().expect("threads joined") {
         return Err(Stopped::Io(e));
     }
@@ -105,6 +100,17 @@ pub fn run_journaled(
         return Err(Stopped::Tracker { trial, message, records: slots.into_iter().flatten().collect() });
     }
     Ok(slots.into_iter().map(|r| r.expect("every trial ran")).collect())
+}
+
+/// A trial counter with elapsed time and ETA on stderr (drawn only on a terminal).
+pub fn progress_bar(n: usize, done: usize, show: bool) -> indicatif::ProgressBar {
+    if !show {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(n as u64).with_position(done as u64);
+    let style = indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} trials  {elapsed} elapsed, ETA {eta}").expect("a valid template");
+    bar.set_style(style);
+    bar
 }
 
 /// The batch summary (no wall-clock values: same seed and config, same bytes).

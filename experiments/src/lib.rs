@@ -13,3 +13,4 @@ pub mod rig;
 pub mod rollout;
 pub mod scheduler;
 pub mod stats;
+pub mod sweep;

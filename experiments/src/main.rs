@@ -76,15 +76,21 @@ enum Command {
         #[arg(long)]
         threads: Option<usize>,
     },
-    /// Sweep one configuration key over values: a batch per value, sweep.csv with the success
-    /// rate, its Wilson interval and the perception rate for each.
+    /// Sweep one configuration key over values (optionally for several policies): a batch per
+    /// point; sweep.csv, sweep.svg and sweep.png with the success rate and its Wilson interval.
     Sweep {
-        /// The dotted key to vary, e.g. perception.latency.mean_ms.
-        #[arg(long)]
-        key: String,
+        /// The dotted key to vary, e.g. perception.latency.mean_ms (with --values).
+        #[arg(long, required_unless_present = "set_range", conflicts_with = "set_range")]
+        key: Option<String>,
         /// Comma-separated values (TOML syntax each, e.g. 10,20,40 or "continuous","frames").
-        #[arg(long, allow_hyphen_values = true)]
-        values: String,
+        #[arg(long, allow_hyphen_values = true, requires = "key")]
+        values: Option<String>,
+        /// KEY=START:STOP:STEP, e.g. perception.latency.mean_ms=10:100:10 (STOP included).
+        #[arg(long, value_name = "KEY=START:STOP:STEP", allow_hyphen_values = true)]
+        set_range: Option<String>,
+        /// Compare these policies at every value (comma-separated), e.g. planner,planner-kf.
+        #[arg(long)]
+        policies: Option<String>,
         #[arg(long, default_value_t = 60)]
         trials: usize,
         #[arg(long, default_value_t = 1)]
@@ -97,6 +103,21 @@ enum Command {
         perception: Option<String>,
         #[arg(long)]
         threads: Option<usize>,
+        /// Run only the points with index % N == I (0 <= I < N); combine with `pingpong merge`.
+        #[arg(long, value_name = "I/N")]
+        shard: Option<String>,
+        /// Keep the finished points of an interrupted sweep in --out and resume the point in
+        /// progress from its trial journal.
+        #[arg(long)]
+        resume: bool,
+    },
+    /// Merge the folders of a sharded sweep into one sweep.csv, sweep.svg and sweep.png.
+    Merge {
+        /// The sweep folders (each shard's --out).
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        #[arg(long, default_value = "out/sweep")]
+        out: PathBuf,
     },
     /// Roll a ball out alone (flight and table, net, floor contacts) and write it as CSV.
     Ball {
@@ -223,6 +244,21 @@ enum Command {
 /// `--threads`, defaulting to all cores.
 fn worker_threads(threads: Option<usize>) -> usize {
     threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+}
+
+/// sweep.csv, sweep.svg and sweep.png of a complete sweep.
+fn write_sweep(out: &Path, key: &str, results: &[experiments::sweep::PointResult]) -> Result<(), ExitCode> {
+    use experiments::sweep;
+    write(&out.join("sweep.csv"), sweep::csv(key, results).as_bytes())?;
+    let svg = sweep::svg(key, results);
+    write(&out.join("sweep.svg"), svg.as_bytes())?;
+    let png = experiments::reproduce::png_from_svg(&svg).map_err(|e| {
+        eprintln!("error: rendering sweep.png: {e}");
+        ExitCode::from(1)
+    })?;
+    write(&out.join("sweep.png"), &png)?;
+    eprintln!("wrote sweep.csv, sweep.svg and sweep.png in {}", out.display());
+    Ok(())
 }
 
 /// `--tracker external` with its `--tracker-command`; `None` for an in-process tracker.
@@ -377,50 +413,86 @@ fn run(command: Command) -> Result<(), ExitCode> {
             print!("{}", experiments::reproduce::table(&rs));
             eprintln!("wall {:.1} s; wrote fig5c.csv, fig5c.svg and fig5c.png in {}", wall.elapsed().as_secs_f64(), out.display());
         }
-        Command::Sweep { key, values, trials, seed, out, cfg, perception, threads } => {
+        Command::Sweep { key, values, set_range, policies, trials, seed, out, cfg, perception, threads, shard, resume } => {
+            use experiments::sweep;
             if trials == 0 {
                 return Err(bad_input("--trials must be at least 1"));
             }
-            let values: Vec<String> = values.split(',').map(|v| v.trim().to_string()).filter(|v| !v.is_empty()).collect();
+            let (key, values) = match (key, values, set_range) {
+                (_, _, Some(r)) => sweep::parse_range(&r).map_err(bad_input)?,
+                (Some(k), Some(v), None) => (k, v.split(',').map(|v| v.trim().to_string()).filter(|v| !v.is_empty()).collect()),
+                _ => return Err(bad_input("give --key KEY --values V1,V2,... or --set-range KEY=START:STOP:STEP")),
+            };
             if values.is_empty() {
                 return Err(bad_input("--values lists no value"));
             }
+            let policies: Vec<String> = policies.iter().flat_map(|p| p.split(',')).map(|p| p.trim().to_string()).filter(|p| !p.is_empty()).collect();
+            let (shard_i, shard_n) = shard.as_deref().map(sweep::parse_shard).transpose().map_err(bad_input)?.unwrap_or((0, 1));
+            let spec = sweep::Spec { key: key.clone(), values, policies, trials, seed };
+            let base = load(&cfg, perception.as_deref(), &[])?;
+            let fingerprint = spec.fingerprint(&serde_json::to_string(&base).expect("config serialises"));
             // Every point's configuration is checked before any trial runs.
-            let rigs: Vec<Rig> = values
+            let points = spec.points();
+            let rigs: Vec<Rig> = points
                 .iter()
-                .map(|v| load(&cfg, perception.as_deref(), &[format!("{key}={v}")]).and_then(|c| Rig::new(c).map_err(bad_input)))
+                .map(|p| load(&cfg, perception.as_deref(), &p.sets(&key)).and_then(|c| Rig::new(c).map_err(bad_input)))
                 .collect::<Result<_, _>>()?;
             for rig in &rigs {
                 experiments::scheduler::check_tracker(rig).map_err(bad_input)?;
             }
             let threads = worker_threads(threads);
-            let mut csv = format!("{key},trials,returns,success_rate,ci95_low,ci95_high,rate_hz,latency_mean_ms\n");
-            println!("{:>16} {:>7} {:>10} {:>14} {:>9}", key.rsplit('.').next().unwrap_or(&key), "trials", "returns", "Wilson 95 %", "rate Hz");
-            std::fs::create_dir_all(&out).map_err(|e| bad_input(format!("--out {}: {e}", out.display())))?;
-            for (v, rig) in values.iter().zip(&rigs) {
-                let recs = match batch::try_run(rig, trials, seed, threads, false) {
-                    Ok(recs) => recs,
-                    Err(e) => {
-                        // the points already measured are kept, the failed one is not written
-                        write(&out.join("sweep.partial.csv"), csv.as_bytes())?;
-                        let why = match e {
-                            batch::Stopped::Tracker { trial, message, .. } => format!("{key}={v}, trial {trial}: {message}"),
-                            batch::Stopped::Io(e) => e.to_string(),
+            let store = sweep::Store::create(&out, &spec, fingerprint).map_err(|e| bad_input(format!("--out {}: {e}", out.display())))?;
+            let io = |path: &Path, e: std::io::Error| {
+                eprintln!("error: {}: {e}", path.display());
+                ExitCode::from(1)
+            };
+            let progress = std::io::IsTerminal::is_terminal(&std::io::stderr());
+            let mine: Vec<usize> = (0..points.len()).filter(|k| k % shard_n == shard_i).collect();
+            println!("{:>16} {:>12} {:>7} {:>8} {:>14} {:>9}", key.rsplit('.').next().unwrap_or(&key), "policy", "trials", "returns", "Wilson 95 %", "rate Hz");
+            let mut results = Vec::new();
+            for &k in &mine {
+                let (p, rig) = (&points[k], &rigs[k]);
+                let r = match store.finished(k).filter(|_| resume) {
+                    Some(r) => r,
+                    None => {
+                        let partial = store.partial_path(k);
+                        let fp = experiments::records::fingerprint(&serde_json::to_string(&rig.cfg).expect("config serialises"), seed, trials);
+                        let (done, journal) = if resume && partial.exists() {
+                            let (done, len) = experiments::records::read(&partial, &fp).map_err(bad_input)?;
+                            (done, experiments::records::Journal::append(&partial, len).map_err(|e| io(&partial, e))?)
+                        } else {
+                            (Vec::new(), experiments::records::Journal::create(&partial, &fp).map_err(|e| io(&partial, e))?)
                         };
-                        eprintln!("error: {why}\nthe sweep is incomplete: the finished points are in {}", out.join("sweep.partial.csv").display());
-                        return Err(ExitCode::from(3));
+                        if progress {
+                            eprintln!("point {}/{}: {key}={}{}", k + 1, points.len(), p.value, p.policy.as_ref().map_or(String::new(), |p| format!(", {p}")));
+                        }
+                        let recs = match batch::run_journaled(rig, trials, seed, threads, progress, done, Some(journal)) {
+                            Ok(recs) => recs,
+                            Err(batch::Stopped::Io(e)) => return Err(io(&partial, e)),
+                            Err(batch::Stopped::Tracker { trial, message, .. }) => {
+                                eprintln!("error: {key}={}, trial {trial}: {message}", p.value);
+                                eprintln!("the sweep is incomplete: the finished points are kept in {}; fix the tracker and run again with --resume", out.display());
+                                return Err(ExitCode::from(3));
+                            }
+                        };
+                        let r = sweep::PointResult::new(p, rig, &recs, seed);
+                        store.finish(&r).map_err(|e| io(&out, e))?;
+                        r
                     }
                 };
-                let s = batch::summary(rig, &recs, seed);
-                let (k, lo, hi) = (s["returns"].as_u64().unwrap_or(0), s["ci95"][0].as_f64().unwrap_or(0.0), s["ci95"][1].as_f64().unwrap_or(0.0));
-                let hz = s["perception"]["rate_hz"].as_f64().unwrap_or(0.0);
-                let lat = s["perception"]["latency_ms"]["mean"].as_f64().unwrap_or(0.0);
-                csv += &format!("{v},{trials},{k},{:.6},{lo:.6},{hi:.6},{hz:.3},{lat:.3}\n", k as f64 / trials as f64);
-                println!("{v:>16} {trials:>7} {k:>10} {:>6.0}-{:<5.0}% {hz:>9.1}", 100.0 * lo, 100.0 * hi);
+                println!("{:>16} {:>12} {:>7} {:>8} {:>6.0}-{:<5.0}% {:>9.1}", r.value, r.policy, r.trials, r.returns, 100.0 * r.ci95[0], 100.0 * r.ci95[1], r.rate_hz);
+                results.push(r);
             }
-            write(&out.join("sweep.csv"), csv.as_bytes())?;
-            let _ = std::fs::remove_file(out.join("sweep.partial.csv"));
-            eprintln!("wrote {}", out.join("sweep.csv").display());
+            if shard_n > 1 {
+                eprintln!("shard {shard_i}/{shard_n}: {} of {} points in {}; combine the shards with `pingpong merge --out DIR SHARD_DIRS...`", mine.len(), points.len(), out.display());
+            } else {
+                write_sweep(&out, &key, &results)?;
+            }
+        }
+        Command::Merge { dirs, out } => {
+            let (spec, results) = experiments::sweep::merge(&dirs).map_err(bad_input)?;
+            std::fs::create_dir_all(&out).map_err(|e| bad_input(format!("--out {}: {e}", out.display())))?;
+            write_sweep(&out, &spec.key, &results)?;
         }
         Command::Ball { state, state_file, duration, dt, out, cfg } => {
             if !(duration > 0.0 && duration <= 60.0) {

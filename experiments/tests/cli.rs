@@ -85,15 +85,71 @@ fn sweep_writes_one_row_per_value_and_checks_every_value_first() {
     let csv = std::fs::read_to_string(d.join("sweep.csv")).unwrap();
     let rows: Vec<&str> = csv.lines().collect();
     assert_eq!(rows.len(), 3);
-    assert!(rows[1].starts_with("15,4,") && rows[2].starts_with("30,4,"), "{csv}");
+    assert!(rows[1].starts_with("15,planner-kf,4,") && rows[2].starts_with("30,planner-kf,4,"), "{csv}");
     // the simulated rate follows the latency: ~1/15 ms and ~1/30 ms
-    let hz: Vec<f64> = rows[1..].iter().map(|r| r.split(',').nth(6).unwrap().parse().unwrap()).collect();
+    let hz: Vec<f64> = rows[1..].iter().map(|r| r.split(',').nth(7).unwrap().parse().unwrap()).collect();
     assert!((hz[0] - 66.7).abs() < 3.0 && (hz[1] - 33.3).abs() < 2.0, "{hz:?}");
     let bad = tmp("sweep-bad");
     let out = pingpong().args(["sweep", "--key", "trial.dt_us", "--values", "1000,9999", "--trials", "2", "--out"]).arg(&bad).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("trial.dt_us"));
     assert!(!bad.exists(), "nothing ran, nothing written");
+}
+
+#[test]
+fn a_sharded_sweep_merges_into_the_unsharded_one_and_resumes_after_a_kill() {
+    let args = |d: &PathBuf, extra: &[&str]| {
+        let mut c = pingpong();
+        c.args(["sweep", "--set-range", "perception.latency.mean_ms=10:40:15", "--policies", "planner,planner-kf", "--trials", "6", "--seed", "4", "--out"]).arg(d).args(extra);
+        c
+    };
+    let whole = tmp("sweep-whole");
+    let o = args(&whole, &[]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(whole.join("sweep.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 3 * 2, "{csv}");
+    assert!(csv.contains("\n25,planner,6,") && csv.contains("\n40,planner-kf,6,"), "{csv}");
+    assert_eq!(&std::fs::read(whole.join("sweep.png")).unwrap()[..4], b"\x89PNG");
+    // three shards, then merge: the same bytes
+    let shards: Vec<PathBuf> = (0..3).map(|i| tmp(&format!("sweep-shard{i}"))).collect();
+    for (i, d) in shards.iter().enumerate() {
+        let o = args(d, &["--shard", &format!("{i}/3")]).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(!d.join("sweep.csv").exists(), "a shard alone is not the sweep");
+    }
+    let merged = tmp("sweep-merged");
+    let mut m = pingpong();
+    m.arg("merge").args(&shards).arg("--out").arg(&merged);
+    assert!(m.output().unwrap().status.success());
+    assert_eq!(std::fs::read_to_string(merged.join("sweep.csv")).unwrap(), csv);
+    // two shards are not the whole sweep: the missing points are named
+    let o = pingpong().arg("merge").args(&shards[..2]).arg("--out").arg(tmp("sweep-half")).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("2 of 6 points are in none of the folders: 2 (perception.latency.mean_ms=25)"), "{}", String::from_utf8_lossy(&o.stderr));
+    // a shard of another sweep is refused
+    let other = tmp("sweep-other");
+    let mut c = pingpong();
+    c.args(["sweep", "--key", "perception.latency.mean_ms", "--values", "10", "--trials", "2", "--out"]).arg(&other);
+    assert!(c.output().unwrap().status.success());
+    let o = pingpong().arg("merge").arg(&shards[0]).arg(&other).arg("--out").arg(tmp("sweep-mixed")).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("a different sweep"));
+    // kill a sweep mid-way, resume: the same bytes, and finished points are not rerun
+    let cut = tmp("sweep-cut");
+    let mut child = args(&cut, &["--threads", "1"]).stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null()).spawn().unwrap();
+    let t0 = std::time::Instant::now();
+    while std::fs::read_dir(cut.join("points")).map_or(0, |d| d.filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "json")).count()) < 2 {
+        assert!(t0.elapsed().as_secs() < 120, "the sweep makes progress");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let first = cut.join("points/0000.json");
+    let stamp = std::fs::metadata(&first).unwrap().modified().unwrap();
+    let o = args(&cut, &["--resume"]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read_to_string(cut.join("sweep.csv")).unwrap(), csv);
+    assert_eq!(std::fs::metadata(&first).unwrap().modified().unwrap(), stamp, "a finished point is kept, not rerun");
 }
 
 #[test]
