@@ -1,7 +1,9 @@
 """A replay written by `pingpong batch --rerun` opens in rerun's own reader (rerun-sdk, the
-version the product links) and holds what the trial record says: one ball and one bat row
-per physics step, one estimate row per published estimate, one event and box row per camera
-per perception cycle, and the static scene."""
+version the product links) and holds what the trial record says: one ball, bat and arm row
+per physics step, one estimate row per published estimate, one event row per camera per
+perception cycle, one latency row per completed cycle, a policy-tick row every 500 us, a
+latch row every 5 ms, the plan, the outcome, and the static scene; several trials each under
+their own prefix."""
 import csv
 import re
 import subprocess
@@ -16,24 +18,57 @@ BIN = REPO / "target" / "release" / "pingpong"
 pytestmark = pytest.mark.skipif(not BIN.exists(), reason=f"{BIN} missing: build it first")
 
 
+def entity_rows(rrd):
+    reader = rx.RrdReader(str(rrd))
+    assert [r.application_id for r in reader.recordings()] == ["pingpong"]
+    summary = str(reader.store().summary())
+    rows = {}
+    # the store summary lists an entity once per chunk: its rows are the sum
+    for m in re.finditer(r"^(/\S+) rows=(\d+)", summary, re.M):
+        rows[m.group(1)] = rows.get(m.group(1), 0) + int(m.group(2))
+    return rows
+
+
+def check_trial(rows, row, p=""):
+    """The entities of one trial (prefix p) against its trials.csv row."""
+    for static in ["/world/table", "/world/net", "/world/cameras"]:
+        assert rows.get(p + static) == 1, (p, static)
+    steps = float(row["duration_s"]) * 1000.0
+    assert rows[p + "/world/ball"] == rows[p + "/world/bat"] == rows[p + "/world/arm"]
+    assert abs(rows[p + "/world/ball"] - steps) <= 1.0, (rows[p + "/world/ball"], steps)
+    assert rows[p + "/world/estimate"] == int(row["estimates"])
+    assert rows[p + "/timeline/estimate_error_m/capture"] == int(row["estimates"])
+    cycles = int(row["cycles"])
+    assert rows[p + "/timeline/latency_ms"] in (cycles, cycles + 1)
+    for cam in ["/camera0/events", "/camera1/events"]:
+        assert rows[p + cam] in (cycles, cycles + 1), (cam, rows[p + cam], cycles)
+        assert 0 < rows[p + cam.replace("events", "true_box")] <= rows[p + cam]
+    # 2 kHz policy ticks and 200 Hz latches over the trial (the last step may be cut short)
+    assert abs(rows[p + "/timeline/policy_tick"] - 2 * steps) <= 2
+    assert 0 < rows[p + "/timeline/estimate_age_ms"] < rows[p + "/timeline/policy_tick"]
+    assert abs(rows[p + "/timeline/command_latch"] - steps / 5) <= 1
+    assert rows[p + "/timeline/outcome"] == 1
+    if row["outcome"] != "miss":
+        assert rows[p + "/world/predicted"] == rows[p + "/world/hit_point"] > 0
+
+
 def test_replay_entities_match_the_trial_record(tmp_path):
     out = tmp_path / "batch"
     rrd = tmp_path / "trial.rrd"
     subprocess.run([str(BIN), "batch", "--trials", "2", "--seed", "3", "--rerun-trial", "1",
                     "--out", str(out), "--rerun", str(rrd)], check=True, capture_output=True)
     row = list(csv.DictReader(open(out / "trials.csv")))[1]
-    reader = rx.RrdReader(str(rrd))
-    assert [r.application_id for r in reader.recordings()] == ["pingpong"]
-    summary = str(reader.store().summary())
-    rows = {m.group(1): int(m.group(2)) for m in re.finditer(r"^(/\S+) rows=(\d+)", summary, re.M)}
-    for static in ["/world/table", "/world/net", "/world/cameras"]:
-        assert rows.get(static) == 1, summary
-    steps = float(row["duration_s"]) * 1000.0
-    assert rows["/world/ball"] == rows["/world/bat"]
-    # the trial stops in the physics step that decided it: within one step of its duration
-    assert abs(rows["/world/ball"] - steps) <= 1.0, (rows["/world/ball"], steps)
-    assert rows["/world/estimate"] == int(row["estimates"])
-    cycles = int(row["cycles"])
-    for cam in ["/camera0/events", "/camera1/events"]:
-        # every started cycle logs its window; the last one may still be running at the end
-        assert rows[cam] in (cycles, cycles + 1), (cam, rows[cam], cycles)
+    rows = entity_rows(rrd)
+    check_trial(rows, row)
+
+
+def test_several_trials_each_under_their_prefix(tmp_path):
+    out = tmp_path / "batch"
+    rrd = tmp_path / "trials.rrd"
+    subprocess.run([str(BIN), "batch", "--trials", "4", "--seed", "3", "--rerun-trials", "0,2-3",
+                    "--out", str(out), "--rerun", str(rrd)], check=True, capture_output=True)
+    table = list(csv.DictReader(open(out / "trials.csv")))
+    rows = entity_rows(rrd)
+    for k in [0, 2, 3]:
+        check_trial(rows, table[k], f"/trial{k}")
+    assert not any(e.startswith("/trial1/") for e in rows)

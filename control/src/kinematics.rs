@@ -79,6 +79,13 @@ impl Chain {
         (t * self.tip, frames)
     }
 
+    /// The arm as a polyline for drawing: the base, every joint's origin and the tip (world).
+    pub fn skeleton(&self, q: &[f64]) -> Vec<[f64; 3]> {
+        let (tip, frames) = self.frames(q);
+        let point = |t: &Isometry3<f64>| t.translation.vector.into();
+        std::iter::once(point(&self.base)).chain(frames.iter().map(point)).chain(std::iter::once(point(&tip))).collect()
+    }
+
     /// Forward kinematics: the tip pose in the world frame.
     pub fn fk(&self, q: &[f64]) -> Isometry3<f64> {
         self.frames(q).0
@@ -115,6 +122,17 @@ mod tests {
         assert!((tip.translation.vector - Vector3::new(0.0, 0.0, 1.0265)).norm() < 1e-12);
         // the bat mount turns the flange's x axis into the face normal (bat z)
         assert!((tip.rotation * Vector3::z() - Vector3::x()).norm() < 1e-9);
+    }
+
+    #[test]
+    fn the_skeleton_of_the_straight_arm_stacks_its_link_lengths() {
+        let pts = rm65().skeleton(&[0.0; 6]);
+        assert_eq!(pts.len(), 1 + 6 + 1);
+        assert_eq!(pts[0], [0.0; 3]);
+        assert_eq!(*pts.last().unwrap(), <[f64; 3]>::from(rm65().fk(&[0.0; 6]).translation.vector));
+        // straight up: every joint origin on the z axis, heights non-decreasing to the tip's 1.0265 m
+        assert!(pts.iter().all(|p| p[0].abs() < 1e-12 && p[1].abs() < 1e-12));
+        assert!(pts.windows(2).all(|w| w[1][2] >= w[0][2] - 1e-12));
     }
 
     #[test]

@@ -14,4 +14,4 @@ pub mod planner;
 pub mod policy;
 pub mod trajectory;
 
-pub use policy::{ArmState, JointCommand, Policy};
+pub use policy::{ArmState, Intent, JointCommand, Policy};

@@ -12,7 +12,7 @@ use crate::ballistics::{self, Ball};
 use crate::estimator::{BallEstimator, Stamp};
 use crate::ik::{self, Limits};
 use crate::kinematics::Chain;
-use crate::policy::{ArmState, JointCommand, Policy};
+use crate::policy::{ArmState, Intent, JointCommand, Policy};
 use crate::trajectory::{JointTrajectory, Sample, TrajectoryLimits};
 use nalgebra::Vector3;
 use perception::Estimate;
@@ -253,6 +253,11 @@ impl Policy for Planner {
 
     fn unreachable_plans(&self) -> u32 {
         self.unreachable
+    }
+
+    fn intent(&self) -> Option<Intent> {
+        let plan = self.plan.as_ref()?;
+        Some(Intent { from: self.estimator.fit()?, t_hit_us: plan.t_hit_us, hit_point: plan.ball.p.into() })
     }
 
     fn tick(&mut self, now_us: i64, estimate: Option<&Estimate>, arm: &ArmState) -> Option<JointCommand> {

@@ -18,6 +18,7 @@
 //! assert_eq!(cmd.q.len(), 6);
 //! ```
 
+use crate::ballistics::Ball;
 use perception::Estimate;
 
 /// The arm's measured joint state, as its encoders report it.
@@ -45,4 +46,18 @@ pub trait Policy: Send {
     fn unreachable_plans(&self) -> u32 {
         0
     }
+    /// What the policy currently means to do, for replays: `None` if it has no plan.
+    fn intent(&self) -> Option<Intent> {
+        None
+    }
+}
+
+/// A policy's current plan, as replays draw it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Intent {
+    /// The ball state the prediction starts from (the estimator's fit).
+    pub from: Ball,
+    /// The planned hit: when, and where the ball will be.
+    pub t_hit_us: i64,
+    pub hit_point: [f64; 3],
 }

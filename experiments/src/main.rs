@@ -50,12 +50,12 @@ enum Command {
         /// Worker threads (results do not depend on it); default: all cores.
         #[arg(long)]
         threads: Option<usize>,
-        /// Also write a rerun replay (.rrd) of one trial (see --rerun-trial).
+        /// Also write a rerun replay (.rrd) of the trials of --rerun-trials.
         #[arg(long, value_name = "FILE.rrd")]
         rerun: Option<PathBuf>,
-        /// The trial the replay shows.
-        #[arg(long, default_value_t = 0)]
-        rerun_trial: usize,
+        /// The trials the replay shows, e.g. 0 or 0,3,5-7 (several: each under trialK/).
+        #[arg(long, alias = "rerun-trial", default_value = "0", value_name = "LIST")]
+        rerun_trials: String,
         /// Continue an interrupted batch from DIR/trials.partial (same configuration, seed
         /// and trial count), running only the trials it lacks.
         #[arg(long)]
@@ -75,6 +75,12 @@ enum Command {
         cfg: ConfigArgs,
         #[arg(long)]
         threads: Option<usize>,
+        /// Also write a rerun replay (.rrd) of trials of every condition (under PRESET/trialK/).
+        #[arg(long, value_name = "FILE.rrd")]
+        rerun: Option<PathBuf>,
+        /// The trials the replay shows, e.g. 0 or 0,3,5-7.
+        #[arg(long, default_value = "0", value_name = "LIST")]
+        rerun_trials: String,
     },
     /// Sweep one configuration key over values (optionally for several policies): a batch per
     /// point; sweep.csv, sweep.svg and sweep.png with the success rate and its Wilson interval.
@@ -246,6 +252,56 @@ fn worker_threads(threads: Option<usize>) -> usize {
     threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
 }
 
+/// `--rerun-trials LIST` ("0", "0,3,5-7"), each below `trials`; empty without `--rerun`.
+fn rerun_list(rerun: Option<&Path>, list: &str, trials: usize) -> Result<Vec<usize>, ExitCode> {
+    if rerun.is_none() {
+        return Ok(Vec::new());
+    }
+    if !cfg!(feature = "rerun") {
+        return Err(bad_input("--rerun: this build has no rerun support (built with --no-default-features)"));
+    }
+    let err = || bad_input(format!("--rerun-trials {list:?}: expected trial numbers or ranges like 0,3,5-7, each in 0 ..= {}", trials - 1));
+    let mut out = Vec::new();
+    for part in list.split(',').map(str::trim) {
+        let (a, b) = part.split_once('-').unwrap_or((part, part));
+        let (a, b) = (a.trim().parse::<usize>().map_err(|_| err())?, b.trim().parse::<usize>().map_err(|_| err())?);
+        if a > b || b >= trials {
+            return Err(err());
+        }
+        out.extend((a..=b).filter(|k| !out.contains(k)).collect::<Vec<_>>());
+    }
+    Ok(out)
+}
+
+/// Runs the listed trials of each rig again with a trace (each is a pure function of (rig,
+/// seed, index), so it is the trial of the batch) and writes them into one replay.
+fn write_replay(sets: &[(&Rig, Vec<(usize, String)>)], seed: u64, path: &Path) -> Result<(), ExitCode> {
+    #[cfg(feature = "rerun")]
+    {
+        use experiments::scheduler::{Trace, trial_seed, try_run_trial};
+        let mut runs = Vec::new();
+        for (rig, trials) in sets {
+            for (k, prefix) in trials {
+                let mut trace = Trace::default();
+                let record = try_run_trial(rig, *k, trial_seed(seed, *k as u64), Some(&mut trace)).map_err(|why| {
+                    eprintln!("error: the replay of trial {k}: {why}");
+                    ExitCode::from(3)
+                })?;
+                runs.push((*rig, prefix.clone(), trace, record));
+            }
+        }
+        let replays: Vec<experiments::replay::Replay> = runs.iter().map(|(rig, prefix, trace, record)| experiments::replay::Replay { prefix: prefix.clone(), rig, trace, record }).collect();
+        experiments::replay::write(&replays, path).map_err(|e| {
+            eprintln!("error: writing {}: {e}", path.display());
+            ExitCode::from(1)
+        })?;
+        eprintln!("wrote {} ({} trials; open it with `rerun {}`)", path.display(), replays.len(), path.display());
+    }
+    #[cfg(not(feature = "rerun"))]
+    let _ = (sets, seed, path);
+    Ok(())
+}
+
 /// sweep.csv, sweep.svg and sweep.png of a complete sweep.
 fn write_sweep(out: &Path, key: &str, results: &[experiments::sweep::PointResult]) -> Result<(), ExitCode> {
     use experiments::sweep;
@@ -311,16 +367,11 @@ fn main() -> ExitCode {
 
 fn run(command: Command) -> Result<(), ExitCode> {
     match command {
-        Command::Batch { trials, seed, out, cfg, perception, policy, threads, rerun, rerun_trial, resume } => {
+        Command::Batch { trials, seed, out, cfg, perception, policy, threads, rerun, rerun_trials, resume } => {
             if trials == 0 {
                 return Err(bad_input("--trials must be at least 1"));
             }
-            if rerun.is_some() && rerun_trial >= trials {
-                return Err(bad_input(format!("--rerun-trial {rerun_trial}: allowed 0 ..= {}", trials - 1)));
-            }
-            if rerun.is_some() && !cfg!(feature = "rerun") {
-                return Err(bad_input("--rerun: this build has no rerun support (built with --no-default-features)"));
-            }
+            let replayed = rerun_list(rerun.as_deref(), &rerun_trials, trials)?;
             let extra: Vec<String> = policy.iter().map(|p| format!("policy.name=\"{p}\"")).collect();
             let rig = Rig::new(load(&cfg, perception.as_deref(), &extra)?).map_err(bad_input)?;
             experiments::scheduler::check_tracker(&rig).map_err(bad_input)?;
@@ -374,25 +425,16 @@ fn run(command: Command) -> Result<(), ExitCode> {
             let sim_s = summary["simulated_s"].as_f64().unwrap_or(0.0);
             eprintln!("wall {wall_s:.2} s on {threads} threads; simulated {sim_s:.2} s ({:.1}x real time overall)", sim_s / wall_s.max(1e-9));
             eprintln!("wrote {} and {}", out.join("summary.json").display(), out.join("trials.csv").display());
-            #[cfg(feature = "rerun")]
             if let Some(path) = rerun {
-                // The trial is a pure function of (rig, seed, index): run it again with a trace.
-                let mut trace = experiments::scheduler::Trace::default();
-                experiments::scheduler::try_run_trial(&rig, rerun_trial, experiments::scheduler::trial_seed(seed, rerun_trial as u64), Some(&mut trace)).map_err(|why| {
-                    eprintln!("error: the replay of trial {rerun_trial}: {why}");
-                    ExitCode::from(3)
-                })?;
-                experiments::replay::write(&rig, &trace, &path).map_err(|e| {
-                    eprintln!("error: writing {}: {e}", path.display());
-                    ExitCode::from(1)
-                })?;
-                eprintln!("wrote {} (trial {rerun_trial}; open it with `rerun {}`)", path.display(), path.display());
+                let prefix = |k: usize| if replayed.len() == 1 { String::new() } else { format!("trial{k}/") };
+                write_replay(&[(&rig, replayed.iter().map(|&k| (k, prefix(k))).collect())], seed, &path)?;
             }
         }
-        Command::Reproduce { batches, seed, out, cfg, threads } => {
+        Command::Reproduce { batches, seed, out, cfg, threads, rerun, rerun_trials } => {
             if batches == 0 || batches > 1000 {
                 return Err(bad_input(format!("--batches {batches}: allowed 1 ..= 1000")));
             }
+            let replayed = rerun_list(rerun.as_deref(), &rerun_trials, batches * experiments::reproduce::TRIALS_PER_BATCH)?;
             let file_text = match &cfg.config {
                 Some(p) => Some((p.display().to_string(), std::fs::read_to_string(p).map_err(|e| bad_input(format!("--config {}: {e}", p.display())))?)),
                 None => None,
@@ -412,6 +454,11 @@ fn run(command: Command) -> Result<(), ExitCode> {
             write(&out.join("fig5c.png"), &png)?;
             print!("{}", experiments::reproduce::table(&rs));
             eprintln!("wall {:.1} s; wrote fig5c.csv, fig5c.svg and fig5c.png in {}", wall.elapsed().as_secs_f64(), out.display());
+            if let Some(path) = rerun {
+                let rigs = experiments::reproduce::rigs(file_text.as_ref().map(|(p, t)| (p.as_str(), t.as_str())), &cfg.sets).map_err(bad_input)?;
+                let sets: Vec<(&Rig, Vec<(usize, String)>)> = rigs.iter().map(|(c, rig)| (rig, replayed.iter().map(|&k| (k, format!("{}/trial{k}/", c.preset))).collect())).collect();
+                write_replay(&sets, seed, &path)?;
+            }
         }
         Command::Sweep { key, values, set_range, policies, trials, seed, out, cfg, perception, threads, shard, resume } => {
             use experiments::sweep;

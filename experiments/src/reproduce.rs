@@ -39,13 +39,22 @@ pub struct ConditionResult {
     pub latency_ms: f64,
 }
 
+/// The rig of every condition: the paper scenario, the user's file and `--set`s, the preset.
+pub fn rigs(file: Option<(&str, &str)>, sets: &[String]) -> Result<Vec<(&'static Condition, Rig)>, ConfigError> {
+    CONDITIONS
+        .iter()
+        .map(|c| {
+            let cfg = config::load(&Sources { scenario: Some(("paper scenario", config::PAPER_TOML)), file, perception: Some(c.preset), sets })?;
+            Ok((c, Rig::new(cfg)?))
+        })
+        .collect()
+}
+
 /// Runs every condition: `batches` x 20 trials, batch b of every condition on the same launch
 /// seeds (paired conditions), on the paper scenario plus the user's file and `--set`s.
 pub fn run(file: Option<(&str, &str)>, sets: &[String], batches: usize, seed: u64, threads: usize, progress: bool) -> Result<Vec<ConditionResult>, ConfigError> {
     let mut out = Vec::new();
-    for c in &CONDITIONS {
-        let cfg = config::load(&Sources { scenario: Some(("paper scenario", config::PAPER_TOML)), file, perception: Some(c.preset), sets })?;
-        let rig = Rig::new(cfg)?;
+    for (c, rig) in rigs(file, sets)? {
         if progress {
             eprintln!("{} ...", c.label);
         }

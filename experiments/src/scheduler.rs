@@ -109,6 +109,11 @@ pub struct Trace {
     pub frames: Vec<Frame>,
     /// Every published estimate: (t_out, position).
     pub estimates: Vec<(i64, [f64; 3])>,
+    /// Per published estimate, its distance to the true ball at capture (t_in) and at
+    /// publication (t_out, what the policy sees): (t_out, at t_in, at t_out) in m.
+    pub estimate_errors: Vec<(i64, f64, f64)>,
+    /// The policy's plan each time it changed: (tick time, intent).
+    pub intents: Vec<(i64, control::Intent)>,
 }
 
 /// The true world at one instant (for replays).
@@ -118,6 +123,8 @@ pub struct Frame {
     pub ball: [f64; 3],
     pub bat: [f64; 3],
     pub bat_normal: [f64; 3],
+    /// The arm's base, joint origins and bat centre (from the encoders' q).
+    pub arm: Vec<[f64; 3]>,
 }
 
 #[derive(Clone, Debug)]
@@ -130,6 +137,8 @@ pub struct CycleTrace {
     /// Per camera: the tracker's box, and the events of the sampling window it was given.
     pub boxes: Vec<Option<BBox>>,
     pub events: Vec<Vec<Event>>,
+    /// Per camera: the true ball's box at t_in.
+    pub true_boxes: Vec<Option<BBox>>,
 }
 
 /// The result of one trial, one row of trials.csv.
@@ -309,7 +318,9 @@ impl PerceptionState {
         let t_out = t_in + lat;
         let est = xyz_boxes.map(|(xyz, boxes)| Estimate { t_in_us: t_in, t_out_us: t_out, xyz: [xyz.x, xyz.y, xyz.z], boxes });
         if let Some(tr) = trace {
-            tr.cycles.push(CycleTrace { t_in_us: t_in, t_out_us: t_out, newest_event_us: newest, published: est.is_some(), boxes: self.last_boxes.clone(), events: windows });
+            let truth = history.at(t_in as f64);
+            let true_boxes = self.cams.iter().map(|c| c.ball_box(&truth, RADIUS)).collect();
+            tr.cycles.push(CycleTrace { t_in_us: t_in, t_out_us: t_out, newest_event_us: newest, published: est.is_some(), boxes: self.last_boxes.clone(), events: windows, true_boxes });
         }
         self.pending = Some((t_in, t_out, est));
         Ok(())
@@ -418,7 +429,8 @@ pub fn try_run_trial(rig: &Rig, index: usize, seed: u64, mut trace: Option<&mut 
             history.push(t + dt_us, ball);
             if let Some(tr) = &mut trace {
                 let b = arm.bat();
-                tr.frames.push(Frame { t_us: t + dt_us, ball: ball.p.into(), bat: b.center.coords.into(), bat_normal: b.normal.into() });
+                let arm_q = arm.q();
+                tr.frames.push(Frame { t_us: t + dt_us, ball: ball.p.into(), bat: b.center.coords.into(), bat_normal: b.normal.into(), arm: rig.chain.skeleton(&arm_q) });
             }
             next_phys += dt_us;
             if referee.outcome().is_some() {
@@ -437,6 +449,8 @@ pub fn try_run_trial(rig: &Rig, index: usize, seed: u64, mut trace: Option<&mut 
                 estimates += 1;
                 if let Some(tr) = &mut trace {
                     tr.estimates.push((e.t_out_us, e.xyz));
+                    let err = |t_us: i64| (Vector3::from(e.xyz) - history.at(t_us as f64).coords).norm();
+                    tr.estimate_errors.push((e.t_out_us, err(e.t_in_us), err(e.t_out_us)));
                 }
                 latest = Some(e);
             }
@@ -460,6 +474,12 @@ pub fn try_run_trial(rig: &Rig, index: usize, seed: u64, mut trace: Option<&mut 
             }
             if let Some(cmd) = policy.tick(t, latest.as_ref(), &state) {
                 policy_cmd = Some(cmd);
+            }
+            if let Some(tr) = &mut trace
+                && let Some(i) = policy.intent()
+                && tr.intents.last().is_none_or(|(_, last)| *last != i)
+            {
+                tr.intents.push((t, i));
             }
             next_policy += POLICY_PERIOD_US;
         }
