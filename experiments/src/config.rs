@@ -116,6 +116,8 @@ pub enum TrackerKind {
     Centroid,
     CircleFit,
     Correlation,
+    /// The centroid with the motion over the window fitted out (perception::motion).
+    MotionCentroid,
     /// A tracker in another process, over the tracker protocol (`command`).
     External,
 }

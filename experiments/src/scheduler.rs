@@ -24,6 +24,7 @@ use perception::stare::Sampling;
 use crate::config::TrackerKind;
 use perception::trackers::{CircleFitConfig, CircleFitTracker, CorrelationConfig, CorrelationTracker};
 use perception::external::{CameraInfo, ExternalTracker};
+use perception::motion::MotionCentroidTracker;
 use perception::{BBox, CentroidConfig, CentroidTracker, Estimate, Event, EventStream, Latency, Tracker, triangulate};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -215,6 +216,7 @@ impl PerceptionState {
                     match tc.kind {
                         TrackerKind::CircleFit => Box::new(CircleFitTracker::new(CircleFitConfig { width: cfg.width, height: cfg.height, ..CircleFitConfig::default() })),
                         TrackerKind::Correlation => Box::new(CorrelationTracker::new(CorrelationConfig { width: cfg.width, height: cfg.height, ..CorrelationConfig::default() })),
+                        TrackerKind::MotionCentroid => Box::new(MotionCentroidTracker::new(cfg.clone())),
                         TrackerKind::Centroid | TrackerKind::External => Box::new(CentroidTracker::new(cfg.clone())),
                     }
                 };

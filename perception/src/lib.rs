@@ -14,6 +14,7 @@ pub mod external;
 pub mod formats;
 pub mod latency;
 pub mod metrics;
+pub mod motion;
 pub mod pinhole;
 pub mod representation;
 pub mod runner;
