@@ -3,11 +3,12 @@
 
 use crate::rig::Rig;
 use crate::scheduler::{TrialRecord, trial_seed, try_run_trial};
-use crate::stats::{moments, wilson95};
+use crate::stats::{Running, moments, wilson95};
 use serde_json::json;
 use sim::outcome::Outcome;
 use std::io::Write;
 use std::path::Path;
+use std::collections::BTreeMap;
 use std::sync::Mutex;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -49,15 +50,61 @@ pub fn run_journaled(
     done_records: Vec<TrialRecord>,
     journal: Option<crate::records::Journal>,
 ) -> Result<Vec<TrialRecord>, Stopped> {
-    let mut initial: Vec<Option<TrialRecord>> = vec![None; n];
-    for r in done_records {
-        if r.trial < n {
-            let i = r.trial;
-            initial[i] = Some(r);
+    let mut records = Vec::with_capacity(n);
+    match run_into(rig, n, seed, threads, progress, done_records, journal, |r| records.push(r)) {
+        Ok(()) => Ok(records),
+        Err(Stopped::Tracker { trial, message, .. }) => Err(Stopped::Tracker { trial, message, records }),
+        Err(e) => Err(e),
+    }
+}
+
+/// Records waiting for their turn: `sink` sees them in trial order, so it can add up and
+/// write as they come, and the batch holds only the few that finished early.
+struct InOrder<F> {
+    next: usize,
+    waiting: BTreeMap<usize, TrialRecord>,
+    sink: F,
+}
+
+impl<F: FnMut(TrialRecord)> InOrder<F> {
+    fn put(&mut self, r: TrialRecord) {
+        self.waiting.insert(r.trial, r);
+        while let Some(r) = self.waiting.remove(&self.next) {
+            (self.sink)(r);
+            self.next += 1;
         }
     }
-    let todo: Vec<usize> = (0..n).filter(|i| initial[*i].is_none()).collect();
-    let slots: Mutex<Vec<Option<TrialRecord>>> = Mutex::new(initial);
+
+    /// After a fault: the rest, in order, past the gaps.
+    fn drain(&mut self) {
+        for (_, r) in std::mem::take(&mut self.waiting) {
+            (self.sink)(r);
+        }
+    }
+}
+
+/// [`run_journaled`] handing every record (the journal's and the new ones) to `sink` in trial
+/// order instead of keeping them; after a fault the sink has every completed trial, and the
+/// error's `records` is empty.
+#[allow(clippy::too_many_arguments)]
+pub fn run_into(
+    rig: &Rig,
+    n: usize,
+    seed: u64,
+    threads: usize,
+    progress: bool,
+    done_records: Vec<TrialRecord>,
+    journal: Option<crate::records::Journal>,
+    sink: impl FnMut(TrialRecord) + Send,
+) -> Result<(), Stopped> {
+    let mut done = vec![false; n];
+    let mut order = InOrder { next: 0, waiting: BTreeMap::new(), sink };
+    for r in done_records.into_iter().filter(|r| r.trial < n) {
+        done[r.trial] = true;
+        order.put(r);
+    }
+    let todo: Vec<usize> = (0..n).filter(|i| !done[*i]).collect();
+    let order = Mutex::new(order);
     let journal = Mutex::new(journal);
     let io_error: Mutex<Option<std::io::Error>> = Mutex::new(None);
     let fault: Mutex<Option<(usize, String)>> = Mutex::new(None);
@@ -74,7 +121,7 @@ pub fn run_journaled(
                 {
                     io_error.lock().expect("no panics while holding").get_or_insert(e);
                 }
-                slots.lock().expect("no panics while holding")[i] = Some(r);
+                order.lock().expect("no panics while holding").put(r);
                 bar.inc(1);
             }
             Err(why) => {
@@ -86,20 +133,21 @@ pub fn run_journaled(
             }
         }
     };
-    // one task per trial on a pool of `threads`: each record is a pure function of (rig, seed, i)
+    // one task per trial on a pool of `threads`, each a pure function of (rig, seed, i); taken
+    // in trial order (par_bridge pulls from the sequential iterator) so few wait for the sink
     match rayon::ThreadPoolBuilder::new().num_threads(threads.max(1)).build() {
-        Ok(pool) => pool.install(|| todo.par_iter().with_max_len(1).for_each(|&i| run_one(i))),
+        Ok(pool) => pool.install(|| todo.iter().par_bridge().for_each(|&i| run_one(i))),
         Err(_) => todo.iter().for_each(|&i| run_one(i)),
     }
     bar.finish_and_clear();
     if let Some(e) = io_error.into_inner().expect("threads joined") {
         return Err(Stopped::Io(e));
     }
-    let slots = slots.into_inner().expect("threads joined");
     if let Some((trial, message)) = fault.into_inner().expect("threads joined") {
-        return Err(Stopped::Tracker { trial, message, records: slots.into_iter().flatten().collect() });
+        order.into_inner().expect("threads joined").drain();
+        return Err(Stopped::Tracker { trial, message, records: Vec::new() });
     }
-    Ok(slots.into_iter().map(|r| r.expect("every trial ran")).collect())
+    Ok(())
 }
 
 /// A trial counter with elapsed time and ETA on stderr (drawn only on a terminal).
@@ -113,42 +161,68 @@ pub fn progress_bar(n: usize, done: usize, show: bool) -> indicatif::ProgressBar
     bar
 }
 
-/// The batch summary (no wall-clock values: same seed and config, same bytes).
+/// Everything summary.json needs, added up trial by trial (in trial order: the sums are
+/// then the same bits whatever the thread count), so a long batch keeps no records.
+#[derive(Clone, Debug, Default)]
+pub struct Totals {
+    trials: usize,
+    outcomes: [usize; 5],
+    hits: usize,
+    latency_ms: Running,
+    cycles: u64,
+    estimates: u64,
+    simulated_s: f64,
+}
+
+const OUTCOMES: [Outcome; 5] = [Outcome::LegalReturn, Outcome::Out, Outcome::Net, Outcome::DoubleBounce, Outcome::Miss];
+
+impl Totals {
+    pub fn add(&mut self, r: &TrialRecord) {
+        self.trials += 1;
+        self.outcomes[OUTCOMES.iter().position(|o| *o == r.outcome).expect("an outcome")] += 1;
+        self.hits += usize::from(r.outcome.is_hit());
+        r.latencies_ms.iter().for_each(|x| self.latency_ms.push(*x));
+        self.cycles += u64::from(r.cycles);
+        self.estimates += u64::from(r.estimates);
+        self.simulated_s += r.duration_s;
+    }
+
+    /// The batch summary (no wall-clock values: same seed and config, same bytes).
+    pub fn summary(&self, rig: &Rig, seed: u64) -> serde_json::Value {
+        let n = self.trials;
+        let returns = self.outcomes[0];
+        let (lo, hi) = wilson95(returns, n);
+        let sim_s = self.simulated_s;
+        let lat = self.latency_ms.moments().map(|(mean, min, max, std)| json!({"mean": mean, "min": min, "max": max, "std": std}));
+        let outcomes: serde_json::Map<String, serde_json::Value> = OUTCOMES.iter().zip(self.outcomes).map(|(o, k)| (o.as_str().to_string(), json!(k))).collect();
+        json!({
+            "trials": n,
+            "seed": seed,
+            "hits": self.hits,
+            "returns": returns,
+            "success_rate": if n > 0 { returns as f64 / n as f64 } else { 0.0 },
+            "ci95": [lo, hi],
+            "outcomes": outcomes,
+            "simulated_s": sim_s,
+            "perception": {
+                "source": rig.cfg.perception.source,
+                "sampling": rig.cfg.perception.sampling,
+                "cycles": self.cycles,
+                "estimates": self.estimates,
+                "rate_hz": if sim_s > 0.0 { self.cycles as f64 / sim_s } else { 0.0 },
+                "latency_ms": lat,
+            },
+            "policy": rig.cfg.policy.name,
+            "config": rig.cfg,
+        })
+    }
+}
+
+/// The summary of `records` (see [`Totals::summary`]).
 pub fn summary(rig: &Rig, records: &[TrialRecord], seed: u64) -> serde_json::Value {
-    let n = records.len();
-    let count = |o: Outcome| records.iter().filter(|r| r.outcome == o).count();
-    let returns = count(Outcome::LegalReturn);
-    let hits = records.iter().filter(|r| r.outcome.is_hit()).count();
-    let (lo, hi) = wilson95(returns, n);
-    let latencies: Vec<f64> = records.iter().flat_map(|r| r.latencies_ms.iter().copied()).collect();
-    let cycles: u64 = records.iter().map(|r| r.cycles as u64).sum();
-    let estimates: u64 = records.iter().map(|r| r.estimates as u64).sum();
-    let sim_s: f64 = records.iter().map(|r| r.duration_s).sum();
-    let lat = moments(&latencies).map(|(mean, min, max, std)| json!({"mean": mean, "min": min, "max": max, "std": std}));
-    let outcomes: serde_json::Map<String, serde_json::Value> = [Outcome::LegalReturn, Outcome::Out, Outcome::Net, Outcome::DoubleBounce, Outcome::Miss]
-        .iter()
-        .map(|o| (o.as_str().to_string(), json!(count(*o))))
-        .collect();
-    json!({
-        "trials": n,
-        "seed": seed,
-        "hits": hits,
-        "returns": returns,
-        "success_rate": if n > 0 { returns as f64 / n as f64 } else { 0.0 },
-        "ci95": [lo, hi],
-        "outcomes": outcomes,
-        "simulated_s": sim_s,
-        "perception": {
-            "source": rig.cfg.perception.source,
-            "sampling": rig.cfg.perception.sampling,
-            "cycles": cycles,
-            "estimates": estimates,
-            "rate_hz": if sim_s > 0.0 { cycles as f64 / sim_s } else { 0.0 },
-            "latency_ms": lat,
-        },
-        "policy": rig.cfg.policy.name,
-        "config": rig.cfg,
-    })
+    let mut t = Totals::default();
+    records.iter().for_each(|r| t.add(r));
+    t.summary(rig, seed)
 }
 
 fn opt(v: Option<f64>) -> String {
@@ -157,55 +231,87 @@ fn opt(v: Option<f64>) -> String {
 
 pub const CSV_HEADER: &str = "trial,seed,launch_x,launch_y,launch_z,launch_vx,launch_vy,launch_vz,launch_wx,launch_wy,launch_wz,outcome,duration_s,bounce_t_s,bounce_x,bounce_y,contact_t_s,contact_x,contact_y,contact_z,landing_x,landing_y,est_error_at_contact_m,cycles,estimates,events,latency_mean_ms,unreachable_plans";
 
-/// One CSV row per trial, fixed decimals.
+/// The header and one row per trial.
 pub fn csv(records: &[TrialRecord]) -> String {
     let mut out = String::from(CSV_HEADER);
     out.push('\n');
-    for r in records {
-        let s = &r.launch.state;
-        let t = |c: &Option<sim::outcome::Contact>| opt(c.map(|c| c.t_us as f64 * 1e-6));
-        let lat = moments(&r.latencies_ms).map(|m| m.0);
-        let row = [
-            r.trial.to_string(),
-            r.seed.to_string(),
-            format!("{:.6},{:.6},{:.6}", s.p.x, s.p.y, s.p.z),
-            format!("{:.6},{:.6},{:.6}", s.v.x, s.v.y, s.v.z),
-            format!("{:.6},{:.6},{:.6}", s.w.x, s.w.y, s.w.z),
-            r.outcome.as_str().to_string(),
-            format!("{:.6}", r.duration_s),
-            t(&r.bounce),
-            opt(r.bounce.map(|c| c.p.x)),
-            opt(r.bounce.map(|c| c.p.y)),
-            t(&r.contact),
-            opt(r.contact.map(|c| c.p.x)),
-            opt(r.contact.map(|c| c.p.y)),
-            opt(r.contact.map(|c| c.p.z)),
-            opt(r.landing.map(|c| c.p.x)),
-            opt(r.landing.map(|c| c.p.y)),
-            opt(r.est_error_at_contact_m),
-            r.cycles.to_string(),
-            r.estimates.to_string(),
-            r.events.to_string(),
-            opt(lat),
-            r.unreachable_plans.to_string(),
-        ];
-        out.push_str(&row.join(","));
-        out.push('\n');
-    }
+    records.iter().for_each(|r| out.push_str(&csv_row(r)));
     out
 }
 
-/// Writes `contents` to `path` atomically: a temporary file in the same folder, then rename.
-pub fn write_atomic(path: &Path, contents: &[u8]) -> std::io::Result<()> {
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(contents)?;
-        f.sync_all()?;
+/// One trial's CSV row (with its newline), fixed decimals.
+pub fn csv_row(r: &TrialRecord) -> String {
+    let s = &r.launch.state;
+    let t = |c: &Option<sim::outcome::Contact>| opt(c.map(|c| c.t_us as f64 * 1e-6));
+    let lat = moments(&r.latencies_ms).map(|m| m.0);
+    let row = [
+        r.trial.to_string(),
+        r.seed.to_string(),
+        format!("{:.6},{:.6},{:.6}", s.p.x, s.p.y, s.p.z),
+        format!("{:.6},{:.6},{:.6}", s.v.x, s.v.y, s.v.z),
+        format!("{:.6},{:.6},{:.6}", s.w.x, s.w.y, s.w.z),
+        r.outcome.as_str().to_string(),
+        format!("{:.6}", r.duration_s),
+        t(&r.bounce),
+        opt(r.bounce.map(|c| c.p.x)),
+        opt(r.bounce.map(|c| c.p.y)),
+        t(&r.contact),
+        opt(r.contact.map(|c| c.p.x)),
+        opt(r.contact.map(|c| c.p.y)),
+        opt(r.contact.map(|c| c.p.z)),
+        opt(r.landing.map(|c| c.p.x)),
+        opt(r.landing.map(|c| c.p.y)),
+        opt(r.est_error_at_contact_m),
+        r.cycles.to_string(),
+        r.estimates.to_string(),
+        r.events.to_string(),
+        opt(lat),
+        r.unreachable_plans.to_string(),
+    ];
+    row.join(",") + "\n"
+}
+
+/// A file written in pieces and published whole: a temporary file in the same folder,
+/// renamed over `path` by [`commit`](Self::commit) (a crash leaves the old file as it was).
+pub struct AtomicFile {
+    path: std::path::PathBuf,
+    tmp: std::path::PathBuf,
+    out: Option<std::io::BufWriter<std::fs::File>>,
+}
+
+impl AtomicFile {
+    pub fn create(path: &Path) -> std::io::Result<Self> {
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
+        let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
+        Ok(Self { path: path.to_path_buf(), out: Some(std::io::BufWriter::new(std::fs::File::create(&tmp)?)), tmp })
     }
-    std::fs::rename(&tmp, path)
+
+    pub fn write(&mut self, bytes: &[u8]) -> std::io::Result<()> {
+        self.out.as_mut().expect("not committed").write_all(bytes)
+    }
+
+    pub fn commit(mut self) -> std::io::Result<()> {
+        let f = self.out.take().expect("not committed").into_inner().map_err(|e| e.into_error())?;
+        f.sync_all()?;
+        std::fs::rename(&self.tmp, &self.path)
+    }
+}
+
+impl Drop for AtomicFile {
+    /// Never committed: the partial file goes, the old one stays.
+    fn drop(&mut self) {
+        if self.out.take().is_some() {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
+}
+
+/// Writes `contents` to `path` atomically (see [`AtomicFile`]).
+pub fn write_atomic(path: &Path, contents: &[u8]) -> std::io::Result<()> {
+    let mut f = AtomicFile::create(path)?;
+    f.write(contents)?;
+    f.commit()
 }
 
 /// A short table for the terminal.

@@ -392,13 +392,25 @@ fn run(command: Command) -> Result<(), ExitCode> {
                 (Vec::new(), experiments::records::Journal::create(&partial, &fp).map_err(io)?)
             };
             let progress = std::io::IsTerminal::is_terminal(&std::io::stderr());
-            let (records, stopped) = match batch::run_journaled(&rig, trials, seed, threads, progress, done, Some(journal)) {
-                Ok(records) => (records, None),
+            // trials.csv and the totals grow as trials finish (in trial order): a long batch
+            // keeps no records in memory
+            let csv_path = out.join("trials.csv");
+            let mut csv = batch::AtomicFile::create(&csv_path).map_err(|e| bad_input(format!("{}: {e}", csv_path.display())))?;
+            let mut csv_error = csv.write(format!("{}\n", batch::CSV_HEADER).as_bytes()).err();
+            let mut totals = batch::Totals::default();
+            let sink = |r: experiments::scheduler::TrialRecord| {
+                totals.add(&r);
+                if let Err(e) = csv.write(batch::csv_row(&r).as_bytes()) {
+                    csv_error.get_or_insert(e);
+                }
+            };
+            let stopped = match batch::run_into(&rig, trials, seed, threads, progress, done, Some(journal), sink) {
+                Ok(()) => None,
                 Err(batch::Stopped::Io(e)) => return Err(io(e)),
-                Err(batch::Stopped::Tracker { trial, message, records }) => (records, Some((trial, message))),
+                Err(batch::Stopped::Tracker { trial, message, .. }) => Some((trial, message)),
             };
             let wall_s = wall.elapsed().as_secs_f64();
-            let mut summary = batch::summary(&rig, &records, seed);
+            let mut summary = totals.summary(&rig, seed);
             summary["complete"] = serde_json::json!(stopped.is_none());
             if let Some((trial, message)) = &stopped {
                 // the trials that finished are kept, marked, and still in the journal for --resume
@@ -408,12 +420,19 @@ fn run(command: Command) -> Result<(), ExitCode> {
             }
             let json = serde_json::to_string_pretty(&summary).expect("summary serialises") + "\n";
             write(&out.join("summary.json"), json.as_bytes())?;
-            write(&out.join("trials.csv"), batch::csv(&records).as_bytes())?;
+            let csv_done = match csv_error {
+                Some(e) => Err(e),
+                None => csv.commit(),
+            };
+            csv_done.map_err(|e| {
+                eprintln!("error: writing {}: {e}", csv_path.display());
+                ExitCode::from(1)
+            })?;
             if let Some((trial, message)) = stopped {
                 eprintln!("error: trial {trial}: {message}");
                 eprintln!(
                     "the batch is incomplete: {} of {trials} trials kept in {} (\"complete\": false) and {}; fix the tracker and run again with --resume",
-                    records.len(),
+                    summary["trials"],
                     out.join("summary.json").display(),
                     partial.display()
                 );

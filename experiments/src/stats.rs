@@ -30,9 +30,48 @@ pub fn moments(xs: &[f64]) -> Option<(f64, f64, f64, f64)> {
     Some((mean, min, max, var.sqrt()))
 }
 
+/// [`moments`] kept as data arrives (Welford's update), so a batch need not keep its samples.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Running {
+    n: u64,
+    mean: f64,
+    m2: f64,
+    min: f64,
+    max: f64,
+}
+
+impl Running {
+    pub fn push(&mut self, x: f64) {
+        if self.n == 0 {
+            (self.min, self.max) = (x, x);
+        }
+        self.n += 1;
+        let d = x - self.mean;
+        self.mean += d / self.n as f64;
+        self.m2 += d * (x - self.mean);
+        self.min = self.min.min(x);
+        self.max = self.max.max(x);
+    }
+
+    /// Mean, min, max and population standard deviation; None for no data.
+    pub fn moments(&self) -> Option<(f64, f64, f64, f64)> {
+        (self.n > 0).then(|| (self.mean, self.min, self.max, (self.m2 / self.n as f64).max(0.0).sqrt()))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn running_moments_equal_the_two_pass_ones() {
+        let xs: Vec<f64> = (0..1000).map(|i| 18.0 + ((i * 7919) % 101) as f64 * 0.01).collect();
+        let mut r = Running::default();
+        xs.iter().for_each(|x| r.push(*x));
+        let (a, b) = (r.moments().unwrap(), moments(&xs).unwrap());
+        assert!((a.0 - b.0).abs() < 1e-12 && a.1 == b.1 && a.2 == b.2 && (a.3 - b.3).abs() < 1e-12, "{a:?} vs {b:?}");
+        assert_eq!(Running::default().moments(), None);
+    }
 
     #[test]
     fn wilson_matches_the_reference_figure() {
