@@ -39,19 +39,20 @@ use rand_distr::{Distribution, Normal, Poisson};
 use crate::check_range;
 use crate::optics::Distortion;
 
-/// `eps` of `L = ln(eps + I)`: keeps the log finite for a black pixel.
-const LOG_EPS: f64 = 1e-3;
+mod coverage;
+mod footprint;
+mod pixel;
+
+use coverage::{pixel_coverage, Disk};
+use footprint::Footprint;
+use pixel::{event_timestamp_us, has_pending_crossing, log_intensity, lowpass_ramp, lowpass_tau_us, pixel_crossings, settle, PixelState, Segment, LEVEL_TOL};
+
 /// Pixels within this many px of the ball's disk are evaluated (the anti-aliasing reaches at
 /// most 1 px beyond the disk; the rest is headroom for the disk's perspective approximation).
 const REGION_MARGIN_PX: f64 = 2.0;
 /// Pixels within this many px of the bat's rim polygon are evaluated (the coverage ramp
 /// reaches 0.5 px beyond the conic, the polygon is within 0.1 px of it).
 const BAT_MARGIN_PX: f64 = 2.0;
-/// A threshold counts as reached within this many log units. A pixel the ball leaves returns
-/// exactly to the background's `L`, which its last OFF level equals up to float rounding: the
-/// tolerance makes that last OFF event fire deterministically, so every pass of the ball
-/// leaves its pixels' references at the background (ON count == OFF count per pixel).
-const LEVEL_TOL: f64 = 1e-9;
 /// The render step is chosen from probes of the scene's projection this far apart (at most).
 const PROBE_SPACING_US: i64 = 1000;
 const MIN_PROBES: i64 = 8;
@@ -63,9 +64,6 @@ const STEP_DIVISORS_OF_MS: [i64; 16] = [1, 2, 4, 5, 8, 10, 20, 25, 40, 50, 100, 
 const NO_EVENT_US: i64 = i64::MIN;
 /// Smallest per-pixel threshold after mismatch (REFERENCE.md section 3: floor 0.01).
 const THRESHOLD_FLOOR: f64 = 0.01;
-/// v2e's photoreceptor cutoff scaling: `f_cut(I) = f_max (I + 20/255) / (1 + 20/255)`, with
-/// `I = 1` the full-white intensity (v2e: `(DN + 20) / 275`).
-const LOWPASS_DARK_OFFSET: f64 = 20.0 / 255.0;
 
 /// Parameters of [`EventCamera`] (the `camera.sensor` config section). Defaults: a
 /// DAVIS346-like sensor in simulation practice (REFERENCE.md section 3) with the fixed-pattern
@@ -305,29 +303,41 @@ pub struct CameraStats {
     pub noise_events: u64,
 }
 
-/// A projected ball: centre `(u, v)` and radius in pixels.
+/// A rectangle in pixel coordinates (continuous, unclipped).
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct Disk {
-    u: f64,
-    v: f64,
-    r_px: f64,
+struct BoxPx {
+    x0: f64,
+    y0: f64,
+    x1: f64,
+    y1: f64,
 }
 
-impl Disk {
-    /// How far the disk's boundary can move between `self` and `other` (px): centre motion
-    /// plus radius change.
-    fn motion_px(&self, other: &Disk) -> f64 {
-        (other.u - self.u).hypot(other.v - self.v) + (other.r_px - self.r_px).abs()
+impl BoxPx {
+    fn around(points: impl Iterator<Item = (f64, f64)>, margin: f64) -> Option<Self> {
+        let b = points.fold(None, |acc: Option<BoxPx>, (x, y)| {
+            let p = BoxPx { x0: x, y0: y, x1: x, y1: y };
+            Some(acc.map_or(p, |a| a.union(&p)))
+        })?;
+        Some(BoxPx { x0: b.x0 - margin, y0: b.y0 - margin, x1: b.x1 + margin, y1: b.y1 + margin })
+    }
+
+    fn union(&self, o: &BoxPx) -> BoxPx {
+        BoxPx { x0: self.x0.min(o.x0), y0: self.y0.min(o.y0), x1: self.x1.max(o.x1), y1: self.y1.max(o.y1) }
+    }
+
+    fn intersects(&self, o: &BoxPx) -> bool {
+        self.x0 <= o.x1 && o.x0 <= self.x1 && self.y0 <= o.y1 && o.y0 <= self.y1
     }
 }
 
-/// An inclusive rectangle of pixels.
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct PixelRect {
-    x0: usize,
-    y0: usize,
-    x1: usize,
-    y1: usize,
+/// The ball's logo as seen at one instant: the cap's axis (body frame) and its angular
+/// radius's cosine and sine.
+#[derive(Clone, Debug)]
+struct LogoView {
+    axis: Vector3<f64>,
+    cos_r: f64,
+    sin_r: f64,
+    albedo: f64,
 }
 
 /// The ball as seen at one instant.
@@ -342,6 +352,7 @@ struct BallView {
     light_cam: Vector3<f64>,
     /// The constant radiance of a flat ball without logo, else `None` (shade per pixel).
     flat: Option<f64>,
+    logo: Option<LogoView>,
 }
 
 /// The bat as seen at one instant.
@@ -361,154 +372,29 @@ struct View {
     bat: Option<BatView>,
 }
 
-/// One render segment of a pixel: log intensity `la` at `ta_us`, `lb` at `tb_us`, linear between.
-#[derive(Clone, Copy, Debug)]
-struct Segment {
-    ta_us: f64,
-    la: f64,
-    tb_us: f64,
-    lb: f64,
-}
-
-impl Segment {
-    /// The instant (us) at which the linear interpolation reaches `level`, clamped into the
-    /// segment (a level already passed at `ta` crosses at `ta`).
-    fn crossing_time_us(&self, level: f64) -> f64 {
-        let dl = self.lb - self.la;
-        let frac = if dl == 0.0 { 1.0 } else { ((level - self.la) / dl).clamp(0.0, 1.0) };
-        self.ta_us + frac * (self.tb_us - self.ta_us)
+impl View {
+    /// The pixels the ball can affect over a pass (its disks plus the footprint margin).
+    fn ball_bounds(views: &[View]) -> Option<BoxPx> {
+        let m = REGION_MARGIN_PX + 1.0;
+        views.iter().filter_map(|v| v.ball.as_ref()).map(|b| b.disk).fold(None, |acc, d| {
+            let r = d.r_px + m;
+            let b = BoxPx { x0: d.u - r, y0: d.v - r, x1: d.u + r, y1: d.v + r };
+            Some(acc.map_or(b, |a: BoxPx| a.union(&b)))
+        })
     }
-}
 
-/// Fires one pixel's threshold crossings over one segment, in time order, updating its
-/// reference `l_ref`; `emit(t_us, on)` receives each crossing's exact (unrounded) time.
-/// Since `L` is linear (monotone) in a segment, its crossings are all ON or all OFF, except
-/// when the segment starts beyond a threshold (a discontinuity), which this also handles.
-fn pixel_crossings(l_ref: &mut f64, seg: Segment, c_on: f64, c_off: f64, mut emit: impl FnMut(f64, bool)) {
-    while seg.lb - *l_ref >= c_on - LEVEL_TOL {
-        let level = *l_ref + c_on;
-        emit(seg.crossing_time_us(level), true);
-        *l_ref = level;
-    }
-    while *l_ref - seg.lb >= c_off - LEVEL_TOL {
-        let level = *l_ref - c_off;
-        emit(seg.crossing_time_us(level), false);
-        *l_ref = level;
+    /// The pixels the bat can affect over a pass (its whole disk, rim band included).
+    fn bat_bounds(views: &[View]) -> Option<BoxPx> {
+        views.iter().filter_map(|v| v.bat.as_ref()).filter_map(|b| BoxPx::around(b.rim_px.iter().copied(), BAT_MARGIN_PX + 1.0)).reduce(|a, b| a.union(&b))
     }
 }
 
-/// The mutable state of one pixel.
-#[derive(Clone, Copy, Debug)]
-struct PixelState {
-    l_ref: f64,
-    /// Photoreceptor output `Lf` at `tf_us` (equal to `l_in` without low-pass).
-    lf: f64,
-    tf_us: f64,
-    /// The input `L` since `tf_us`, constant until the pixel is rendered again.
-    l_in: f64,
-    /// The linear intensity of `l_in`.
-    i_in: f64,
-    c_on: f64,
-    c_off: f64,
-    in_active: bool,
-}
-
-/// Whether a pixel with constant input still has a crossing ahead.
-fn has_pending_crossing(px: &PixelState) -> bool {
-    px.l_in - px.l_ref >= px.c_on - LEVEL_TOL || px.l_ref - px.l_in >= px.c_off - LEVEL_TOL
-}
-
-/// Photoreceptor time constant (us) at linear intensity `i` (v2e: the cutoff rises with
-/// intensity): `tau = 1 / (2 pi f_cut(I))`.
-fn lowpass_tau_us(cutoff_hz: f64, i: f64) -> f64 {
-    let f = cutoff_hz * (i.max(0.0) + LOWPASS_DARK_OFFSET) / (1.0 + LOWPASS_DARK_OFFSET);
-    1e6 / (2.0 * std::f64::consts::PI * f)
-}
-
-/// The low-pass tail of a pixel whose input is the constant `l_in` from `tf_us` on:
-/// `Lf(t) = l_in + (lf - l_in) exp(-(t - tf) / tau)`. Fires its crossings up to `t_end_us`
-/// at their exact instants (a level within `LEVEL_TOL` of `l_in` counts as reached when `Lf`
-/// is within `LEVEL_TOL` of it), then moves the state to `t_end_us`.
-fn settle(px: &mut PixelState, t_end_us: f64, tau_us: f64, mut emit: impl FnMut(f64, bool)) {
-    let (t0, d0) = (px.tf_us, px.lf - px.l_in);
-    loop {
-        let (target, on) = if px.l_in - px.l_ref >= px.c_on - LEVEL_TOL {
-            (px.l_ref + px.c_on - px.l_in, true)
-        } else if px.l_ref - px.l_in >= px.c_off - LEVEL_TOL {
-            (px.l_ref - px.c_off - px.l_in, false)
-        } else {
-            break;
-        };
-        let s = if on {
-            if d0 >= target - LEVEL_TOL { 0.0 } else { tau_us * (d0 / target.min(-LEVEL_TOL)).ln() }
-        } else if d0 <= target + LEVEL_TOL {
-            0.0
-        } else {
-            tau_us * (d0 / target.max(LEVEL_TOL)).ln()
-        };
-        let t = t0 + s.max(0.0);
-        if t > t_end_us {
-            break;
-        }
-        emit(t, on);
-        px.l_ref += if on { px.c_on } else { -px.c_off };
-    }
-    if t_end_us > t0 {
-        px.lf = px.l_in + d0 * (-(t_end_us - t0) / tau_us).exp();
-        px.tf_us = t_end_us;
-    }
-}
-
-/// `integral of sqrt(r^2 - X^2) dX` from 0 to `x` (|x| <= r).
-fn half_chord_integral(x: f64, r: f64) -> f64 {
-    let x = x.clamp(-r, r);
-    0.5 * (x * (r * r - x * x).max(0.0).sqrt() + r * r * (x / r).asin())
-}
-
-/// Area of the disk of radius `r` at the origin with `X >= x` and `Y >= y`, for `y >= 0`.
-fn upper_cap_area(x: f64, y: f64, r: f64) -> f64 {
-    if y >= r {
-        return 0.0;
-    }
-    let x_end = (r * r - y * y).sqrt();
-    let x_start = x.max(-x_end);
-    if x_start >= x_end {
-        return 0.0;
-    }
-    half_chord_integral(x_end, r) - half_chord_integral(x_start, r) - y * (x_end - x_start)
-}
-
-/// Area of the disk of radius `r` at the origin with `X >= x` and `Y >= y` (any signs).
-fn quadrant_area(x: f64, y: f64, r: f64) -> f64 {
-    if y >= 0.0 {
-        upper_cap_area(x, y, r)
-    } else {
-        // {X >= x} minus {X >= x, Y < y}, the latter mirrored to {X >= x, Y > -y}.
-        let right_of_x = if x >= r { 0.0 } else { 2.0 * (half_chord_integral(r, r) - half_chord_integral(x, r)) };
-        right_of_x - upper_cap_area(x, -y, r)
-    }
-}
-
-/// The fraction of pixel `(px, py)` (the square `[px, px+1) x [py, py+1)`) covered by `disk`:
-/// the exact area, by inclusion-exclusion of four quadrant areas.
-fn pixel_coverage(disk: &Disk, px: usize, py: usize) -> f64 {
-    let r = disk.r_px;
-    if !(r > 0.0) {
-        return 0.0;
-    }
-    let (x0, y0) = (px as f64 - disk.u, py as f64 - disk.v);
-    let (x1, y1) = (x0 + 1.0, y0 + 1.0);
-    let nearest = |a: f64, b: f64| if b < 0.0 { b } else if a > 0.0 { a } else { 0.0 };
-    let (nx, ny) = (nearest(x0, x1), nearest(y0, y1));
-    if nx * nx + ny * ny >= r * r {
-        return 0.0;
-    }
-    let (fx, fy) = (x0.abs().max(x1.abs()), y0.abs().max(y1.abs()));
-    if fx * fx + fy * fy <= r * r {
-        return 1.0;
-    }
-    let area = quadrant_area(x0, y0, r) - quadrant_area(x1, y0, r) - quadrant_area(x0, y1, r) + quadrant_area(x1, y1, r);
-    area.clamp(0.0, 1.0)
+/// Which moving objects a render pass draws.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Objects {
+    Ball,
+    Bat,
+    Both,
 }
 
 /// The largest allowed render step (us) that is at most `h_max_us` (and at least 1 us).
@@ -533,22 +419,90 @@ fn ladder_step_us(h_max_us: f64) -> i64 {
 /// Render instants over `[t0_us, t1_us]`: both ends plus every multiple of `step_us` in
 /// between. Aligning steps to the global clock (not to `t0`) makes the instants, and so the
 /// events, independent of how the caller splits time, as long as the splits fall on the grid.
-fn render_instants_us(t0_us: i64, t1_us: i64, step_us: i64) -> Vec<f64> {
-    let mut instants = vec![t0_us as f64];
+fn render_instants_us(t0_us: i64, t1_us: i64, step_us: i64, instants: &mut Vec<f64>) {
+    instants.clear();
+    instants.push(t0_us as f64);
     let mut t = (t0_us.div_euclid(step_us) + 1) * step_us;
     while t < t1_us {
         instants.push(t as f64);
         t += step_us;
     }
     instants.push(t1_us as f64);
-    instants
 }
 
-/// A labelled event before sorting: `signal` is false for the noise processes.
+/// The events of one call as sortable `u64` keys: `(t - t0 - 1, y, x, on, signal)` from the
+/// most to the least significant bits, so that the keys' order is the output order
+/// `(t, y, x, on)` (noise after signal on a tie) and a key is decoded without a table.
 #[derive(Clone, Copy, Debug)]
-struct Raw {
-    e: Event,
-    signal: bool,
+struct EventKeys {
+    t0_us: i64,
+    t1_us: i64,
+    x_bits: u32,
+    y_bits: u32,
+}
+
+impl EventKeys {
+    fn new(t0_us: i64, t1_us: i64, width: u16, height: u16) -> Self {
+        let bits = |n: u16| (u16::BITS - n.saturating_sub(1).leading_zeros()).max(1);
+        let (x_bits, y_bits) = (bits(width), bits(height));
+        let t_bits = 62 - x_bits - y_bits;
+        assert!(((t1_us - t0_us) as u64) < 1u64 << t_bits, "one advance call may span at most 2^{t_bits} us");
+        Self { t0_us, t1_us, x_bits, y_bits }
+    }
+
+    #[inline]
+    fn key(&self, t_us: i64, x: u16, y: u16, on: bool, signal: bool) -> u64 {
+        let t = (t_us - self.t0_us - 1) as u64;
+        ((((t << self.y_bits) | y as u64) << self.x_bits | x as u64) << 2) | (on as u64) << 1 | signal as u64
+    }
+
+    /// The key of a crossing at the exact instant `t_us` (see [`event_timestamp_us`]).
+    #[inline]
+    fn crossing(&self, t_us: f64, x: u16, y: u16, on: bool) -> u64 {
+        self.key(event_timestamp_us(t_us, (self.t0_us, self.t1_us)), x, y, on, true)
+    }
+
+    #[inline]
+    fn decode(&self, key: u64) -> (Event, bool) {
+        let (signal, on) = (key & 1 == 1, key & 2 == 2);
+        let x = ((key >> 2) & ((1 << self.x_bits) - 1)) as u16;
+        let y = ((key >> (2 + self.x_bits)) & ((1 << self.y_bits) - 1)) as u16;
+        let t_us = (key >> (2 + self.x_bits + self.y_bits)) as i64 + self.t0_us + 1;
+        (Event { t_us, x, y, on }, signal)
+    }
+}
+
+/// Sorts `keys`: an LSD radix sort on the bytes the keys use (linear in their number),
+/// comparison sort for short inputs.
+fn sort_keys(keys: &mut Vec<u64>, scratch: &mut Vec<u64>) {
+    if keys.len() < 256 {
+        keys.sort_unstable();
+        return;
+    }
+    let used = keys.iter().fold(0u64, |m, &k| m | k);
+    let bytes = (u64::BITS - used.leading_zeros()).div_ceil(8);
+    scratch.clear();
+    scratch.resize(keys.len(), 0);
+    for b in 0..bytes {
+        let shift = 8 * b;
+        let mut start = [0usize; 256];
+        for &k in keys.iter() {
+            start[((k >> shift) & 0xff) as usize] += 1;
+        }
+        if start.iter().any(|&c| c == keys.len()) {
+            continue; // every key has the same digit here
+        }
+        let mut sum = 0;
+        for c in start.iter_mut() {
+            (*c, sum) = (sum, sum + *c);
+        }
+        for &k in keys.iter() {
+            let slot = &mut start[((k >> shift) & 0xff) as usize];
+            scratch[*slot] = k;
+            *slot += 1;
+        }
+        std::mem::swap(keys, scratch);
+    }
 }
 
 /// A virtual event camera watching a static scene, the ball and the bat.
@@ -563,6 +517,11 @@ struct Raw {
 /// `ceil(t)`, the first tick of the 1 MHz clock at or after it, at least `t_last + 1`. Rounding
 /// up (instead of to nearest) keeps every event of a render segment inside the call that
 /// renders it, so that splitting an interval on render instants changes nothing.
+///
+/// Render steps: each moving object gets its own adaptive step (the bat's rim rarely moves
+/// as fast as the spinning ball's surface), provided their footprints over the call are
+/// apart; when they may overlap, both share the finer step, so that a pixel both affect
+/// is rendered at one set of instants.
 ///
 /// Splitting: the state carries over between calls (references, photoreceptor states and
 /// refractory clocks). Render instants sit on a global grid of the chosen step, so splitting
@@ -597,10 +556,19 @@ pub struct EventCamera {
     t_last_us: i64,
     rng: ChaCha8Rng,
     stats: CameraStats,
-    raw: Vec<Raw>,
-    spans: Vec<(u32, u32, u32)>,
+    /// Scratch: this call's events as keys, the radix sort's buffer, a segment's footprint,
+    /// render instants.
+    raw: Vec<u64>,
+    sort_buf: Vec<u64>,
+    footprint: Footprint,
+    instants: Vec<f64>,
     /// Whether a segment has been rendered: the first one draws the objects in full.
     primed: bool,
+    /// The ball's disk at the end of the last call, if it was drawn: a call whose first view
+    /// matches it continues the same motion (see `render_segment`'s interior skip).
+    last_disk: Option<Disk>,
+    /// Evaluate every pixel at every render instant of one common step (the reference).
+    full_frame: bool,
 }
 
 impl EventCamera {
@@ -684,6 +652,7 @@ impl EventCamera {
         let n_hot = (config.hot_pixel_fraction * n_pixels as f64).round() as usize;
         let hot = if n_hot > 0 { rand::seq::index::sample(&mut fixed, n_pixels, n_hot.min(n_pixels)).into_iter().map(|i| i as u32).collect() } else { Vec::new() };
         Self {
+            footprint: Footprint::new(pinhole.width, pinhole.height),
             pinhole,
             distortion,
             scene,
@@ -699,9 +668,20 @@ impl EventCamera {
             rng: ChaCha8Rng::seed_from_u64(seed),
             stats: CameraStats::default(),
             raw: Vec::new(),
-            spans: Vec::new(),
+            sort_buf: Vec::new(),
+            instants: Vec::new(),
             primed: false,
+            last_disk: None,
+            full_frame: false,
         }
+    }
+
+    /// The same camera evaluating every pixel at every render instant, with one step for all
+    /// objects: the straightforward, slow evaluation that the footprint logic must reproduce
+    /// (for tests and the benchmark's reference).
+    pub fn full_frame_reference(mut self) -> Self {
+        self.full_frame = true;
+        self
     }
 
     pub fn pinhole(&self) -> &Pinhole {
@@ -763,31 +743,64 @@ impl EventCamera {
         if t1_us <= t0_us {
             return;
         }
+        let keys = EventKeys::new(t0_us, t1_us, self.pinhole.width, self.pinhole.height);
         let mut raw = std::mem::take(&mut self.raw);
         raw.clear();
-        let step_us = self.render_step_scene_us(t0_us, t1_us, ball_radius, scene);
-        let instants = render_instants_us(t0_us, t1_us, step_us);
-        let mut prev = self.view_at(&scene(instants[0]), ball_radius);
-        for k in 1..instants.len() {
-            let next = self.view_at(&scene(instants[k]), ball_radius);
-            self.render_segment(instants[k - 1], instants[k], &prev, &next, (t0_us, t1_us), &mut raw);
-            prev = next;
-        }
-        self.settle_active(t1_us, (t0_us, t1_us), &mut raw);
-        self.add_noise(t0_us, t1_us, &mut raw);
-        raw.sort_unstable_by_key(|r| (r.e.t_us, r.e.y, r.e.x, r.e.on, r.signal));
-        self.apply_refractory(&mut raw);
-        out.extend(raw.iter().map(|r| r.e));
-        if let Some(labels) = labels {
-            labels.extend(raw.iter().map(|r| r.signal));
-        }
-        for r in &raw {
-            if r.signal {
-                self.stats.signal_events += 1;
-            } else {
-                self.stats.noise_events += 1;
+        let (h_ball, h_bat) = self.render_steps_us(t0_us, t1_us, ball_radius, scene);
+        let mut passes: Vec<(Vec<f64>, Vec<View>)> = Vec::with_capacity(2);
+        if !self.full_frame && h_ball != h_bat {
+            for (objects, h) in [(Objects::Ball, h_ball), (Objects::Bat, h_bat)] {
+                let mut instants = Vec::new();
+                render_instants_us(t0_us, t1_us, h, &mut instants);
+                let views: Vec<View> = instants.iter().map(|&t| self.view_at(&scene(t), ball_radius, objects)).collect();
+                passes.push((instants, views));
+            }
+            let (ball, bat) = (View::ball_bounds(&passes[0].1), View::bat_bounds(&passes[1].1));
+            if ball.zip(bat).is_some_and(|(a, b)| a.intersects(&b)) {
+                passes.clear();
             }
         }
+        if passes.is_empty() {
+            let mut instants = std::mem::take(&mut self.instants);
+            render_instants_us(t0_us, t1_us, h_ball.min(h_bat), &mut instants);
+            let views: Vec<View> = instants.iter().map(|&t| self.view_at(&scene(t), ball_radius, Objects::Both)).collect();
+            passes.push((instants, views));
+        }
+        let first_call = !self.primed;
+        let mut last_disk = None;
+        for (instants, views) in &passes {
+            // The flat ball's interior may be skipped from the first segment on only if this
+            // call continues the last one's motion.
+            let continues = views[0].ball.as_ref().map(|b| b.disk) == self.last_disk;
+            for k in 1..instants.len() {
+                let first = first_call && k == 1;
+                self.render_segment(instants[k - 1], instants[k], &views[k - 1], &views[k], first, k > 1 || continues, &keys, &mut raw);
+            }
+            if let Some(b) = &views[views.len() - 1].ball {
+                last_disk = Some(b.disk);
+            }
+        }
+        self.last_disk = last_disk;
+        self.primed = true;
+        if let Some((instants, _)) = passes.pop() {
+            self.instants = instants;
+        }
+        self.settle_active(t1_us, &keys, &mut raw);
+        self.add_noise(&keys, &mut raw);
+        sort_keys(&mut raw, &mut self.sort_buf);
+        self.apply_refractory(&keys, &mut raw);
+        out.reserve(raw.len());
+        let mut n_signal = 0;
+        for &k in &raw {
+            let (e, signal) = keys.decode(k);
+            out.push(e);
+            n_signal += signal as u64;
+        }
+        if let Some(labels) = labels {
+            labels.extend(raw.iter().map(|&k| k & 1 == 1));
+        }
+        self.stats.signal_events += n_signal;
+        self.stats.noise_events += raw.len() as u64 - n_signal;
         self.raw = raw;
         self.t_last_us = t1_us;
     }
@@ -826,14 +839,20 @@ impl EventCamera {
         (u.is_finite() && v.is_finite() && r_px.is_finite()).then_some(Disk { u, v, r_px })
     }
 
-    /// The moving objects as seen at one instant.
-    fn view_at(&self, s: &SceneState, ball_radius: f64) -> View {
+    /// The moving objects (those of `objects`) as seen at one instant.
+    fn view_at(&self, s: &SceneState, ball_radius: f64, objects: Objects) -> View {
         let r_cw = self.pinhole.r_cw;
-        let ball = self.disk_at(&s.ball_center, ball_radius).map(|disk| {
+        let ball = self.disk_at(&s.ball_center, ball_radius).filter(|_| objects != Objects::Bat).map(|disk| {
             let sc = &self.scene;
             let white = self.config.ball_intensity * sc.light_level;
             let flat = (sc.ball_ambient >= 1.0 && sc.logo.is_none()).then_some(white);
             let cam_to_body = (s.ball_orientation.inverse().to_rotation_matrix() * r_cw.inverse()).into_inner();
+            let logo = sc.logo.as_ref().map(|l| LogoView {
+                axis: l.axis,
+                cos_r: l.angular_radius_rad.cos(),
+                sin_r: l.angular_radius_rad.sin().max(1e-6),
+                albedo: l.albedo,
+            });
             BallView {
                 disk,
                 c_cam: self.pinhole.to_camera(&s.ball_center),
@@ -841,9 +860,10 @@ impl EventCamera {
                 cam_to_body,
                 light_cam: r_cw * sc.light_dir.normalize(),
                 flat,
+                logo,
             }
         });
-        let bat = s.bat.and_then(|b| self.bat_view(&b));
+        let bat = if objects == Objects::Ball { None } else { s.bat.and_then(|b| self.bat_view(&b)) };
         View { ball, bat }
     }
 
@@ -869,32 +889,33 @@ impl EventCamera {
         let r_px = self.pinhole.fx * b.radius_m / c.z;
         // Polygon edges of ~4 px: the sagitta is (4 px)^2 / (8 r) <= 0.1 px for r >= 20 px.
         let n = ((2.0 * std::f64::consts::PI * r_px / 4.0).ceil() as usize).clamp(16, 512);
+        // The rim's angles by rotation (one sincos per polygon, not per vertex).
+        let (sin_d, cos_d) = (2.0 * std::f64::consts::PI / n as f64).sin_cos();
+        let (mut cos_a, mut sin_a) = (1.0f64, 0.0f64);
         let mut rim_px = Vec::with_capacity(n);
-        for k in 0..n {
-            let a = 2.0 * std::f64::consts::PI * k as f64 / n as f64;
-            let p = b.center + (e1_w * a.cos() + e2_w * a.sin()) * b.radius_m;
+        for _ in 0..n {
+            let p = b.center + (e1_w * cos_a + e2_w * sin_a) * b.radius_m;
             rim_px.push(self.project(&p)?);
+            (cos_a, sin_a) = (cos_a * cos_d - sin_a * sin_d, sin_a * cos_d + cos_a * sin_d);
         }
         Some(BatView { conic, rim_px, depth: c.z })
     }
 
-    /// The render step (us): the largest allowed step over which the projected ball moves at
-    /// most `max_step_px`, judged from probes of the interval (motion far outside the image,
-    /// e.g. near the camera plane, is ignored: it cannot produce events).
+    /// The render step (us) of the ball alone.
     #[cfg(test)]
     fn render_step_us(&self, t0_us: i64, t1_us: i64, ball_radius: f64, ball_at: &dyn Fn(f64) -> Point3<f64>) -> i64 {
         let state = |t: f64| SceneState { ball_center: ball_at(t), ball_orientation: UnitQuaternion::identity(), bat: None };
-        self.render_step_scene_us(t0_us, t1_us, ball_radius, &state)
+        self.render_steps_us(t0_us, t1_us, ball_radius, &state).0
     }
 
-    /// The render step (us) for the whole moving scene: the projected ball's centre and
-    /// radius, its logo's surface (spin angle times the projected radius) and the bat's rim
-    /// each move at most `max_step_px` per step, judged from probes of the interval; motion
-    /// outside the image is ignored.
-    fn render_step_scene_us(&self, t0_us: i64, t1_us: i64, ball_radius: f64, scene: &dyn Fn(f64) -> SceneState) -> i64 {
+    /// The render steps (us) of the ball and of the bat: the largest allowed steps over which
+    /// the projected ball's centre and radius and its logo's surface (spin angle times the
+    /// projected radius), resp. the bat's rim, move at most `max_step_px`, judged from probes
+    /// of the interval; motion outside the image is ignored (it cannot produce events).
+    fn render_steps_us(&self, t0_us: i64, t1_us: i64, ball_radius: f64, scene: &dyn Fn(f64) -> SceneState) -> (i64, i64) {
         let span_us = t1_us - t0_us;
         let n_probes = (span_us / PROBE_SPACING_US).clamp(MIN_PROBES, MAX_PROBES);
-        let mut max_rate_px_per_us: f64 = 0.0;
+        let (mut ball_rate, mut bat_rate): (f64, f64) = (0.0, 0.0); // px per us
         let mut previous: Option<(f64, SceneState)> = None;
         let textured = self.scene.logo.is_some() || self.scene.ball_ambient < 1.0;
         for i in 0..=n_probes {
@@ -903,24 +924,27 @@ impl EventCamera {
             if let Some((tp_us, sp)) = previous {
                 let dt = t_us - tp_us;
                 if let (Some(dp), Some(d)) = (self.disk_at(&sp.ball_center, ball_radius), self.disk_at(&s.ball_center, ball_radius)) {
-                    if self.region(&[dp, d]).is_some() {
+                    if self.disks_in_view(&[dp, d]) {
                         let mut motion = dp.motion_px(&d);
                         if textured {
                             motion += sp.ball_orientation.angle_to(&s.ball_orientation) * d.r_px.max(dp.r_px);
                         }
-                        max_rate_px_per_us = max_rate_px_per_us.max(motion / dt);
+                        ball_rate = ball_rate.max(motion / dt);
                     }
                 }
                 if let (Some(bp), Some(b)) = (sp.bat, s.bat) {
                     if let Some(m) = self.bat_motion_px(&bp, &b) {
-                        max_rate_px_per_us = max_rate_px_per_us.max(m / dt);
+                        bat_rate = bat_rate.max(m / dt);
                     }
                 }
             }
             previous = Some((t_us, s));
         }
-        let h_max_us = if max_rate_px_per_us > 0.0 { self.config.max_step_px / max_rate_px_per_us } else { f64::INFINITY };
-        ladder_step_us(h_max_us.min(span_us as f64))
+        let step = |rate: f64| {
+            let h_max_us = if rate > 0.0 { self.config.max_step_px / rate } else { f64::INFINITY };
+            ladder_step_us(h_max_us.min(span_us as f64))
+        };
+        (step(ball_rate), step(bat_rate))
     }
 
     /// The largest image motion (px) of 8 rim points of the bat between two poses, if either
@@ -951,111 +975,111 @@ impl EventCamera {
         Some(ra.iter().zip(&rb).map(|(p, q)| (p.0 - q.0).hypot(p.1 - q.1)).fold(0.0, f64::max))
     }
 
-    /// The pixels within `REGION_MARGIN_PX` of any of `disks`, clipped to the image.
-    fn region(&self, disks: &[Disk]) -> Option<PixelRect> {
+    /// Whether any pixel lies within `REGION_MARGIN_PX` of any of `disks`' bounding squares.
+    fn disks_in_view(&self, disks: &[Disk]) -> bool {
         let (w, h) = (self.pinhole.width as f64, self.pinhole.height as f64);
         let lo_u = disks.iter().map(|d| d.u - d.r_px).fold(f64::INFINITY, f64::min) - REGION_MARGIN_PX;
         let hi_u = disks.iter().map(|d| d.u + d.r_px).fold(f64::NEG_INFINITY, f64::max) + REGION_MARGIN_PX;
         let lo_v = disks.iter().map(|d| d.v - d.r_px).fold(f64::INFINITY, f64::min) - REGION_MARGIN_PX;
         let hi_v = disks.iter().map(|d| d.v + d.r_px).fold(f64::NEG_INFINITY, f64::max) + REGION_MARGIN_PX;
-        if disks.is_empty() || hi_u < 0.0 || hi_v < 0.0 || lo_u >= w || lo_v >= h {
-            return None;
-        }
-        Some(PixelRect {
-            x0: lo_u.max(0.0).floor() as usize,
-            y0: lo_v.max(0.0).floor() as usize,
-            x1: hi_u.min(w - 1.0).floor() as usize,
-            y1: hi_v.min(h - 1.0).floor() as usize,
-        })
+        !(disks.is_empty() || hi_u < 0.0 || hi_v < 0.0 || lo_u >= w || lo_v >= h)
     }
 
-    /// Appends to `spans` the (row, x0, x1) runs within `BAT_MARGIN_PX` of the rim polygon:
-    /// the only pixels whose bat coverage can change while the rim moves less than the margin.
-    fn push_rim_spans(&self, rim: &[(f64, f64)], spans: &mut Vec<(u32, u32, u32)>) {
-        let (w, h) = (self.pinhole.width as f64, self.pinhole.height as f64);
-        let m = BAT_MARGIN_PX;
-        for k in 0..rim.len() {
-            let (p, q) = (rim[k], rim[(k + 1) % rim.len()]);
-            let (xl, xh) = (p.0.min(q.0) - m, p.0.max(q.0) + m);
-            let (yl, yh) = (p.1.min(q.1) - m, p.1.max(q.1) + m);
-            if xh < 0.0 || yh < 0.0 || xl >= w || yl >= h {
-                continue;
-            }
-            let (x0, x1) = (xl.max(0.0).floor() as u32, xh.min(w - 1.0).floor() as u32);
-            for y in yl.max(0.0).floor() as u32..=yh.min(h - 1.0).floor() as u32 {
-                spans.push((y, x0, x1));
-            }
+    /// Adds to `fp` the pixels within `REGION_MARGIN_PX` of the ball's disk at either end of a
+    /// segment, row by row. With `skip_interior`, the pixels fully covered at both ends are
+    /// left out: a flat ball's interior keeps exactly the same input.
+    fn push_ball(&self, fp: &mut Footprint, a: Option<&Disk>, b: Option<&Disk>, skip_interior: bool) {
+        let h = self.pinhole.height as f64;
+        let m = REGION_MARGIN_PX;
+        let disks: Vec<&Disk> = [a, b].into_iter().flatten().collect();
+        let y_lo = disks.iter().map(|d| d.v - d.r_px - m).fold(f64::INFINITY, f64::min).max(0.0);
+        let y_hi = disks.iter().map(|d| d.v + d.r_px + m).fold(f64::NEG_INFINITY, f64::max).min(h - 1.0);
+        if !(y_hi >= y_lo) {
+            return;
         }
-    }
-
-    /// The crossings of one render segment `[ta_us, tb_us]`, over the pixels near either end's
-    /// ball disk and bat rim (all others keep a constant input during the segment).
-    fn render_segment(&mut self, ta_us: f64, tb_us: f64, va: &View, vb: &View, call_us: (i64, i64), raw: &mut Vec<Raw>) {
-        let mut spans = std::mem::take(&mut self.spans);
-        spans.clear();
-        let ends: Vec<Disk> = [&va.ball, &vb.ball].into_iter().flatten().map(|b| b.disk).collect();
-        let ball_moved = match (&va.ball, &vb.ball) {
-            (Some(a), Some(b)) => a.disk != b.disk || a.c_cam != b.c_cam || a.cam_to_body != b.cam_to_body || !self.primed,
-            (None, None) => false,
-            _ => true,
-        };
-        if let Some(rect) = self.region(&ends).filter(|_| ball_moved) {
-            for y in rect.y0..=rect.y1 {
-                spans.push((y as u32, rect.x0 as u32, rect.x1 as u32));
-            }
-        }
-        let bat_moved = match (&va.bat, &vb.bat) {
-            (Some(a), Some(b)) => a.rim_px != b.rim_px || !self.primed,
-            (None, None) => false,
-            _ => true,
-        };
-        if bat_moved {
-            for bat in [&va.bat, &vb.bat].into_iter().flatten() {
-                self.push_rim_spans(&bat.rim_px, &mut spans);
-            }
-        }
-        if bat_moved && !self.primed {
-            // The first segment: draw the whole bat once (its interior differs from the static scene).
-            for bat in [&va.bat, &vb.bat].into_iter().flatten() {
-                let (w, h) = (self.pinhole.width as f64, self.pinhole.height as f64);
-                let (y0, y1) = bat.rim_px.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.1), hi.max(p.1)));
-                let (x0, x1) = bat.rim_px.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.0), hi.max(p.0)));
-                if x1 >= 0.0 && y1 >= 0.0 && x0 < w && y0 < h {
-                    for y in (y0 - BAT_MARGIN_PX).max(0.0) as u32..=(y1 + BAT_MARGIN_PX).min(h - 1.0) as u32 {
-                        spans.push((y, (x0 - BAT_MARGIN_PX).max(0.0) as u32, (x1 + BAT_MARGIN_PX).min(w - 1.0) as u32));
+        for y in y_lo.floor() as usize..=y_hi.floor() as usize {
+            let hole = match (a, b) {
+                (Some(a), Some(b)) if skip_interior => a.row_interior(y).zip(b.row_interior(y)).map(|((a0, a1), (b0, b1))| (a0.max(b0), a1.min(b1))).filter(|(lo, hi)| lo <= hi),
+                _ => None,
+            };
+            for d in &disks {
+                if let Some((x0, x1)) = d.row_extent(y, m) {
+                    match hole {
+                        Some((h0, h1)) => {
+                            fp.push(y as i64, x0, h0 as f64 - 1.0);
+                            fp.push(y as i64, h1 as f64 + 1.0, x1);
+                        }
+                        None => fp.push(y as i64, x0, x1),
                     }
                 }
             }
         }
-        let first = !self.primed;
-        self.primed = true;
-        if spans.is_empty() {
-            self.spans = spans;
+    }
+
+    /// The crossings of one render segment `[ta_us, tb_us]`, over its footprint: the pixels
+    /// near either end's ball disk and bat rim (all others keep a constant input during the
+    /// segment), or every pixel for the full-frame reference. `first`: the camera's first
+    /// segment, which draws the objects in view at its start afresh. `continues`: the ball's
+    /// disk at `ta` is the one drawn at the end of the previous segment.
+    #[allow(clippy::too_many_arguments)]
+    fn render_segment(&mut self, ta_us: f64, tb_us: f64, va: &View, vb: &View, first: bool, continues: bool, keys: &EventKeys, raw: &mut Vec<u64>) {
+        let mut fp = std::mem::take(&mut self.footprint);
+        fp.clear();
+        let (w, h) = (self.pinhole.width as f64, self.pinhole.height as f64);
+        let cutoff = self.config.lowpass_cutoff_hz;
+        if self.full_frame {
+            fp.push_rect(0.0, 0.0, w - 1.0, h - 1.0);
+        } else {
+            let ball_moved = match (&va.ball, &vb.ball) {
+                (Some(a), Some(b)) => first || a.disk != b.disk || a.c_cam != b.c_cam || a.cam_to_body != b.cam_to_body,
+                (None, None) => false,
+                _ => true,
+            };
+            if ball_moved {
+                // A flat ball's fully covered pixels have the same input at both ends (without
+                // low-pass, a pixel with an unchanged input fires nothing): skip them unless
+                // the bat may be drawn over them or this segment starts the drawing.
+                let flat = |v: &View| v.ball.as_ref().and_then(|b| b.flat);
+                let skip_interior = continues && !first && cutoff <= 0.0 && va.bat.is_none() && vb.bat.is_none() && flat(va).is_some() && flat(va) == flat(vb);
+                self.push_ball(&mut fp, va.ball.as_ref().map(|b| &b.disk), vb.ball.as_ref().map(|b| &b.disk), skip_interior);
+            }
+            let bat_moved = match (&va.bat, &vb.bat) {
+                (Some(a), Some(b)) => first || a.rim_px != b.rim_px,
+                (None, None) => false,
+                _ => true,
+            };
+            if bat_moved {
+                for bat in [&va.bat, &vb.bat].into_iter().flatten() {
+                    fp.push_polygon_band(&bat.rim_px, BAT_MARGIN_PX);
+                }
+            }
+            if bat_moved && first {
+                // The first segment: draw the whole bat once (its interior differs from the static scene).
+                for bat in [&va.bat, &vb.bat].into_iter().flatten() {
+                    if let Some(b) = BoxPx::around(bat.rim_px.iter().copied(), BAT_MARGIN_PX) {
+                        fp.push_rect(b.x0, b.y0, b.x1, b.y1);
+                    }
+                }
+            }
+        }
+        if fp.is_empty() {
+            self.footprint = fp;
             return;
         }
-        spans.sort_unstable();
         self.stats.segments += 1;
         let width = self.pinhole.width as usize;
-        let cutoff = self.config.lowpass_cutoff_hz;
         let h_us = tb_us - ta_us;
-        let mut k = 0;
-        while k < spans.len() {
-            let (y, x0, mut x1) = spans[k];
-            k += 1;
-            while k < spans.len() && spans[k].0 == y && spans[k].1 <= x1 + 1 {
-                x1 = x1.max(spans[k].2);
-                k += 1;
-            }
-            let (y, yu) = (y as usize, y as u16);
-            for x in x0 as usize..=x1 as usize {
+        for s in fp.spans() {
+            let (y, yu) = (s.y as usize, s.y as u16);
+            for x in s.x0 as usize..=s.x1 as usize {
                 let i = y * width + x;
-                // A pixel's input is constant between its renders (the region covers every pixel
-                // whose input changes), so its input at `ta` is the one stored at its last render;
-                // only the camera's first segment draws the objects in view at `t0` afresh.
+                // A pixel's input is constant between its renders (the footprint covers every
+                // pixel whose input changes), so its input at `ta` is the one stored at its last
+                // render; only the camera's first segment draws the objects in view at `t0` afresh.
                 let (ia, la) = if first { self.pixel_intensity(va, x, y, i) } else { (self.px[i].i_in, self.px[i].l_in) };
                 let (ib, lb) = self.pixel_intensity(vb, x, y, i);
                 let xu = x as u16;
-                let mut emit = |t_us: f64, on: bool| raw.push(Raw { e: Event { t_us: event_timestamp_us(t_us, call_us), x: xu, y: yu, on }, signal: true });
+                let mut emit = |t_us: f64, on: bool| raw.push(keys.crossing(t_us, xu, yu, on));
                 let px = &mut self.px[i];
                 let seg = if cutoff > 0.0 {
                     if px.tf_us < ta_us {
@@ -1063,9 +1087,8 @@ impl EventCamera {
                         settle(px, ta_us, tau, &mut emit);
                     }
                     let tau = lowpass_tau_us(cutoff, 0.5 * (ia + ib));
-                    let g = (lb - la) / h_us;
                     let lf_a = px.lf;
-                    let lf_b = lb - g * tau + (lf_a - la + g * tau) * (-h_us / tau).exp();
+                    let lf_b = lowpass_ramp(lf_a, la, lb, h_us, tau);
                     px.lf = lf_b;
                     px.tf_us = tb_us;
                     px.l_in = lb;
@@ -1083,16 +1106,16 @@ impl EventCamera {
                     Segment { ta_us, la, tb_us, lb }
                 };
                 pixel_crossings(&mut px.l_ref, seg, px.c_on, px.c_off, &mut emit);
-                self.stats.pixel_evals += 1;
             }
+            self.stats.pixel_evals += (s.x1 - s.x0 + 1) as u64;
         }
-        self.spans = spans;
+        self.footprint = fp;
     }
 
     /// Solves the low-pass tails of the pixels not rendered at the end of the call, up to
     /// `t1_us`; drops those with no crossing ahead (their state stays exact: the tail is
     /// re-evaluated in closed form when they are rendered again).
-    fn settle_active(&mut self, t1_us: i64, call_us: (i64, i64), raw: &mut Vec<Raw>) {
+    fn settle_active(&mut self, t1_us: i64, keys: &EventKeys, raw: &mut Vec<u64>) {
         let cutoff = self.config.lowpass_cutoff_hz;
         if cutoff <= 0.0 {
             return;
@@ -1105,7 +1128,7 @@ impl EventCamera {
             let (xu, yu) = ((i as usize % width) as u16, (i as usize / width) as u16);
             if px.tf_us < t_end {
                 let tau = lowpass_tau_us(cutoff, px.i_in);
-                settle(px, t_end, tau, |t_us, on| raw.push(Raw { e: Event { t_us: event_timestamp_us(t_us, call_us), x: xu, y: yu, on }, signal: true }));
+                settle(px, t_end, tau, |t_us, on| raw.push(keys.crossing(t_us, xu, yu, on)));
                 self.stats.settles += 1;
             }
             let keep = has_pending_crossing(px);
@@ -1140,7 +1163,7 @@ impl EventCamera {
                 let p = Vector3::new(r[0], r[1], 1.0);
                 let qp = bat.conic * p;
                 let f = p.dot(&qp);
-                let grad = 2.0 * qp.x.hypot(qp.y);
+                let grad = 2.0 * (qp.x * qp.x + qp.y * qp.y).sqrt();
                 let d_px = if grad > 0.0 { f / grad * self.pinhole.fx } else if f < 0.0 { f64::NEG_INFINITY } else { f64::INFINITY };
                 let cov = (0.5 - d_px).clamp(0.0, 1.0);
                 if cov > 0.0 {
@@ -1156,6 +1179,7 @@ impl EventCamera {
     /// The ball's radiance along pixel `i`'s ray: Lambertian shading of the surface point the
     /// ray hits (or of the silhouette point nearest to it), times the albedo there (the logo's
     /// edge anti-aliased over one pixel).
+    #[inline]
     fn ball_radiance(&self, b: &BallView, i: usize) -> f64 {
         let r = self.rays[i];
         let d = Vector3::new(r[0], r[1], 1.0);
@@ -1170,25 +1194,25 @@ impl EventCamera {
         let sc = &self.scene;
         let shade = sc.ball_ambient + (1.0 - sc.ball_ambient) * n.dot(&b.light_cam).max(0.0);
         let mut albedo = 1.0;
-        if let Some(logo) = &sc.logo {
+        if let Some(logo) = &b.logo {
             let n_body = b.cam_to_body * n;
-            let (cos_r, sin_r) = (logo.angular_radius_rad.cos(), logo.angular_radius_rad.sin().max(1e-6));
-            let dist_px = (cos_r - n_body.dot(&logo.axis)) / sin_r * b.disk.r_px;
+            let dist_px = (logo.cos_r - n_body.dot(&logo.axis)) / logo.sin_r * b.disk.r_px;
             let frac = (0.5 - dist_px).clamp(0.0, 1.0);
             albedo -= frac * (1.0 - logo.albedo);
         }
         self.config.ball_intensity * sc.light_level * albedo * shade
     }
 
-    /// The noise processes over `(t0, t1]`, each a Poisson number of events at uniform
-    /// microseconds: shot noise (`noise_rate_hz` per pixel, uniform pixel, random polarity),
-    /// leak events (`leak_rate_hz` per pixel, ON), hot pixels (`hot_pixel_rate_hz` each,
-    /// random polarity).
-    fn add_noise(&mut self, t0_us: i64, t1_us: i64, raw: &mut Vec<Raw>) {
+    /// The noise processes over the call's `(t0, t1]`, each a sensor-wide Poisson number of
+    /// events at uniform pixels and microseconds (no per-pixel work): shot noise
+    /// (`noise_rate_hz` per pixel, random polarity), leak events (`leak_rate_hz` per pixel,
+    /// ON), hot pixels (`hot_pixel_rate_hz` each, random polarity).
+    fn add_noise(&mut self, keys: &EventKeys, raw: &mut Vec<u64>) {
         let (w, h) = (self.pinhole.width, self.pinhole.height);
         if w == 0 || h == 0 {
             return;
         }
+        let (t0_us, t1_us) = (keys.t0_us, keys.t1_us);
         let dt_s = (t1_us - t0_us) as f64 * 1e-6;
         let n_pixels = w as f64 * h as f64;
         let c = &self.config;
@@ -1205,51 +1229,41 @@ impl EventCamera {
             let y = rng.random_range(0..h);
             let t_us = rng.random_range(t0_us + 1..=t1_us);
             let on = rng.random::<bool>();
-            raw.push(Raw { e: Event { t_us, x, y, on }, signal: false });
+            raw.push(keys.key(t_us, x, y, on, false));
         }
         for _ in 0..count(leak, rng) {
             let x = rng.random_range(0..w);
             let y = rng.random_range(0..h);
             let t_us = rng.random_range(t0_us + 1..=t1_us);
-            raw.push(Raw { e: Event { t_us, x, y, on: true }, signal: false });
+            raw.push(keys.key(t_us, x, y, true, false));
         }
         if !self.hot.is_empty() {
             for _ in 0..count(hot, rng) {
                 let i = self.hot[rng.random_range(0..self.hot.len())];
                 let t_us = rng.random_range(t0_us + 1..=t1_us);
                 let on = rng.random::<bool>();
-                raw.push(Raw { e: Event { t_us, x: (i % w as u32) as u16, y: (i / w as u32) as u16, on }, signal: false });
+                raw.push(keys.key(t_us, (i % w as u32) as u16, (i / w as u32) as u16, on, false));
             }
         }
     }
 
     /// Drops the events of `raw` (sorted) that fall inside their pixel's refractory period,
     /// and records the emitted ones.
-    fn apply_refractory(&mut self, raw: &mut Vec<Raw>) {
+    fn apply_refractory(&mut self, keys: &EventKeys, raw: &mut Vec<u64>) {
         let width = self.pinhole.width as usize;
+        let refractory = self.config.refractory_us;
         let mut kept = 0;
         for i in 0..raw.len() {
-            let r = raw[i];
-            let last = &mut self.last_event_us[r.e.y as usize * width + r.e.x as usize];
-            if *last == NO_EVENT_US || r.e.t_us - *last >= self.config.refractory_us {
-                *last = r.e.t_us;
-                raw[kept] = r;
+            let (e, _) = keys.decode(raw[i]);
+            let last = &mut self.last_event_us[e.y as usize * width + e.x as usize];
+            if *last == NO_EVENT_US || e.t_us - *last >= refractory {
+                *last = e.t_us;
+                raw[kept] = raw[i];
                 kept += 1;
             }
         }
         raw.truncate(kept);
     }
-}
-
-/// `L = ln(eps + I)`.
-fn log_intensity(intensity: f64) -> f64 {
-    (LOG_EPS + intensity).ln()
-}
-
-/// The timestamp of a crossing at `t_us`: the next whole microsecond, kept inside the call's
-/// interval `(t0, t1]`.
-fn event_timestamp_us(t_us: f64, (t0_us, t1_us): (i64, i64)) -> i64 {
-    (t_us.ceil() as i64).clamp(t0_us + 1, t1_us)
 }
 
 #[cfg(test)]

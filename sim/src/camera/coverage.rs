@@ -1,0 +1,123 @@
+//! The projected ball as a disk in pixels and the exact area it covers of each pixel square.
+
+/// A projected ball: centre `(u, v)` and radius in pixels.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct Disk {
+    pub u: f64,
+    pub v: f64,
+    pub r_px: f64,
+}
+
+impl Disk {
+    /// How far the disk's boundary can move between `self` and `other` (px): centre motion
+    /// plus radius change.
+    pub fn motion_px(&self, other: &Disk) -> f64 {
+        (other.u - self.u).hypot(other.v - self.v) + (other.r_px - self.r_px).abs()
+    }
+
+    /// The columns `x0..=x1` (unclipped) of the pixels of row `y` whose squares come within
+    /// `margin` px of the disk (a superset of the pixels it covers), `None` if none.
+    pub fn row_extent(&self, y: usize, margin: f64) -> Option<(f64, f64)> {
+        let (y0, y1) = (y as f64, y as f64 + 1.0);
+        let dy = if self.v < y0 { y0 - self.v } else if self.v > y1 { self.v - y1 } else { 0.0 };
+        let r = self.r_px + margin;
+        if !(self.r_px > 0.0) || dy >= r {
+            return None;
+        }
+        let hw = (r * r - dy * dy).sqrt();
+        Some(((self.u - hw).floor(), (self.u + hw).floor()))
+    }
+
+    /// The columns `x0..=x1` of the pixels of row `y` that [`pixel_coverage`] reports as
+    /// fully covered (exactly 1), `None` if none. Exact: both ends are checked with the
+    /// coverage's own test, which holds on an interval of columns.
+    pub fn row_interior(&self, y: usize) -> Option<(usize, usize)> {
+        let r = self.r_px;
+        if !(r > 0.0) {
+            return None;
+        }
+        let y0 = y as f64 - self.v;
+        let fy = y0.abs().max((y0 + 1.0).abs());
+        if fy >= r {
+            return None;
+        }
+        let hw = (r * r - fy * fy).sqrt();
+        let lo = (self.u - hw).ceil().max(0.0);
+        let hi = (self.u + hw).floor() - 1.0;
+        if !(hi >= lo) {
+            return None;
+        }
+        let (mut lo, mut hi) = (lo as usize, hi as usize);
+        while lo <= hi && !fully_covered(self, lo, y) {
+            lo += 1;
+        }
+        while hi >= lo && !fully_covered(self, hi, y) {
+            if hi == 0 {
+                return None;
+            }
+            hi -= 1;
+        }
+        (lo <= hi).then_some((lo, hi))
+    }
+}
+
+/// `integral of sqrt(r^2 - X^2) dX` from 0 to `x` (|x| <= r).
+fn half_chord_integral(x: f64, r: f64) -> f64 {
+    let x = x.clamp(-r, r);
+    0.5 * (x * (r * r - x * x).max(0.0).sqrt() + r * r * (x / r).asin())
+}
+
+/// Area of the disk of radius `r` at the origin with `X >= x` and `Y >= y`, for `y >= 0`.
+fn upper_cap_area(x: f64, y: f64, r: f64) -> f64 {
+    if y >= r {
+        return 0.0;
+    }
+    let x_end = (r * r - y * y).sqrt();
+    let x_start = x.max(-x_end);
+    if x_start >= x_end {
+        return 0.0;
+    }
+    half_chord_integral(x_end, r) - half_chord_integral(x_start, r) - y * (x_end - x_start)
+}
+
+/// Area of the disk of radius `r` at the origin with `X >= x` and `Y >= y` (any signs).
+fn quadrant_area(x: f64, y: f64, r: f64) -> f64 {
+    if y >= 0.0 {
+        upper_cap_area(x, y, r)
+    } else {
+        // {X >= x} minus {X >= x, Y < y}, the latter mirrored to {X >= x, Y > -y}.
+        let right_of_x = if x >= r { 0.0 } else { 2.0 * (half_chord_integral(r, r) - half_chord_integral(x, r)) };
+        right_of_x - upper_cap_area(x, -y, r)
+    }
+}
+
+/// Whether pixel `(px, py)` lies entirely inside `disk` (its farthest corner does).
+#[inline]
+fn fully_covered(disk: &Disk, px: usize, py: usize) -> bool {
+    let (x0, y0) = (px as f64 - disk.u, py as f64 - disk.v);
+    let (fx, fy) = (x0.abs().max((x0 + 1.0).abs()), y0.abs().max((y0 + 1.0).abs()));
+    fx * fx + fy * fy <= disk.r_px * disk.r_px
+}
+
+/// The fraction of pixel `(px, py)` (the square `[px, px+1) x [py, py+1)`) covered by `disk`:
+/// the exact area, by inclusion-exclusion of four quadrant areas.
+#[inline]
+pub(super) fn pixel_coverage(disk: &Disk, px: usize, py: usize) -> f64 {
+    let r = disk.r_px;
+    if !(r > 0.0) {
+        return 0.0;
+    }
+    let (x0, y0) = (px as f64 - disk.u, py as f64 - disk.v);
+    let (x1, y1) = (x0 + 1.0, y0 + 1.0);
+    let nearest = |a: f64, b: f64| if b < 0.0 { b } else if a > 0.0 { a } else { 0.0 };
+    let (nx, ny) = (nearest(x0, x1), nearest(y0, y1));
+    if nx * nx + ny * ny >= r * r {
+        return 0.0;
+    }
+    let (fx, fy) = (x0.abs().max(x1.abs()), y0.abs().max(y1.abs()));
+    if fx * fx + fy * fy <= r * r {
+        return 1.0;
+    }
+    let area = quadrant_area(x0, y0, r) - quadrant_area(x1, y0, r) - quadrant_area(x0, y1, r) + quadrant_area(x1, y1, r);
+    area.clamp(0.0, 1.0)
+}
