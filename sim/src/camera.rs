@@ -1851,4 +1851,117 @@ mod tests {
         assert!(msg.starts_with("camera.sensor.leak_rate_hz"), "{msg}");
         assert_eq!(EventCameraConfig::realistic().validate(), Ok(()));
     }
+
+    // ---- The footprint logic against the full-frame reference. ----
+
+    /// The DAVIS346 geometry 0.8 m in front of the x-z plane (a 40 mm ball is ~11 px wide).
+    fn davis_near() -> Pinhole {
+        Pinhole::look_at(W, H, F_PX, Point3::new(0.0, -0.8, 0.0), Point3::origin(), Vector3::z())
+    }
+
+    /// Runs the same camera (same seed) with the footprint logic and as the full-frame
+    /// reference over `(t0, t1]` in 1 ms calls; returns both event streams and label lists.
+    #[allow(clippy::type_complexity)]
+    fn fast_and_reference(make: &dyn Fn() -> EventCamera, scene: &dyn Fn(f64) -> SceneState, t1_us: i64) -> ((Vec<Event>, Vec<bool>), (Vec<Event>, Vec<bool>), CameraStats) {
+        let mut runs = Vec::new();
+        let mut fast_stats = CameraStats::default();
+        for reference in [false, true] {
+            let mut cam = if reference { make().full_frame_reference() } else { make() };
+            let (mut out, mut labels) = (Vec::new(), Vec::new());
+            while cam.t_last_us() < t1_us {
+                let t = cam.t_last_us() + 1000;
+                cam.advance_scene(t, scene, &mut out, Some(&mut labels));
+            }
+            if !reference {
+                fast_stats = cam.stats();
+            }
+            runs.push((out, labels));
+        }
+        let reference = runs.pop().unwrap();
+        (runs.pop().unwrap(), reference, fast_stats)
+    }
+
+    /// The footprint logic (disk rows, the flat ball's skipped interior, the bat's rim band,
+    /// the closed-form tails) reproduces the full-frame evaluation exactly, event for event
+    /// and label for label: a flat ball with noise and mismatch through `advance`; a spinning
+    /// textured ball through a distorted lens; the bat alone; the ball passing in front of the
+    /// bat (their footprints overlap, so they share one step). Both objects are in view at the
+    /// camera's start, so the first segment's drawing is covered too.
+    #[test]
+    fn camera_footprint_reproduces_full_frame_reference() {
+        let spin_axis = nalgebra::Unit::new_normalize(Vector3::new(0.3, 1.0, 1.0));
+        let ball_at = |y: f64| move |t_us: f64| Point3::new(-0.3 + 3.0 * t_us * 1e-6, y, 0.02);
+        let spinning = move |y: f64| move |t_us: f64| SceneState {
+            ball_center: ball_at(y)(t_us),
+            ball_orientation: UnitQuaternion::from_axis_angle(&spin_axis, 2.0 * std::f64::consts::PI * 30.0 * t_us * 1e-6),
+            bat: None,
+        };
+        let bat = |x: f64| move |t_us: f64| BatPose { center: Point3::new(x, 0.0, -0.05 + 1.5 * t_us * 1e-6 - 0.12), normal: Vector3::new(0.0, -1.0, 0.3), radius_m: 0.075 };
+        let noisy = EventCameraConfig { noise_rate_hz: 2.0, threshold_sigma: 0.03, hot_pixel_fraction: 1e-3, leak_rate_hz: 0.5, ..Default::default() };
+        let t0 = 80_000;
+
+        // The flat ball through the ball-only API.
+        let flat = ball_at(0.0);
+        let make_flat = || EventCamera::new(davis_near(), noisy.clone(), 4, t0);
+        let (mut fast, mut reference) = (make_flat(), make_flat().full_frame_reference());
+        let (a, b) = (run(&mut fast, 120_000, 1000, &flat), run(&mut reference, 120_000, 1000, &flat));
+        let s = fast.stats();
+        println!("flat ball: {} events ({} signal), {} pixel evals vs {}", a.len(), s.signal_events, s.pixel_evals, reference.stats().pixel_evals);
+        assert!(s.signal_events > 3000);
+        assert_eq!(a, b);
+
+        let table = Scene::table_tennis();
+        let lens = crate::optics::SensorPreset::Davis346.lens_distortion();
+        let cases: [(&str, Box<dyn Fn(f64) -> SceneState>, Distortion); 3] = [
+            ("spinning textured ball", Box::new(spinning(0.0)), lens),
+            ("bat", Box::new(move |t| SceneState { ball_center: Point3::new(0.0, -5.0, 0.0), ball_orientation: UnitQuaternion::identity(), bat: Some(bat(0.0)(t)) }), Distortion::none()),
+            ("ball in front of the bat", Box::new(move |t| SceneState { bat: Some(bat(0.0)(t)), ..spinning(-0.2)(t) }), lens),
+        ];
+        for (name, scene, dist) in cases {
+            let make = || EventCamera::with_scene(davis_near(), dist, table.clone(), noisy.clone(), 5, t0);
+            let ((a, la), (b, lb), stats) = fast_and_reference(&make, &scene, 120_000);
+            let n_signal = la.iter().filter(|&&s| s).count();
+            println!("{name}: {} events ({n_signal} signal), {} pixel evals", a.len(), stats.pixel_evals);
+            assert!(n_signal > 1000, "{name}: {n_signal} signal events");
+            assert_eq!(a, b, "{name}");
+            assert_eq!(la, lb, "{name}");
+        }
+    }
+
+    /// Where the footprint logic may differ from the reference, it is statistically the same:
+    /// (1) the ball and the bat far apart on the image each get their own step (the bat's is
+    /// coarser): the ball's half of the image is identical, the bat's event count is within
+    /// 3%; (2) with the photoreceptor low-pass, a pixel outside the footprint settles in
+    /// closed form where the reference samples its tail at render instants: same count
+    /// within 1%, per-pixel counts differ on few pixels.
+    #[test]
+    fn camera_footprint_statistically_matches_reference() {
+        let t0 = 80_000;
+        let table = Scene::table_tennis();
+        let apart = |t_us: f64| SceneState {
+            ball_center: Point3::new(-0.3 + 3.0 * t_us * 1e-6, 0.0, 0.02),
+            ball_orientation: UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 2.0 * std::f64::consts::PI * 30.0 * t_us * 1e-6),
+            bat: Some(BatPose { center: Point3::new(-0.3, 0.0, -0.17 + 1.5 * t_us * 1e-6), normal: Vector3::new(0.0, -1.0, 0.3), radius_m: 0.075 }),
+        };
+        let make = || EventCamera::with_scene(davis_near(), Distortion::none(), table.clone(), noise_free_config(), 5, t0);
+        let ((a, _), (b, _), _) = fast_and_reference(&make, &apart, 120_000);
+        let split = |ev: &[Event]| -> (Vec<Event>, usize) { (ev.iter().filter(|e| e.x >= 135).copied().collect(), ev.iter().filter(|e| e.x < 135).count()) };
+        let ((ball_a, bat_a), (ball_b, bat_b)) = (split(&a), split(&b));
+        println!("apart: ball {} vs {} events, bat {bat_a} vs {bat_b}", ball_a.len(), ball_b.len());
+        assert!(ball_a.len() > 1000 && bat_a > 1000);
+        assert_eq!(ball_a, ball_b);
+        assert_ne!(a, b, "the bat should have had its own, coarser step");
+        assert!((bat_a as f64 - bat_b as f64).abs() < 0.03 * bat_b as f64);
+
+        let spin = |t_us: f64| ball_state(Point3::new(-0.3 + 3.0 * t_us * 1e-6, 0.0, 0.02), UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 2.0 * std::f64::consts::PI * 30.0 * t_us * 1e-6));
+        let lowpass = EventCameraConfig { lowpass_cutoff_hz: 300.0, threshold_sigma: 0.03, ..noise_free_config() };
+        let make = || EventCamera::with_scene(davis_near(), Distortion::none(), table.clone(), lowpass.clone(), 5, t0);
+        let ((a, _), (b, _), _) = fast_and_reference(&make, &spin, 120_000);
+        let (pa, pb) = (per_pixel(&a), per_pixel(&b));
+        let differing = pa.keys().chain(pb.keys()).collect::<std::collections::HashSet<_>>().into_iter().filter(|k| pa.get(k).map_or(0, Vec::len) != pb.get(k).map_or(0, Vec::len)).count();
+        println!("low-pass: {} vs {} events, {differing} of {} pixels with a different count", a.len(), b.len(), pb.len());
+        assert!(a.len() > 1000);
+        assert!((a.len() as f64 - b.len() as f64).abs() < 0.01 * b.len() as f64);
+        assert!((differing as f64) < 0.05 * pb.len() as f64);
+    }
 }
