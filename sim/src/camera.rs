@@ -43,13 +43,17 @@ mod coverage;
 mod footprint;
 mod pixel;
 
-use coverage::{pixel_coverage, Disk};
+use coverage::{pixel_coverage_memo, ChordMemo, Disk};
+#[cfg(test)]
+use coverage::pixel_coverage;
 use footprint::Footprint;
 use pixel::{event_timestamp_us, has_pending_crossing, log_intensity, lowpass_ramp, lowpass_tau_us, pixel_crossings, settle, PixelState, Segment, LEVEL_TOL};
 
-/// Pixels within this many px of the ball's disk are evaluated (the anti-aliasing reaches at
-/// most 1 px beyond the disk; the rest is headroom for the disk's perspective approximation).
+/// A ball probe counts as in view if its disk comes within this many px of the image.
 const REGION_MARGIN_PX: f64 = 2.0;
+/// Pixels within this many px of the ball's disk at either end of a segment are evaluated:
+/// the coverage is exactly zero beyond the disk, the margin only absorbs rounding.
+const DISK_MARGIN_PX: f64 = 0.5;
 /// Pixels within this many px of the bat's rim polygon are evaluated (the coverage ramp
 /// reaches 0.5 px beyond the conic, the polygon is within 0.1 px of it).
 const BAT_MARGIN_PX: f64 = 2.0;
@@ -353,6 +357,9 @@ struct BallView {
     /// The constant radiance of a flat ball without logo, else `None` (shade per pixel).
     flat: Option<f64>,
     logo: Option<LogoView>,
+    /// `|c|^2 - R^2` of the ray-sphere intersection and the white radiance (constant per view).
+    c_sq_minus_r_sq: f64,
+    white: f64,
 }
 
 /// The bat as seen at one instant.
@@ -375,7 +382,7 @@ struct View {
 impl View {
     /// The pixels the ball can affect over a pass (its disks plus the footprint margin).
     fn ball_bounds(views: &[View]) -> Option<BoxPx> {
-        let m = REGION_MARGIN_PX + 1.0;
+        let m = DISK_MARGIN_PX + 1.0;
         views.iter().filter_map(|v| v.ball.as_ref()).map(|b| b.disk).fold(None, |acc, d| {
             let r = d.r_px + m;
             let b = BoxPx { x0: d.u - r, y0: d.v - r, x1: d.u + r, y1: d.v + r };
@@ -387,6 +394,15 @@ impl View {
     fn bat_bounds(views: &[View]) -> Option<BoxPx> {
         views.iter().filter_map(|v| v.bat.as_ref()).filter_map(|b| BoxPx::around(b.rim_px.iter().copied(), BAT_MARGIN_PX + 1.0)).reduce(|a, b| a.union(&b))
     }
+}
+
+/// A pixel whose low-pass output is still moving towards its constant input: its tail's
+/// anchor (`tf_us` when `next_us` was computed) and the instant of its next crossing.
+#[derive(Clone, Copy, Debug)]
+struct Tail {
+    i: u32,
+    anchor_us: f64,
+    next_us: f64,
 }
 
 /// Which moving objects a render pass draws.
@@ -552,7 +568,7 @@ pub struct EventCamera {
     /// The hot pixels (indices), fixed at construction.
     hot: Vec<u32>,
     /// Pixels whose low-pass tail may still cross a threshold while not rendered.
-    active: Vec<u32>,
+    active: Vec<Tail>,
     t_last_us: i64,
     rng: ChaCha8Rng,
     stats: CameraStats,
@@ -853,14 +869,17 @@ impl EventCamera {
                 sin_r: l.angular_radius_rad.sin().max(1e-6),
                 albedo: l.albedo,
             });
+            let c_cam = self.pinhole.to_camera(&s.ball_center);
             BallView {
                 disk,
-                c_cam: self.pinhole.to_camera(&s.ball_center),
+                c_cam,
                 radius_m: ball_radius,
                 cam_to_body,
                 light_cam: r_cw * sc.light_dir.normalize(),
                 flat,
                 logo,
+                c_sq_minus_r_sq: c_cam.norm_squared() - ball_radius * ball_radius,
+                white,
             }
         });
         let bat = if objects == Objects::Ball { None } else { s.bat.and_then(|b| self.bat_view(&b)) };
@@ -985,12 +1004,12 @@ impl EventCamera {
         !(disks.is_empty() || hi_u < 0.0 || hi_v < 0.0 || lo_u >= w || lo_v >= h)
     }
 
-    /// Adds to `fp` the pixels within `REGION_MARGIN_PX` of the ball's disk at either end of a
+    /// Adds to `fp` the pixels within `DISK_MARGIN_PX` of the ball's disk at either end of a
     /// segment, row by row. With `skip_interior`, the pixels fully covered at both ends are
     /// left out: a flat ball's interior keeps exactly the same input.
     fn push_ball(&self, fp: &mut Footprint, a: Option<&Disk>, b: Option<&Disk>, skip_interior: bool) {
         let h = self.pinhole.height as f64;
-        let m = REGION_MARGIN_PX;
+        let m = DISK_MARGIN_PX;
         let disks: Vec<&Disk> = [a, b].into_iter().flatten().collect();
         let y_lo = disks.iter().map(|d| d.v - d.r_px - m).fold(f64::INFINITY, f64::min).max(0.0);
         let y_hi = disks.iter().map(|d| d.v + d.r_px + m).fold(f64::NEG_INFINITY, f64::max).min(h - 1.0);
@@ -1069,6 +1088,7 @@ impl EventCamera {
         self.stats.segments += 1;
         let width = self.pinhole.width as usize;
         let h_us = tb_us - ta_us;
+        let mut memo = ChordMemo::new();
         for s in fp.spans() {
             let (y, yu) = (s.y as usize, s.y as u16);
             for x in s.x0 as usize..=s.x1 as usize {
@@ -1076,8 +1096,8 @@ impl EventCamera {
                 // A pixel's input is constant between its renders (the footprint covers every
                 // pixel whose input changes), so its input at `ta` is the one stored at its last
                 // render; only the camera's first segment draws the objects in view at `t0` afresh.
-                let (ia, la) = if first { self.pixel_intensity(va, x, y, i) } else { (self.px[i].i_in, self.px[i].l_in) };
-                let (ib, lb) = self.pixel_intensity(vb, x, y, i);
+                let (ia, la) = if first { self.pixel_intensity(va, x, y, i, &mut memo) } else { (self.px[i].i_in, self.px[i].l_in) };
+                let (ib, lb) = self.pixel_intensity(vb, x, y, i, &mut memo);
                 let xu = x as u16;
                 let mut emit = |t_us: f64, on: bool| raw.push(keys.crossing(t_us, xu, yu, on));
                 let px = &mut self.px[i];
@@ -1095,7 +1115,7 @@ impl EventCamera {
                     px.i_in = ib;
                     if !px.in_active && (lf_b - lb).abs() > LEVEL_TOL {
                         px.in_active = true;
-                        self.active.push(i as u32);
+                        self.active.push(Tail { i: i as u32, anchor_us: f64::NAN, next_us: f64::NAN });
                     }
                     Segment { ta_us, la: lf_a, tb_us, lb: lf_b }
                 } else {
@@ -1114,7 +1134,8 @@ impl EventCamera {
 
     /// Solves the low-pass tails of the pixels not rendered at the end of the call, up to
     /// `t1_us`; drops those with no crossing ahead (their state stays exact: the tail is
-    /// re-evaluated in closed form when they are rendered again).
+    /// re-evaluated in closed form when they are rendered again). A tail whose next crossing
+    /// is known to come after `t1_us` is left anchored where it is: nothing to do this call.
     fn settle_active(&mut self, t1_us: i64, keys: &EventKeys, raw: &mut Vec<u64>) {
         let cutoff = self.config.lowpass_cutoff_hz;
         if cutoff <= 0.0 {
@@ -1123,13 +1144,21 @@ impl EventCamera {
         let width = self.pinhole.width as usize;
         let t_end = t1_us as f64;
         let mut active = std::mem::take(&mut self.active);
-        active.retain(|&i| {
-            let px = &mut self.px[i as usize];
-            let (xu, yu) = ((i as usize % width) as u16, (i as usize / width) as u16);
-            if px.tf_us < t_end {
-                let tau = lowpass_tau_us(cutoff, px.i_in);
-                settle(px, t_end, tau, |t_us, on| raw.push(keys.crossing(t_us, xu, yu, on)));
-                self.stats.settles += 1;
+        active.retain_mut(|tail| {
+            let i = tail.i as usize;
+            let px = &mut self.px[i];
+            if px.tf_us == tail.anchor_us && tail.next_us > t_end {
+                return true;
+            }
+            let (xu, yu) = ((i % width) as u16, (i / width) as u16);
+            let tau = lowpass_tau_us(cutoff, px.i_in);
+            let (anchor_us, lf) = (px.tf_us, px.lf);
+            tail.next_us = settle(px, t_end, tau, |t_us, on| raw.push(keys.crossing(t_us, xu, yu, on)));
+            self.stats.settles += 1;
+            if tail.next_us.is_finite() {
+                // Keep the tail's anchor: the next crossing time stays the one just computed.
+                (px.tf_us, px.lf) = (anchor_us, lf);
+                tail.anchor_us = anchor_us;
             }
             let keep = has_pending_crossing(px);
             px.in_active = keep;
@@ -1141,7 +1170,7 @@ impl EventCamera {
     /// The composed linear intensity and log intensity of pixel `(x, y)` (index `i`).
     /// A pixel no moving object covers returns the static values exactly.
     #[inline]
-    fn pixel_intensity(&self, view: &View, x: usize, y: usize, i: usize) -> (f64, f64) {
+    fn pixel_intensity(&self, view: &View, x: usize, y: usize, i: usize, memo: &mut ChordMemo) -> (f64, f64) {
         let mut intensity = self.i_static[i];
         let mut covered = false;
         let ball_first = match (&view.ball, &view.bat) {
@@ -1151,7 +1180,7 @@ impl EventCamera {
         for pass in 0..2 {
             if (pass == 0) == ball_first {
                 if let Some(b) = &view.ball {
-                    let cov = pixel_coverage(&b.disk, x, y);
+                    let cov = pixel_coverage_memo(&b.disk, x, y, memo);
                     if cov > 0.0 {
                         covered = true;
                         let rad = b.flat.unwrap_or_else(|| self.ball_radiance(b, i));
@@ -1184,7 +1213,7 @@ impl EventCamera {
         let r = self.rays[i];
         let d = Vector3::new(r[0], r[1], 1.0);
         let (a, bb) = (d.norm_squared(), d.dot(&b.c_cam));
-        let disc = bb * bb - a * (b.c_cam.norm_squared() - b.radius_m * b.radius_m);
+        let disc = bb * bb - a * b.c_sq_minus_r_sq;
         let n = if disc >= 0.0 {
             let t = (bb - disc.sqrt()) / a;
             (d * t - b.c_cam) / b.radius_m
@@ -1200,7 +1229,7 @@ impl EventCamera {
             let frac = (0.5 - dist_px).clamp(0.0, 1.0);
             albedo -= frac * (1.0 - logo.albedo);
         }
-        self.config.ball_intensity * sc.light_level * albedo * shade
+        b.white * albedo * shade
     }
 
     /// The noise processes over the call's `(t0, t1]`, each a sensor-wide Poisson number of
@@ -1713,7 +1742,7 @@ mod tests {
         println!("crossing ball on IMX636: {} events, {} segments, {} pixel evals ({:.1} per event)", out.len(), s.segments, s.pixel_evals, s.pixel_evals as f64 / out.len() as f64);
         assert!(out.len() > 10_000);
         // The ball's rect: 2 r + 2 margins + 1 px of rounding + the step's motion, squared.
-        let side = 2.0 * 1646.09 * 0.02 / 1.5 + 2.0 * REGION_MARGIN_PX + 1.0 + 0.5;
+        let side = 2.0 * 1646.09 * 0.02 / 1.5 + 2.0 * DISK_MARGIN_PX + 1.0 + 0.5;
         let per_segment = s.pixel_evals as f64 / s.segments as f64;
         assert!(per_segment <= side * side && per_segment < 3e-3 * pixels, "{per_segment} vs {}", side * side);
     }

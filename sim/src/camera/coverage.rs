@@ -67,8 +67,47 @@ fn half_chord_integral(x: f64, r: f64) -> f64 {
     0.5 * (x * (r * r - x * x).max(0.0).sqrt() + r * r * (x / r).asin())
 }
 
+/// Memoised [`half_chord_integral`] for one radius. A boundary pixel's corners share their
+/// abscissae with its neighbours' and the chord ends with its row, so most of its arcsines
+/// are lookups; the values are the direct computation's, bit for bit.
+pub(super) struct ChordMemo {
+    r: f64,
+    keys: [u64; 64],
+    vals: [f64; 64],
+}
+
+impl ChordMemo {
+    /// Never a key: the bits of a NaN that `f64::to_bits` does not produce for our inputs.
+    const EMPTY: u64 = u64::MAX;
+
+    pub fn new() -> Self {
+        Self { r: f64::NAN, keys: [Self::EMPTY; 64], vals: [0.0; 64] }
+    }
+
+    /// Prepares the memo for a disk of radius `r` (clears it if the radius changed).
+    #[inline]
+    pub fn for_radius(&mut self, r: f64) -> &mut Self {
+        if r.to_bits() != self.r.to_bits() {
+            self.r = r;
+            self.keys = [Self::EMPTY; 64];
+        }
+        self
+    }
+
+    #[inline]
+    fn get(&mut self, x: f64) -> f64 {
+        let bits = x.to_bits();
+        let slot = (bits.wrapping_mul(0x9e37_79b9_7f4a_7c15) >> 58) as usize;
+        if self.keys[slot] != bits {
+            self.keys[slot] = bits;
+            self.vals[slot] = half_chord_integral(x, self.r);
+        }
+        self.vals[slot]
+    }
+}
+
 /// Area of the disk of radius `r` at the origin with `X >= x` and `Y >= y`, for `y >= 0`.
-fn upper_cap_area(x: f64, y: f64, r: f64) -> f64 {
+fn upper_cap_area(x: f64, y: f64, r: f64, hci: &mut ChordMemo) -> f64 {
     if y >= r {
         return 0.0;
     }
@@ -77,17 +116,17 @@ fn upper_cap_area(x: f64, y: f64, r: f64) -> f64 {
     if x_start >= x_end {
         return 0.0;
     }
-    half_chord_integral(x_end, r) - half_chord_integral(x_start, r) - y * (x_end - x_start)
+    hci.get(x_end) - hci.get(x_start) - y * (x_end - x_start)
 }
 
 /// Area of the disk of radius `r` at the origin with `X >= x` and `Y >= y` (any signs).
-fn quadrant_area(x: f64, y: f64, r: f64) -> f64 {
+fn quadrant_area(x: f64, y: f64, r: f64, hci: &mut ChordMemo) -> f64 {
     if y >= 0.0 {
-        upper_cap_area(x, y, r)
+        upper_cap_area(x, y, r, hci)
     } else {
         // {X >= x} minus {X >= x, Y < y}, the latter mirrored to {X >= x, Y > -y}.
-        let right_of_x = if x >= r { 0.0 } else { 2.0 * (half_chord_integral(r, r) - half_chord_integral(x, r)) };
-        right_of_x - upper_cap_area(x, -y, r)
+        let right_of_x = if x >= r { 0.0 } else { 2.0 * (hci.get(r) - hci.get(x)) };
+        right_of_x - upper_cap_area(x, -y, r, hci)
     }
 }
 
@@ -101,8 +140,14 @@ fn fully_covered(disk: &Disk, px: usize, py: usize) -> bool {
 
 /// The fraction of pixel `(px, py)` (the square `[px, px+1) x [py, py+1)`) covered by `disk`:
 /// the exact area, by inclusion-exclusion of four quadrant areas.
-#[inline]
+#[cfg(test)]
 pub(super) fn pixel_coverage(disk: &Disk, px: usize, py: usize) -> f64 {
+    pixel_coverage_memo(disk, px, py, &mut ChordMemo::new())
+}
+
+/// [`pixel_coverage`] with the arcsine integrals looked up in `memo`.
+#[inline]
+pub(super) fn pixel_coverage_memo(disk: &Disk, px: usize, py: usize, memo: &mut ChordMemo) -> f64 {
     let r = disk.r_px;
     if !(r > 0.0) {
         return 0.0;
@@ -118,6 +163,7 @@ pub(super) fn pixel_coverage(disk: &Disk, px: usize, py: usize) -> f64 {
     if fx * fx + fy * fy <= r * r {
         return 1.0;
     }
-    let area = quadrant_area(x0, y0, r) - quadrant_area(x1, y0, r) - quadrant_area(x0, y1, r) + quadrant_area(x1, y1, r);
+    let hci = memo.for_radius(r);
+    let area = quadrant_area(x0, y0, r, hci) - quadrant_area(x1, y0, r, hci) - quadrant_area(x0, y1, r, hci) + quadrant_area(x1, y1, r, hci);
     area.clamp(0.0, 1.0)
 }

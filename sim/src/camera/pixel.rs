@@ -90,16 +90,17 @@ pub(super) fn lowpass_tau_us(cutoff_hz: f64, i: f64) -> f64 {
 /// The low-pass tail of a pixel whose input is the constant `l_in` from `tf_us` on:
 /// `Lf(t) = l_in + (lf - l_in) exp(-(t - tf) / tau)`. Fires its crossings up to `t_end_us`
 /// at their exact instants (a level within `LEVEL_TOL` of `l_in` counts as reached when `Lf`
-/// is within `LEVEL_TOL` of it), then moves the state to `t_end_us`.
-pub(super) fn settle(px: &mut PixelState, t_end_us: f64, tau_us: f64, mut emit: impl FnMut(f64, bool)) {
+/// is within `LEVEL_TOL` of it), then moves the state to `t_end_us`. Returns the instant of
+/// the next crossing after `t_end_us` (infinite if none is pending).
+pub(super) fn settle(px: &mut PixelState, t_end_us: f64, tau_us: f64, mut emit: impl FnMut(f64, bool)) -> f64 {
     let (t0, d0) = (px.tf_us, px.lf - px.l_in);
-    loop {
+    let next_us = loop {
         let (target, on) = if px.l_in - px.l_ref >= px.c_on - LEVEL_TOL {
             (px.l_ref + px.c_on - px.l_in, true)
         } else if px.l_ref - px.l_in >= px.c_off - LEVEL_TOL {
             (px.l_ref - px.c_off - px.l_in, false)
         } else {
-            break;
+            break f64::INFINITY;
         };
         let s = if on {
             if d0 >= target - LEVEL_TOL { 0.0 } else { tau_us * (d0 / target.min(-LEVEL_TOL)).ln() }
@@ -110,15 +111,16 @@ pub(super) fn settle(px: &mut PixelState, t_end_us: f64, tau_us: f64, mut emit: 
         };
         let t = t0 + s.max(0.0);
         if t > t_end_us {
-            break;
+            break t;
         }
         emit(t, on);
         px.l_ref += if on { px.c_on } else { -px.c_off };
-    }
+    };
     if t_end_us > t0 {
         px.lf = px.l_in + d0 * (-(t_end_us - t0) / tau_us).exp();
         px.tf_us = t_end_us;
     }
+    next_us
 }
 
 /// The low-pass over one render segment of length `h_us` whose input ramps linearly from `la`
