@@ -47,7 +47,7 @@ use coverage::{pixel_coverage_memo, ChordMemo, Disk};
 #[cfg(test)]
 use coverage::pixel_coverage;
 use footprint::Footprint;
-use pixel::{event_timestamp_us, has_pending_crossing, log_intensity, lowpass_ramp, lowpass_tau_us, pixel_crossings, settle, PixelState, Segment, LEVEL_TOL};
+use pixel::{event_timestamp_us, has_pending_crossing, log_intensity, lowpass_ramp, lowpass_rate_scale, lowpass_tau_us, pixel_crossings, settle, PixelState, Segment, LEVEL_TOL};
 
 /// A ball probe counts as in view if its disk comes within this many px of the image.
 const REGION_MARGIN_PX: f64 = 2.0;
@@ -334,13 +334,13 @@ impl BoxPx {
     }
 }
 
-/// The ball's logo as seen at one instant: the cap's axis (body frame) and its angular
-/// radius's cosine and sine.
+/// The ball's logo as seen at one instant: the cap's axis (body frame), its angular radius's
+/// cosine, and `r_px / sin` of it: px of the ball's surface per unit of `cos` near the edge.
 #[derive(Clone, Debug)]
 struct LogoView {
     axis: Vector3<f64>,
     cos_r: f64,
-    sin_r: f64,
+    px_per_cos: f64,
     albedo: f64,
 }
 
@@ -348,17 +348,18 @@ struct LogoView {
 #[derive(Clone, Debug)]
 struct BallView {
     disk: Disk,
-    /// Centre in the camera frame, radius (m).
+    /// Centre in the camera frame (m).
     c_cam: Vector3<f64>,
-    radius_m: f64,
     /// Camera frame -> ball body frame.
     cam_to_body: Matrix3<f64>,
     light_cam: Vector3<f64>,
     /// The constant radiance of a flat ball without logo, else `None` (shade per pixel).
     flat: Option<f64>,
     logo: Option<LogoView>,
-    /// `|c|^2 - R^2` of the ray-sphere intersection and the white radiance (constant per view).
+    /// `|c|^2 - R^2` of the ray-sphere intersection, `1 / R`, the white radiance (constant
+    /// per view).
     c_sq_minus_r_sq: f64,
+    inv_radius: f64,
     white: f64,
 }
 
@@ -866,19 +867,19 @@ impl EventCamera {
             let logo = sc.logo.as_ref().map(|l| LogoView {
                 axis: l.axis,
                 cos_r: l.angular_radius_rad.cos(),
-                sin_r: l.angular_radius_rad.sin().max(1e-6),
+                px_per_cos: disk.r_px / l.angular_radius_rad.sin().max(1e-6),
                 albedo: l.albedo,
             });
             let c_cam = self.pinhole.to_camera(&s.ball_center);
             BallView {
                 disk,
                 c_cam,
-                radius_m: ball_radius,
                 cam_to_body,
                 light_cam: r_cw * sc.light_dir.normalize(),
                 flat,
                 logo,
                 c_sq_minus_r_sq: c_cam.norm_squared() - ball_radius * ball_radius,
+                inv_radius: 1.0 / ball_radius,
                 white,
             }
         });
@@ -1089,6 +1090,7 @@ impl EventCamera {
         let width = self.pinhole.width as usize;
         let h_us = tb_us - ta_us;
         let mut memo = ChordMemo::new();
+        let rate_scale = lowpass_rate_scale(cutoff);
         for s in fp.spans() {
             let (y, yu) = (s.y as usize, s.y as u16);
             for x in s.x0 as usize..=s.x1 as usize {
@@ -1106,9 +1108,8 @@ impl EventCamera {
                         let tau = lowpass_tau_us(cutoff, px.i_in);
                         settle(px, ta_us, tau, &mut emit);
                     }
-                    let tau = lowpass_tau_us(cutoff, 0.5 * (ia + ib));
                     let lf_a = px.lf;
-                    let lf_b = lowpass_ramp(lf_a, la, lb, h_us, tau);
+                    let lf_b = lowpass_ramp(lf_a, la, lb, h_us, rate_scale, 0.5 * (ia + ib));
                     px.lf = lf_b;
                     px.tf_us = tb_us;
                     px.l_in = lb;
@@ -1216,7 +1217,7 @@ impl EventCamera {
         let disc = bb * bb - a * b.c_sq_minus_r_sq;
         let n = if disc >= 0.0 {
             let t = (bb - disc.sqrt()) / a;
-            (d * t - b.c_cam) / b.radius_m
+            (d * t - b.c_cam) * b.inv_radius
         } else {
             (d * (bb / a) - b.c_cam).try_normalize(1e-15).unwrap_or(-Vector3::z())
         };
@@ -1225,7 +1226,7 @@ impl EventCamera {
         let mut albedo = 1.0;
         if let Some(logo) = &b.logo {
             let n_body = b.cam_to_body * n;
-            let dist_px = (logo.cos_r - n_body.dot(&logo.axis)) / logo.sin_r * b.disk.r_px;
+            let dist_px = (logo.cos_r - n_body.dot(&logo.axis)) * logo.px_per_cos;
             let frac = (0.5 - dist_px).clamp(0.0, 1.0);
             albedo -= frac * (1.0 - logo.albedo);
         }

@@ -123,13 +123,21 @@ pub(super) fn settle(px: &mut PixelState, t_end_us: f64, tau_us: f64, mut emit: 
     next_us
 }
 
-/// The low-pass over one render segment of length `h_us` whose input ramps linearly from `la`
-/// to `lb`: the exact response `Lf(tb) = lb - g tau + (Lf(ta) - la + g tau) exp(-h / tau)`,
-/// `g = (lb - la) / h`.
+/// The photoreceptor's rate `1 / tau` (per us) at linear intensity `i` is `k (I + 20/255)`
+/// with this `k` (one multiply per pixel where [`lowpass_tau_us`] divides twice).
 #[inline]
-pub(super) fn lowpass_ramp(lf_a: f64, la: f64, lb: f64, h_us: f64, tau_us: f64) -> f64 {
-    let g = (lb - la) / h_us;
-    lb - g * tau_us + (lf_a - la + g * tau_us) * (-h_us / tau_us).exp()
+pub(super) fn lowpass_rate_scale(cutoff_hz: f64) -> f64 {
+    2.0 * std::f64::consts::PI * 1e-6 * cutoff_hz / (1.0 + LOWPASS_DARK_OFFSET)
+}
+
+/// The low-pass over one render segment of length `h_us` whose input ramps linearly from `la`
+/// to `lb`, at rate `1 / tau = k (I + 20/255)` with `I` the segment's mean intensity: the exact
+/// response `Lf(tb) = lb - g tau + (Lf(ta) - la + g tau) exp(-h / tau)`, `g = (lb - la) / h`.
+#[inline]
+pub(super) fn lowpass_ramp(lf_a: f64, la: f64, lb: f64, h_us: f64, rate_scale: f64, i_mean: f64) -> f64 {
+    let h_rate = h_us * rate_scale * (i_mean.max(0.0) + LOWPASS_DARK_OFFSET);
+    let g_tau = (lb - la) / h_rate; // g tau = (lb - la) / (h / tau)
+    lb - g_tau + (lf_a - la + g_tau) * (-h_rate).exp()
 }
 
 /// The timestamp of a crossing at `t_us`: the next whole microsecond, kept inside the call's
