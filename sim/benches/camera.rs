@@ -1,16 +1,24 @@
 //! Event-synthesis benchmark: a stereo ping-pong scene (the default rig's two eyes) for 1 s of
 //! rally, the ball crossing the table at 7 m/s with 50 rev/s of topspin, the bat swinging at
-//! ~3 m/s, the static table and net; `EventCameraConfig::realistic()`. Reports, per sensor
-//! preset, events per second of wall time on one core and the simulated / wall time ratio,
-//! against a baseline in the same process: the same rally seen by the first version's scene
-//! (flat ball only, ideal sensor).
+//! ~3 m/s, the static table and net (`Scene::table_tennis`), in 1 ms `advance_scene` calls.
+//! Per sensor preset and pixel configuration it reports events per second of wall time on one
+//! core and the simulated / wall time ratio, both cameras in turn on one thread and each on
+//! its own thread (same events: cameras are independent). Baselines measured in the same run:
+//! the full-frame reference (every pixel at every render instant, the straightforward
+//! evaluation) over a short window of the rally, and the closed loop's path (flat ball only,
+//! `advance`, ideal sensor) over the whole rally.
+//!
+//! `CAMERA_BENCH_MS` shortens the rally (e.g. for a profiler), `CAMERA_BENCH_PRESET=imx636`
+//! or `davis346` runs one preset.
 
 use nalgebra::{Point3, UnitQuaternion, Vector3};
+use perception::Event;
 use sim::camera::{BatPose, EventCamera, EventCameraConfig, Scene, SceneState};
 use sim::optics::SensorPreset;
 use std::time::Instant;
 
-const RALLY_US: i64 = 1_000_000;
+/// The reference window: the ball near the robot's end, the bat swinging (2 cameras).
+const WINDOW_US: (i64, i64) = (370_000, 375_000);
 
 /// The ball bouncing back and forth along the table at 7 m/s (triangle wave in y), arcs of
 /// 0.3 m; spinning 50 rev/s about x; the bat sweeping across at the robot's end.
@@ -30,72 +38,125 @@ fn rally(t_us: f64) -> SceneState {
     }
 }
 
-struct Run {
-    events: usize,
-    wall_s: f64,
-    evals: u64,
-    segments: u64,
-}
-
-fn run_pair(preset: SensorPreset, scene: &Scene, config: &EventCameraConfig, full: bool) -> (f64, Run) {
+/// The two eyes of the default rig, one camera each, starting at `t0_us`.
+fn stereo(preset: SensorPreset, scene: &Scene, config: &EventCameraConfig, t0_us: i64) -> Vec<EventCamera> {
     let eyes = [Point3::new(1.6, -0.4, 0.9), Point3::new(1.6, -1.4, 0.9)];
     let target = Point3::new(0.0, -0.8, 0.15);
-    let build = Instant::now();
-    let mut cams: Vec<EventCamera> = eyes
-        .iter()
+    eyes.iter()
         .enumerate()
         .map(|(i, eye)| {
             let pin = preset.pinhole_at(*eye, target, Vector3::z());
-            EventCamera::with_scene(pin, preset.lens_distortion(), scene.clone(), config.clone(), 7 + i as u64, 0)
+            EventCamera::with_scene(pin, preset.lens_distortion(), scene.clone(), config.clone(), 7 + i as u64, t0_us)
         })
-        .collect();
-    let build_s = build.elapsed().as_secs_f64();
-    let ball_only = |t: f64| rally(t).ball_center;
-    let mut out = Vec::with_capacity(1 << 20);
-    let mut labels = Vec::with_capacity(1 << 20);
-    let mut events = 0;
+        .collect()
+}
+
+/// Advances one camera to `t1_us` in 1 ms calls; returns its events and the wall time.
+fn drive(cam: &mut EventCamera, t1_us: i64, full_scene: bool) -> (Vec<Event>, f64) {
     let clock = Instant::now();
-    for k in 1..=RALLY_US / 1000 {
-        for cam in cams.iter_mut() {
-            out.clear();
-            labels.clear();
-            if full {
-                cam.advance_scene(k * 1000, &rally, &mut out, Some(&mut labels));
-            } else {
-                cam.advance(k * 1000, 0.02, &ball_only, &mut out);
-            }
-            events += out.len();
+    let ball_only = |t: f64| rally(t).ball_center;
+    let (mut out, mut labels) = (Vec::with_capacity(1 << 20), Vec::with_capacity(1 << 20));
+    while cam.t_last_us() < t1_us {
+        let t = (cam.t_last_us() + 1000).min(t1_us);
+        if full_scene {
+            cam.advance_scene(t, &rally, &mut out, Some(&mut labels));
+        } else {
+            cam.advance(t, 0.02, &ball_only, &mut out);
         }
     }
+    (out, clock.elapsed().as_secs_f64())
+}
+
+struct Run {
+    events: Vec<Vec<Event>>,
+    wall_s: f64,
+    /// Wall time of each camera's own calls.
+    camera_s: Vec<f64>,
+    evals: u64,
+}
+
+impl Run {
+    fn n(&self) -> usize {
+        self.events.iter().map(Vec::len).sum()
+    }
+}
+
+/// Both cameras over `(t0, t1]`, in turn on this thread or each on its own thread.
+fn run(mut cams: Vec<EventCamera>, t1_us: i64, full_scene: bool, threaded: bool) -> Run {
+    let clock = Instant::now();
+    let runs: Vec<(Vec<Event>, f64)> = if threaded {
+        std::thread::scope(|s| {
+            let handles: Vec<_> = cams.iter_mut().map(|cam| s.spawn(move || drive(cam, t1_us, full_scene))).collect();
+            handles.into_iter().map(|h| h.join().expect("camera thread")).collect()
+        })
+    } else {
+        cams.iter_mut().map(|cam| drive(cam, t1_us, full_scene)).collect()
+    };
     let wall_s = clock.elapsed().as_secs_f64();
-    let evals = cams.iter().map(|c| c.stats().pixel_evals).sum();
-    let segments = cams.iter().map(|c| c.stats().segments).sum();
-    (build_s, Run { events, wall_s, evals, segments })
+    let (events, camera_s) = runs.into_iter().unzip();
+    Run { events, wall_s, camera_s, evals: cams.iter().map(|c| c.stats().pixel_evals).sum() }
 }
 
 fn main() {
-    let sim_s = RALLY_US as f64 * 1e-6;
-    println!("camera benchmark: stereo pair, {sim_s} s of rally, 1 ms advance calls, one thread");
+    let rally_us = std::env::var("CAMERA_BENCH_MS").ok().and_then(|s| s.parse::<i64>().ok()).unwrap_or(1000) * 1000;
+    let only = std::env::var("CAMERA_BENCH_PRESET").ok();
+    let sim_s = rally_us as f64 * 1e-6;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    println!("camera benchmark: stereo pair, {sim_s} s of rally, 1 ms advance calls ({cores} cores available)");
     for preset in [SensorPreset::Imx636, SensorPreset::Davis346] {
-        let (_, base) = run_pair(preset, &Scene::ball_only(0.02), &EventCameraConfig::default().noise_free(), false);
-        for (name, config) in [("realistic", EventCameraConfig::realistic()), ("noise-free ideal", EventCameraConfig::default().noise_free())] {
-            let (build_s, r) = run_pair(preset, &Scene::table_tennis(), &config, true);
+        if only.as_deref().is_some_and(|o| !format!("{preset:?}").eq_ignore_ascii_case(o)) {
+            continue;
+        }
+        println!("{preset:?} ({} x {} px):", preset.width(), preset.height());
+        let ideal = EventCameraConfig::default().noise_free();
+        let base = run(stereo(preset, &Scene::ball_only(0.02), &ideal, 0), rally_us, false, false);
+        println!(
+            "  baseline, closed-loop path (flat ball only, `advance`, ideal): {:>9} events, {:.3} s wall: {:.2} Mev/s per core, {:.1}x real time",
+            base.n(),
+            base.wall_s,
+            base.n() as f64 / base.wall_s * 1e-6,
+            sim_s / base.wall_s
+        );
+        for (name, config) in [("realistic", EventCameraConfig::realistic()), ("noise-free ideal", ideal.clone())] {
+            let table = Scene::table_tennis();
+            let one = run(stereo(preset, &table, &config, 0), rally_us, true, false);
+            let two = run(stereo(preset, &table, &config, 0), rally_us, true, true);
+            assert!(one.events == two.events, "threads changed the events");
+            let n = one.n() as f64;
             println!(
-                "{preset:?} {name:>16}: {:>9} events, {:.3} s wall ({:.3} s construction): {:.2} Mev/s per core, {:.1}x real time; \
-                 {} segments, {:.1} pixel evals per event; baseline (flat ball only, old API): {} events, {:.3} s wall, {:.2} Mev/s, {:.1}x real time; ratio full/baseline wall {:.2}",
-                r.events,
-                r.wall_s,
-                build_s,
-                r.events as f64 / r.wall_s * 1e-6,
-                sim_s / r.wall_s,
-                r.segments,
-                r.evals as f64 / r.events.max(1) as f64,
-                base.events,
-                base.wall_s,
-                base.events as f64 / base.wall_s * 1e-6,
-                sim_s / base.wall_s,
-                r.wall_s / base.wall_s,
+                "  full scene, {name:>16}: {:>9} events, {:.1} pixel evals per event; one thread {:.3} s wall: {:.2} Mev/s per core, {:.2}x real time; \
+                 one thread per camera {:.3} s wall (cameras {:.3} s, {:.3} s): {:.2}x real time; {:.2}x the baseline's wall",
+                one.n(),
+                one.evals as f64 / n.max(1.0),
+                one.wall_s,
+                n / one.wall_s * 1e-6,
+                sim_s / one.wall_s,
+                two.wall_s,
+                two.camera_s[0],
+                two.camera_s[1],
+                sim_s / two.wall_s,
+                one.wall_s / base.wall_s,
             );
+        }
+        // The full-frame reference over a short window (it costs width x height per render step).
+        let (w0, w1) = WINDOW_US;
+        if w1 <= rally_us {
+            for (name, config) in [("realistic", EventCameraConfig::realistic()), ("noise-free ideal", ideal.clone())] {
+                let table = Scene::table_tennis();
+                let fast = run(stereo(preset, &table, &config, w0), w1, true, false);
+                let reference = run(stereo(preset, &table, &config, w0).into_iter().map(EventCamera::full_frame_reference).collect(), w1, true, false);
+                println!(
+                    "  full-frame reference, {name:>16}, {} ms window: {} events in {:.3} s wall ({:.3} Mev/s per core), footprint path {} events in {:.4} s: {:.0}x faster, {:.0}x fewer pixel evals",
+                    (w1 - w0) / 1000,
+                    reference.n(),
+                    reference.wall_s,
+                    reference.n() as f64 / reference.wall_s * 1e-6,
+                    fast.n(),
+                    fast.wall_s,
+                    reference.wall_s / fast.wall_s,
+                    reference.evals as f64 / fast.evals.max(1) as f64,
+                );
+            }
         }
     }
 }
