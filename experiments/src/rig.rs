@@ -38,15 +38,26 @@ impl Rig {
             let names: Vec<&str> = BUILTIN_ARMS.iter().map(|(n, _, _)| *n).collect();
             return Err(ConfigError(format!("arm.urdf = {:?}: allowed {} or a path to a .urdf file", a.urdf, names.join(", "))));
         };
+        Self::from_urdf(cfg, &file, &text)
+    }
+
+    /// The rig with the arm described by `text` (the contents of `file`, named in errors)
+    /// in place of the file `arm.urdf` names.
+    pub fn from_urdf(cfg: Config, file: &str, text: &str) -> Result<Self, ConfigError> {
+        let a = &cfg.arm;
         let base = Isometry3::from_parts(
             Translation3::new(a.base_xyz[0], a.base_xyz[1], a.base_xyz[2]),
             UnitQuaternion::from_axis_angle(&Vector3::z_axis(), a.base_yaw_deg.to_radians()),
         );
-        let arm = ArmModel::from_urdf_str(&file, &text, &a.bat_link, base).map_err(|e| ConfigError(e.to_string()))?;
+        let arm = ArmModel::from_urdf_str(file, text, &a.bat_link, base).map_err(|e| ConfigError(e.to_string()))?;
         if a.q_seed.len() != arm.dof() {
             return Err(ConfigError(format!("arm.q_seed has {} values: the arm in {file} has {} joints", a.q_seed.len(), arm.dof())));
         }
         let chain = Chain::from_urdf(&arm.urdf, &a.bat_link, base).map_err(|e| ConfigError(format!("{file}: {e}")))?;
+        // The controller drives the joints on the way to the bat, the simulator all of them.
+        if chain.dof() != arm.dof() {
+            return Err(ConfigError(format!("{file}: {} of its {} revolute joints lie between the root and the bat link: all must", chain.dof(), arm.dof())));
+        }
         let limits = Limits {
             lower: arm.joints.iter().map(|j| j.lower).collect(),
             upper: arm.joints.iter().map(|j| j.upper).collect(),
@@ -58,5 +69,22 @@ impl Rig {
         let world = WorldModel { ball: cfg.ball, surfaces: cfg.surfaces };
         let ready_q = control::planner::Planner::ready_pose(&cfg.policy.planner, &chain, &limits, &a.q_seed).map_err(ConfigError)?;
         Ok(Self { cfg, world, arm, chain, limits, cameras, ready_q })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{Sources, load};
+
+    #[test]
+    fn a_revolute_joint_off_the_way_to_the_bat_is_an_error() {
+        // fuzz/regressions/urdf/branch.urdf: the ready-pose IK indexed the controller's
+        // 1-joint chain with the simulator's 2 joints and panicked
+        let text = include_str!("../../fuzz/regressions/urdf/branch.urdf");
+        let mut cfg = load(&Sources::default()).unwrap();
+        cfg.arm.q_seed = vec![0.0; 2];
+        let e = Rig::from_urdf(cfg, "branch.urdf", text).err().expect("refused").to_string();
+        assert_eq!(e, "branch.urdf: 1 of its 2 revolute joints lie between the root and the bat link: all must");
     }
 }

@@ -205,8 +205,16 @@ pub fn read_frame(r: &mut impl Read, max: u32, buf: &mut Vec<u8>) -> io::Result<
             format!("a frame of {n} bytes (bytes {len:02x?}) is not the protocol; a tracker must print to stderr, never stdout"),
         ));
     }
-    buf.resize(n as usize, 0);
-    r.read_exact(buf)?;
+    // Grown as the bytes arrive, not to the announced length: a corrupt length must not
+    // allocate up to `max` before the stream turns out to be short.
+    buf.clear();
+    r.take(u64::from(n)).read_to_end(buf)?;
+    if buf.len() < n as usize {
+        return Err(io::Error::new(
+            io::ErrorKind::UnexpectedEof,
+            format!("a frame announced {n} bytes but the stream ended after {}", buf.len()),
+        ));
+    }
     Ok(Some(()))
 }
 
@@ -573,6 +581,17 @@ mod tests {
         let mut text: &[u8] = b"Hello from my tracker\n";
         let err = read_frame(&mut text, MAX_REPLY, &mut Vec::new()).unwrap_err();
         assert!(err.to_string().contains("stderr, never stdout"), "{err}");
+    }
+
+    #[test]
+    fn a_frame_longer_than_its_stream_fails_without_allocating_its_length() {
+        // fuzz/regressions/protocol/huge-length: 1 GiB announced, 4 bytes sent
+        let mut input: &[u8] = &[0x00, 0x00, 0x00, 0x40, 1, 2, 3, 4];
+        let mut buf = Vec::new();
+        let err = read_frame(&mut input, MAX_REQUEST, &mut buf).unwrap_err();
+        assert_eq!(err.kind(), io::ErrorKind::UnexpectedEof);
+        assert!(err.to_string().contains("announced 1073741824 bytes but the stream ended after 4"), "{err}");
+        assert!(buf.capacity() < 1 << 20, "{} bytes allocated", buf.capacity());
     }
 
     #[test]

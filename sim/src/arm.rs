@@ -46,7 +46,9 @@ impl ArmModel {
     /// Parses `text` (the contents of `file`) and checks what the simulator needs: revolute
     /// joints with positive velocity and effort limits and lower < upper, and a link `bat_link`.
     pub fn from_urdf_str(file: &str, text: &str, bat_link: &str, base: Isometry3<f64>) -> Result<Self, UrdfError> {
+        check_nesting(file, text)?;
         let urdf = urdf_rs::read_from_string(text).map_err(|e| UrdfError::Parse { file: file.into(), msg: e.to_string() })?;
+        check_tree(file, &urdf)?;
         let mut joints = Vec::new();
         for j in &urdf.joints {
             match j.joint_type {
@@ -76,8 +78,12 @@ impl ArmModel {
         if joints.is_empty() {
             return Err(UrdfError::Parse { file: file.into(), msg: "no revolute joint".into() });
         }
-        if !urdf.links.iter().any(|l| l.name == bat_link) {
+        let Some(bat) = urdf.links.iter().find(|l| l.name == bat_link) else {
             return Err(UrdfError::Link { file: file.into(), link: bat_link.into(), msg: "the bat link is missing".into() });
+        };
+        if !bat.collision.iter().any(|c| is_solid(&c.geometry)) {
+            let msg = "the bat link needs a <collision> box, cylinder, capsule or sphere of positive finite size (the ball hits it)";
+            return Err(UrdfError::Link { file: file.into(), link: bat_link.into(), msg: msg.into() });
         }
         for l in &urdf.links {
             if !(l.inertial.mass.value > 0.0) {
@@ -89,6 +95,107 @@ impl ArmModel {
 
     pub fn dof(&self) -> usize {
         self.joints.len()
+    }
+}
+
+/// urdf-rs builds and drops its XML tree recursively, so thousands of nested elements
+/// overflow the stack: nesting deeper than any robot's (robot, link, collision, geometry,
+/// shape) is refused before parsing. Comments, CDATA, declarations and quoted attribute
+/// values are skipped, so a `<` or `>` in them does not count.
+fn check_nesting(file: &str, text: &str) -> Result<(), UrdfError> {
+    const MAX_DEPTH: usize = 64;
+    let b = text.as_bytes();
+    let (mut depth, mut i) = (0usize, 0);
+    while let Some(lt) = b.get(i..).and_then(|r| r.iter().position(|&c| c == b'<')).map(|o| i + o) {
+        let rest = &b[lt..];
+        let past = |close: &[u8]| rest.windows(close.len()).position(|w| w == close).map_or(b.len(), |e| lt + e + close.len());
+        i = if rest.starts_with(b"<!--") {
+            past(b"-->")
+        } else if rest.starts_with(b"<![CDATA[") {
+            past(b"]]>")
+        } else if rest.starts_with(b"<?") || rest.starts_with(b"<!") {
+            past(b">")
+        } else if rest.starts_with(b"</") {
+            depth = depth.saturating_sub(1);
+            past(b">")
+        } else {
+            // an element: its `>` is the first outside quotes; `/>` closes it at once
+            let mut quote = None;
+            let gt = rest.iter().position(|&c| match quote {
+                Some(q) => {
+                    if c == q {
+                        quote = None;
+                    }
+                    false
+                }
+                None if c == b'"' || c == b'\'' => {
+                    quote = Some(c);
+                    false
+                }
+                None => c == b'>',
+            });
+            let Some(gt) = gt else { break }; // unterminated: the parser reports it
+            if rest[gt - 1] != b'/' {
+                depth += 1;
+                if depth > MAX_DEPTH {
+                    let line = 1 + b[..lt].iter().filter(|&&c| c == b'\n').count();
+                    return Err(UrdfError::Parse { file: file.into(), msg: format!("line {line}: elements nested deeper than {MAX_DEPTH}") });
+                }
+            }
+            lt + gt + 1
+        };
+    }
+    Ok(())
+}
+
+/// The links and joints must form one tree, as rapier's loader assumes: names unique,
+/// every joint between two defined links, every link the child of at most one joint, no loop.
+fn check_tree(file: &str, urdf: &urdf_rs::Robot) -> Result<(), UrdfError> {
+    let link_err = |link: &str, msg: &str| UrdfError::Link { file: file.into(), link: link.into(), msg: msg.into() };
+    let joint_err = |joint: &str, msg: String| UrdfError::Joint { file: file.into(), joint: joint.into(), msg };
+    let mut links = std::collections::HashSet::new();
+    if let Some(l) = urdf.links.iter().find(|l| !links.insert(l.name.as_str())) {
+        return Err(link_err(&l.name, "is defined twice"));
+    }
+    let mut names = std::collections::HashSet::new();
+    let mut parent_of = std::collections::HashMap::new();
+    for j in &urdf.joints {
+        if !names.insert(j.name.as_str()) {
+            return Err(joint_err(&j.name, "is defined twice".into()));
+        }
+        for (role, link) in [("parent", &j.parent.link), ("child", &j.child.link)] {
+            if !links.contains(link.as_str()) {
+                return Err(joint_err(&j.name, format!("its {role} link '{link}' is not defined")));
+            }
+        }
+        if parent_of.insert(j.child.link.as_str(), j.parent.link.as_str()).is_some() {
+            return Err(link_err(&j.child.link, "is the child of more than one joint"));
+        }
+    }
+    // With one parent per link, a walk up that outlasts the joints has gone round a loop.
+    for start in parent_of.keys() {
+        let mut link = *start;
+        for _ in 0..=urdf.joints.len() {
+            match parent_of.get(link) {
+                Some(p) => link = p,
+                None => break,
+            }
+        }
+        if parent_of.contains_key(link) {
+            return Err(link_err(start, "lies on a loop of joints"));
+        }
+    }
+    Ok(())
+}
+
+/// A primitive collision shape of positive, finite size (meshes are not loaded).
+fn is_solid(g: &urdf_rs::Geometry) -> bool {
+    let ok = |v: &[f64]| v.iter().all(|x| x.is_finite() && *x > 0.0);
+    match g {
+        urdf_rs::Geometry::Box { size } => ok(&size[..]),
+        urdf_rs::Geometry::Cylinder { radius, length } | urdf_rs::Geometry::Capsule { radius, length } => ok(&[*radius, *length]),
+        urdf_rs::Geometry::Sphere { radius } => ok(&[*radius]),
+        urdf_rs::Geometry::Mesh { .. } => false,
     }
 }
 
@@ -363,6 +470,47 @@ mod tests {
 
     fn base() -> Isometry3<f64> {
         Isometry3::from_parts(Translation3::new(0.1, -1.9, 0.05), UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.5))
+    }
+
+    /// A two-link arm: `links` and `joints` are spliced into the robot element.
+    fn urdf(links: &str, joints: &str) -> String {
+        let link = |name: &str| format!(r#"<link name="{name}"><inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial><collision><geometry><sphere radius="0.1"/></geometry></collision></link>"#);
+        let joint = |name: &str, parent: &str, child: &str| format!(r#"<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" velocity="1" effort="1"/></joint>"#);
+        let links: String = links.split(' ').map(link).collect();
+        let joints: String = joints.split(' ').filter(|j| !j.is_empty()).map(|j| {
+            let p: Vec<&str> = j.split(':').collect();
+            joint(p[0], p[1], p[2])
+        }).collect();
+        format!("<robot name=\"r\">{links}{joints}</robot>")
+    }
+
+    #[test]
+    fn urdf_graphs_rapier_cannot_load_are_errors() {
+        let load = |text: &str| ArmModel::from_urdf_str("arm.urdf", text, "bat", Isometry3::identity()).map(|_| ()).map_err(|e| e.to_string());
+        assert_eq!(load(&urdf("base bat", "j1:base:bat")), Ok(()));
+        // fuzz/regressions/urdf: a link defined twice and a joint to a link never defined
+        // (rapier's loader panicked looking the name up)
+        assert_eq!(load(&urdf("base bat", "j1:base:link5")).unwrap_err(), "arm.urdf: joint 'j1': its child link 'link5' is not defined");
+        assert_eq!(load(&urdf("base bat bat", "j1:base:bat")).unwrap_err(), "arm.urdf: link 'bat': is defined twice");
+        assert_eq!(load(&urdf("base bat", "j1:base:bat j1:bat:base")).unwrap_err(), "arm.urdf: joint 'j1': is defined twice");
+        assert_eq!(load(&urdf("base a bat", "j1:base:bat j2:a:bat")).unwrap_err(), "arm.urdf: link 'bat': is the child of more than one joint");
+        assert!(load(&urdf("base a bat", "j1:a:bat j2:bat:a")).unwrap_err().ends_with("lies on a loop of joints"));
+        // the bat without a solid to hit (Arm::new needs its collider)
+        let mut hollow = urdf("base bat", "j1:base:bat");
+        let at = hollow.rfind(r#"radius="0.1""#).unwrap(); // the bat's sphere
+        hollow.replace_range(at..at + 12, r#"radius="0""#);
+        assert!(load(&hollow).unwrap_err().contains("link 'bat': the bat link needs a <collision>"), "{hollow}");
+    }
+
+    #[test]
+    fn deep_xml_is_refused_before_parsing() {
+        // fuzz/regressions/urdf/deep-nesting: 200,000 nested elements overflowed urdf-rs's stack
+        let deep = format!("<robot name=\"r\">\n{}{}</robot>", "<x>".repeat(200_000), "</x>".repeat(200_000));
+        let e = ArmModel::from_urdf_str("arm.urdf", &deep, "bat", Isometry3::identity()).unwrap_err().to_string();
+        assert_eq!(e, "arm.urdf: cannot parse URDF: line 2: elements nested deeper than 64");
+        // quoted '>' and '/>', comments and self-closing elements do not nest
+        let flat = format!("<robot name=\"a>b\"><!-- <x> -->{}</robot>", r#"<x y="/>"/>"#.repeat(100));
+        assert!(check_nesting("arm.urdf", &flat).is_ok());
     }
 
     #[test]

@@ -21,6 +21,9 @@ const DESCR: &str = "[('t', '<i8'), ('x', '<u2'), ('y', '<u2'), ('p', '|u1')]";
 const ALIGN: usize = 64;
 /// Digits NumPy reserves for the length of the array (`GROWTH_AXIS_MAX_DIGITS`).
 const GROWTH_DIGITS: usize = 21;
+/// Brackets deeper than this are refused: a real header nests 3 deep, and the parser
+/// recurses, so an unbounded nesting would overflow the stack.
+const MAX_NESTING: usize = 16;
 
 /// Writes `events` as a version 1.0 `.npy` structured array; unsorted events are refused
 /// (`InvalidInput`) because [`read_npy`] rejects them.
@@ -101,7 +104,7 @@ fn preamble(bytes: &[u8]) -> Result<(usize, usize), FormatError> {
 
 /// Validates the header dict and returns the record count (`shape[0]`).
 fn parse_header(dict: &[u8], base: usize) -> Result<usize, FormatError> {
-    let mut p = LitParser { s: dict, pos: 0, base };
+    let mut p = LitParser { s: dict, pos: 0, base, depth: 0 };
     let lit = p.value()?;
     p.skip_ws();
     if p.pos != dict.len() {
@@ -210,6 +213,8 @@ struct LitParser<'a> {
     pos: usize,
     /// File offset of `s[0]`.
     base: usize,
+    /// Brackets open at `pos`.
+    depth: usize,
 }
 
 impl LitParser<'_> {
@@ -247,10 +252,15 @@ impl LitParser<'_> {
 
     /// Items separated by commas, a trailing comma allowed, up to `close`.
     fn items(&mut self, close: u8, mut item: impl FnMut(&mut Self) -> Result<(), FormatError>) -> Result<(), FormatError> {
+        if self.depth == MAX_NESTING {
+            return Err(self.err(&format!("brackets nested deeper than {MAX_NESTING}")));
+        }
         self.pos += 1; // the opening bracket
+        self.depth += 1;
         loop {
             if self.peek() == Some(close) {
                 self.pos += 1;
+                self.depth -= 1;
                 return Ok(());
             }
             item(self)?;
@@ -421,6 +431,21 @@ mod tests {
         bad.push(0);
         let e = read_npy(&bad).unwrap_err();
         assert_eq!(e.pos(), Pos::at(bytes.len() as u64), "{e}");
+    }
+
+    #[test]
+    fn deeply_nested_headers_are_refused_not_recursed_into() {
+        // fuzz/regressions/npy/deep-nesting: 200,000 '[' overflowed the stack
+        let mut dict = b"{'descr': ".to_vec();
+        dict.extend(std::iter::repeat_n(b'[', 200_000));
+        let mut deep = b"\x93NUMPY\x02\x00".to_vec();
+        deep.extend_from_slice(&(dict.len() as u32).to_le_bytes());
+        deep.extend_from_slice(&dict);
+        let e = read_npy(&deep).unwrap_err();
+        assert!(matches!(&e, FormatError::NpyHeader { what, .. } if what.contains("nested deeper than 16")), "{e}");
+        // the dict's brace and 15 brackets are 16 levels: the 16th '[' (after the 12-byte
+        // preamble and `{'descr': `) is the one refused
+        assert_eq!(e.pos(), Pos::at(12 + 10 + 15), "{e}");
     }
 
     #[test]
