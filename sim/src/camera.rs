@@ -25,10 +25,17 @@
 //! Noise processes (labelled as noise): shot noise, leak events, hot pixels.
 //!
 //! Cost scales with the moving objects' footprints, not with the sensor: each render segment
-//! visits only the pixels near the ball's disk and near the bat's rim at its two ends; a pixel
-//! the objects left keeps a constant input, so its low-pass tail is solved in closed form
-//! (no per-step work). The render step is adaptive (the projected ball, its logo and the bat's
-//! rim move at most `max_step_px` per step) and lies on a global grid.
+//! visits only the pixels whose input can change over it (sim/src/camera/footprint.rs), row
+//! by row: those the ball's disk covers at either end (a flat ball's interior, covered at
+//! both, is skipped) and those near the bat's rim at either end. A pixel the objects left
+//! keeps a constant input, so its low-pass tail is solved in closed form and left alone until
+//! its next crossing (no per-step work). The render step is adaptive and per object (the
+//! projected ball, its logo's surface and the bat's rim each move at most `max_step_px` per
+//! step; objects whose footprints may overlap share the finer step) and lies on a global
+//! grid. Noise is drawn as sensor-wide Poisson processes, not per pixel. Events are packed
+//! into `u64` keys in output order and radix-sorted. [`EventCamera::full_frame_reference`]
+//! evaluates every pixel at every render instant instead: the tests check that both give the
+//! same events.
 
 use nalgebra::{Matrix3, Point3, UnitQuaternion, Vector3};
 use perception::{BBox, Event, Pinhole};
@@ -449,7 +456,8 @@ fn render_instants_us(t0_us: i64, t1_us: i64, step_us: i64, instants: &mut Vec<f
 
 /// The events of one call as sortable `u64` keys: `(t - t0 - 1, y, x, on, signal)` from the
 /// most to the least significant bits, so that the keys' order is the output order
-/// `(t, y, x, on)` (noise after signal on a tie) and a key is decoded without a table.
+/// `(t, y, x, on)` (on a full tie noise first, as `false < true`) and a key is decoded
+/// without a table.
 #[derive(Clone, Copy, Debug)]
 struct EventKeys {
     t0_us: i64,
@@ -506,7 +514,7 @@ fn sort_keys(keys: &mut Vec<u64>, scratch: &mut Vec<u64>) {
         for &k in keys.iter() {
             start[((k >> shift) & 0xff) as usize] += 1;
         }
-        if start.iter().any(|&c| c == keys.len()) {
+        if start.contains(&keys.len()) {
             continue; // every key has the same digit here
         }
         let mut sum = 0;
@@ -1993,5 +2001,29 @@ mod tests {
         assert!(a.len() > 1000);
         assert!((a.len() as f64 - b.len() as f64).abs() < 0.01 * b.len() as f64);
         assert!((differing as f64) < 0.05 * pb.len() as f64);
+    }
+
+    /// Event keys sort in output order `(t, y, x, on, signal)` and decode to what was packed;
+    /// the radix sort agrees with a comparison sort.
+    #[test]
+    fn camera_event_keys_sort_in_output_order() {
+        let keys = EventKeys::new(1_000, 61_000, 1280, 720);
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut packed = Vec::new();
+        let mut tuples = Vec::new();
+        for _ in 0..5000 {
+            let (t, x, y, on, signal) = (rng.random_range(1_001..=61_000), rng.random_range(0..1280u16), rng.random_range(0..720u16), rng.random::<bool>(), rng.random::<bool>());
+            packed.push(keys.key(t, x, y, on, signal));
+            tuples.push((t, y, x, on, signal));
+            assert_eq!(keys.decode(*packed.last().unwrap()), (Event { t_us: t, x, y, on }, signal));
+        }
+        let mut sorted = packed.clone();
+        sort_keys(&mut sorted, &mut Vec::new());
+        let mut reference = packed;
+        reference.sort_unstable();
+        assert_eq!(sorted, reference);
+        tuples.sort_unstable();
+        let decoded: Vec<_> = sorted.iter().map(|&k| keys.decode(k)).map(|(e, s)| (e.t_us, e.y, e.x, e.on, s)).collect();
+        assert_eq!(decoded, tuples);
     }
 }
