@@ -55,7 +55,8 @@ for t in "${targets[@]}"; do
     execs="$(sed -n 's/^stat::number_of_executed_units: *//p' "$logs/$t.log")"
     inited="$(grep -m1 -o 'INITED cov: [0-9]*' "$logs/$t.log" | grep -o '[0-9]*$' || true)"
     final="$(grep -o 'cov: [0-9]* ft: [0-9]*' "$logs/$t.log" | tail -n 1)"
-    summary+=("$(printf '%-9s %-5s %10s execs  start cov %-6s final %s' "$t" "$status" "${execs:-?}" "${inited:-?}" "${final:-?}")")
+    rss="$(sed -n 's/^stat::peak_rss_mb: *//p' "$logs/$t.log")"
+    summary+=("$(printf '%-9s %-5s %10s execs  start cov %-6s final %-20s peak %s MB' "$t" "$status" "${execs:-?}" "${inited:-?}" "${final:-?}" "${rss:-?}")")
 done
 
 echo "== fuzz summary (${seconds} s a target; logs in $logs)"
