@@ -945,7 +945,6 @@ impl EventCamera {
         let n_probes = (span_us / PROBE_SPACING_US).clamp(MIN_PROBES, MAX_PROBES);
         let (mut ball_rate, mut bat_rate): (f64, f64) = (0.0, 0.0); // px per us
         let mut previous: Option<(f64, SceneState)> = None;
-        let textured = self.scene.logo.is_some() || self.scene.ball_ambient < 1.0;
         for i in 0..=n_probes {
             let t_us = t0_us as f64 + span_us as f64 * i as f64 / n_probes as f64;
             let s = scene(t_us);
@@ -953,10 +952,7 @@ impl EventCamera {
                 let dt = t_us - tp_us;
                 if let (Some(dp), Some(d)) = (self.disk_at(&sp.ball_center, ball_radius), self.disk_at(&s.ball_center, ball_radius)) {
                     if self.disks_in_view(&[dp, d]) {
-                        let mut motion = dp.motion_px(&d);
-                        if textured {
-                            motion += sp.ball_orientation.angle_to(&s.ball_orientation) * d.r_px.max(dp.r_px);
-                        }
+                        let motion = dp.motion_px(&d) + self.logo_motion_px(&sp.ball_orientation, &s.ball_orientation, d.r_px.max(dp.r_px));
                         ball_rate = ball_rate.max(motion / dt);
                     }
                 }
@@ -973,6 +969,21 @@ impl EventCamera {
             ladder_step_us(h_max_us.min(span_us as f64))
         };
         (step(ball_rate), step(bat_rate))
+    }
+
+    /// How far (px) the logo's edge can move on the image between two orientations of a ball of
+    /// `r_px`: only the logo changes with the spin (the shading does not turn with the ball).
+    /// A rotation by `theta` about the body axis `k` moves a surface point at angle `psi` from
+    /// `k` by `theta sin(psi)` radii; the edge (with its 1 px anti-aliasing ramp) lies within
+    /// `rho + 0.5 / r_px` of the logo's axis `a`, so `psi` is at most `angle(k, a) + rho + ...`
+    /// (a logo centred on the spin axis barely moves).
+    fn logo_motion_px(&self, qa: &UnitQuaternion<f64>, qb: &UnitQuaternion<f64>, r_px: f64) -> f64 {
+        let Some(logo) = &self.scene.logo else { return 0.0 };
+        let Some((k, theta)) = (qa.inverse() * qb).axis_angle() else { return 0.0 };
+        let Some(a) = logo.axis.try_normalize(1e-12) else { return theta * r_px };
+        let off_axis = k.angle(&a);
+        let psi = off_axis.min(std::f64::consts::PI - off_axis) + logo.angular_radius_rad + 0.5 / r_px.max(1e-9);
+        theta * r_px * psi.min(std::f64::consts::FRAC_PI_2).sin()
     }
 
     /// The largest image motion (px) of 8 rim points of the bat between two poses, if either
