@@ -493,13 +493,19 @@ mod tests {
         assert_eq!(load(&urdf("base bat", "j1:base:link5")).unwrap_err(), "arm.urdf: joint 'j1': its child link 'link5' is not defined");
         assert_eq!(load(&urdf("base bat bat", "j1:base:bat")).unwrap_err(), "arm.urdf: link 'bat': is defined twice");
         assert_eq!(load(&urdf("base bat", "j1:base:bat j1:bat:base")).unwrap_err(), "arm.urdf: joint 'j1': is defined twice");
+        // two parents and loops: rapier refused the multibody joint and Arm::new panicked
+        // (fuzz/regressions/urdf/two-parents.urdf, loop.urdf)
         assert_eq!(load(&urdf("base a bat", "j1:base:bat j2:a:bat")).unwrap_err(), "arm.urdf: link 'bat': is the child of more than one joint");
         assert!(load(&urdf("base a bat", "j1:a:bat j2:bat:a")).unwrap_err().ends_with("lies on a loop of joints"));
-        // the bat without a solid to hit (Arm::new needs its collider)
-        let mut hollow = urdf("base bat", "j1:base:bat");
-        let at = hollow.rfind(r#"radius="0.1""#).unwrap(); // the bat's sphere
-        hollow.replace_range(at..at + 12, r#"radius="0""#);
-        assert!(load(&hollow).unwrap_err().contains("link 'bat': the bat link needs a <collision>"), "{hollow}");
+        // the bat without a solid to hit: without any collider (no <collision>, or a mesh,
+        // which is not loaded) Arm::new panicked (fuzz/regressions/urdf/no-bat-collider.urdf)
+        for shape in [r#"<mesh filename="bat.stl"/>"#, r#"<sphere radius="0"/>"#] {
+            let mut text = urdf("base bat", "j1:base:bat");
+            let sphere = r#"<sphere radius="0.1"/>"#;
+            let at = text.rfind(sphere).unwrap(); // the bat's
+            text.replace_range(at..at + sphere.len(), shape);
+            assert!(load(&text).unwrap_err().contains("link 'bat': the bat link needs a <collision>"), "{text}");
+        }
     }
 
     #[test]
