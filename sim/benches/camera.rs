@@ -8,8 +8,9 @@
 //! evaluation) over a short window of the rally, and the closed loop's path (flat ball only,
 //! `advance`, ideal sensor) over the whole rally.
 //!
-//! `CAMERA_BENCH_MS` shortens the rally (e.g. for a profiler), `CAMERA_BENCH_PRESET=imx636`
-//! or `davis346` runs one preset.
+//! `CAMERA_BENCH_MS` shortens the rally, `CAMERA_BENCH_PRESET=imx636` or `davis346` runs one
+//! preset, `CAMERA_BENCH_PROFILE=1` runs each configuration once on one thread and skips the
+//! reference (for a profiler: `valgrind --tool=callgrind --toggle-collect='*advance_inner*'`).
 
 use nalgebra::{Point3, UnitQuaternion, Vector3};
 use perception::Event;
@@ -100,6 +101,7 @@ fn run(mut cams: Vec<EventCamera>, t1_us: i64, full_scene: bool, threaded: bool)
 fn main() {
     let rally_us = std::env::var("CAMERA_BENCH_MS").ok().and_then(|s| s.parse::<i64>().ok()).unwrap_or(1000) * 1000;
     let only = std::env::var("CAMERA_BENCH_PRESET").ok();
+    let profile = std::env::var("CAMERA_BENCH_PROFILE").is_ok();
     let sim_s = rally_us as f64 * 1e-6;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     println!("camera benchmark: stereo pair, {sim_s} s of rally, 1 ms advance calls ({cores} cores available)");
@@ -120,7 +122,7 @@ fn main() {
         for (name, config) in [("realistic", EventCameraConfig::realistic()), ("noise-free ideal", ideal.clone())] {
             let table = Scene::table_tennis();
             let one = run(stereo(preset, &table, &config, 0), rally_us, true, false);
-            let two = run(stereo(preset, &table, &config, 0), rally_us, true, true);
+            let two = if profile { Run { events: one.events.clone(), wall_s: f64::NAN, camera_s: vec![f64::NAN; 2], evals: one.evals } } else { run(stereo(preset, &table, &config, 0), rally_us, true, true) };
             assert!(one.events == two.events, "threads changed the events");
             let n = one.n() as f64;
             println!(
@@ -140,7 +142,7 @@ fn main() {
         }
         // The full-frame reference over a short window (it costs width x height per render step).
         let (w0, w1) = WINDOW_US;
-        if w1 <= rally_us {
+        if w1 <= rally_us && !profile {
             for (name, config) in [("realistic", EventCameraConfig::realistic()), ("noise-free ideal", ideal.clone())] {
                 let table = Scene::table_tennis();
                 let fast = run(stereo(preset, &table, &config, w0), w1, true, false);
