@@ -4,7 +4,7 @@
 //! ZSTD decoder from a plain file.
 //!
 //! ```text
-//! cargo run --manifest-path fuzz/Cargo.toml --example seeds
+//! cargo run --release --manifest-path fuzz/Cargo.toml --example seeds   # byte-identical output
 //! ```
 
 use std::io::Write;
