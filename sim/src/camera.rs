@@ -2037,4 +2037,42 @@ mod tests {
         let decoded: Vec<_> = sorted.iter().map(|&k| keys.decode(k)).map(|(e, s)| (e.t_us, e.y, e.x, e.on, s)).collect();
         assert_eq!(decoded, tuples);
     }
+
+    /// The spin bounds the render step through the logo's edge only: a logo 0.2 rad off the
+    /// spin axis moves about half as fast as one 90 degrees off it, and gets a coarser step
+    /// (noise-free shading alone gets no spin term at all); the coarser step loses nothing:
+    /// the event count matches a 5x finer render within 2% (no refractory period, so counts
+    /// measure the crossings themselves).
+    #[test]
+    fn camera_logo_edge_bounds_the_spin_step() {
+        let center = Point3::new(0.0, 0.0, 0.1);
+        let omega = 2.0 * std::f64::consts::PI * 50.0;
+        let spinning = |axis: Vector3<f64>| {
+            let k = nalgebra::Unit::new_normalize(axis);
+            move |t_us: f64| ball_state(center, UnitQuaternion::from_axis_angle(&k, omega * t_us * 1e-6))
+        };
+        let (near_axis, oblique) = (spinning(Vector3::new(0.2f64.cos(), 0.2f64.sin(), 0.0)), spinning(Vector3::new(0.0, 1.0, 1.0)));
+        let config = EventCameraConfig { refractory_us: 0, ..noise_free_config() };
+        let cam = EventCamera::with_scene(imx_close(), Distortion::none(), Scene::table_tennis(), config.clone(), 1, 0);
+        let (h_near, h_oblique) = (cam.render_steps_us(0, 1000, BALL_R_M, &near_axis).0, cam.render_steps_us(0, 1000, BALL_R_M, &oblique).0);
+        println!("spin step: {h_near} us near the logo's axis, {h_oblique} us oblique");
+        assert!(h_near as f64 >= 1.5 * h_oblique as f64);
+        let shaded = Scene { logo: None, ..Scene::table_tennis() };
+        let plain = EventCamera::with_scene(imx_close(), Distortion::none(), shaded, config.clone(), 1, 0);
+        assert_eq!(plain.render_steps_us(0, 1000, BALL_R_M, &oblique).0, 1000);
+        let count = |max_step_px: f64| {
+            let mut cam = EventCamera::with_scene(imx_close(), Distortion::none(), Scene::table_tennis(), EventCameraConfig { max_step_px, ..config.clone() }, 1, 0);
+            let mut out = Vec::new();
+            cam.advance_scene(1000, &near_axis, &mut out, None);
+            out.clear();
+            for k in 2..=61 {
+                cam.advance_scene(k * 1000, &near_axis, &mut out, None);
+            }
+            out.len()
+        };
+        let (coarse, fine) = (count(0.5), count(0.1));
+        println!("logo near the spin axis: {coarse} events at 0.5 px per step, {fine} at 0.1 px");
+        assert!(coarse > 500);
+        assert!((coarse as f64 - fine as f64).abs() < 0.02 * fine as f64, "{coarse} vs {fine}");
+    }
 }
