@@ -772,6 +772,8 @@ impl EventCamera {
         let mut raw = std::mem::take(&mut self.raw);
         raw.clear();
         let (h_ball, h_bat) = self.render_steps_us(t0_us, t1_us, ball_radius, scene);
+        // One pass per object, each at its own step, while their footprints over the call are
+        // apart (no pixel sees both); else one pass drawing both at the finer step.
         let mut passes: Vec<(Vec<f64>, Vec<View>)> = Vec::with_capacity(2);
         if !self.full_frame && h_ball != h_bat {
             for (objects, h) in [(Objects::Ball, h_ball), (Objects::Bat, h_bat)] {
