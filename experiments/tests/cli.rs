@@ -161,15 +161,20 @@ fn a_batch_killed_and_resumed_ends_byte_identical() {
         c
     };
     assert!(args(&full).output().unwrap().status.success());
-    // Kill it with SIGKILL three times at different points, resuming each time.
+    // Kill it with SIGKILL three times at different points (once 5, 15 and 25 trials are in
+    // the journal: progress, not wall time, so a loaded machine kills at the same points),
+    // resuming each time.
+    let journaled = |d: &PathBuf| std::fs::read_to_string(d.join("trials.partial")).map_or(0, |t| t.lines().count().saturating_sub(1));
     let mut kills = 0;
-    for delay_ms in [120, 250, 180] {
+    for at in [5, 15, 25] {
         let mut c = args(&cut);
         if kills > 0 {
             c.arg("--resume");
         }
         let mut child = c.stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null()).spawn().unwrap();
-        std::thread::sleep(std::time::Duration::from_millis(delay_ms));
+        while child.try_wait().unwrap().is_none() && journaled(&cut) < at {
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
         if child.try_wait().unwrap().is_none() {
             child.kill().unwrap(); // SIGKILL
             kills += 1;
