@@ -28,8 +28,9 @@ bin="$here/target/$host/release"
 logs="$here/target/logs"
 mkdir -p "$logs"
 
-# libFuzzer options shared by both runs: a unit slower than 10 s counts as a hang.
-common=(-rss_limit_mb=2048 -timeout=10 -print_final_stats=1)
+# libFuzzer options shared by both runs: a unit slower than 10 s counts as a hang; FUZZ_SEED
+# fixes the mutation sequence (0, the default, draws one), so a CI failure can be replayed.
+common=(-rss_limit_mb=2048 -timeout=10 -print_final_stats=1 -seed="${FUZZ_SEED:-0}")
 failed=()
 summary=()
 for t in "${targets[@]}"; do

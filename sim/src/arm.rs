@@ -89,6 +89,11 @@ impl ArmModel {
             if !(l.inertial.mass.value > 0.0) {
                 return Err(UrdfError::Link { file: file.into(), link: l.name.clone(), msg: "<inertial><mass> must be positive".into() });
             }
+            // parry asserts on a negative or NaN size while rapier builds every link's colliders
+            if let Some(c) = l.collision.iter().find(|c| !matches!(c.geometry, urdf_rs::Geometry::Mesh { .. }) && !is_solid(&c.geometry)) {
+                let msg = format!("<collision> {:?} must have positive, finite sizes", c.geometry);
+                return Err(UrdfError::Link { file: file.into(), link: l.name.clone(), msg });
+            }
         }
         Ok(Self { file: file.into(), urdf, joints, bat_link: bat_link.into(), base })
     }
@@ -505,6 +510,13 @@ mod tests {
             let at = text.rfind(sphere).unwrap(); // the bat's
             text.replace_range(at..at + sphere.len(), shape);
             assert!(load(&text).unwrap_err().contains("link 'bat': the bat link needs a <collision>"), "{text}");
+        }
+        // any link's primitive of negative or NaN size: parry asserted while rapier built the
+        // colliders (fuzz/regressions/urdf/negative-cylinder.urdf)
+        for shape in [r#"<cylinder radius="-.04" length="0.1"/>"#, r#"<box size="0.1 NaN 0.1"/>"#] {
+            let text = urdf("base bat", "j1:base:bat").replacen(r#"<sphere radius="0.1"/>"#, shape, 1); // the base's
+            let e = load(&text).unwrap_err();
+            assert!(e.starts_with("arm.urdf: link 'base': <collision>") && e.ends_with("must have positive, finite sizes"), "{e}");
         }
     }
 
