@@ -229,7 +229,6 @@ struct Session {
     timeout: Duration,
     calls: u64,
     fault: Option<String>,
-    name: String,
 }
 
 impl Session {
@@ -282,14 +281,12 @@ impl Session {
             timeout: secs(cfg.startup_timeout_ms),
             calls: 0,
             fault: None,
-            name: String::new(),
         };
         let cams: Vec<String> = cameras.iter().map(|c| format!(r#"{{"id":{},"width":{},"height":{}}}"#, c.id, c.width, c.height)).collect();
         let json = format!(r#"{{"product":"pingpong","version":"{}","cameras":[{}],"window_us":{window_us}}}"#, env!("CARGO_PKG_VERSION"), cams.join(","));
         let body = s.call(&frame(&hello_body(&json)), kind::HELLO, "HELLO").ok_or_else(|| s.fault.clone().unwrap_or_default())?;
         let info = decode_hello(&body).map_err(|e| s.fail(format!("HELLO: {e}")))?;
-        let info: serde_json::Value = serde_json::from_str(info).map_err(|e| s.fail(format!("HELLO: the JSON does not parse: {e}")))?;
-        s.name = info.get("name").and_then(|n| n.as_str()).unwrap_or("external").to_string();
+        serde_json::from_str::<serde_json::Value>(info).map_err(|e| s.fail(format!("HELLO: the JSON does not parse: {e}")))?;
         s.timeout = secs(cfg.timeout_ms);
         Ok(s)
     }
@@ -406,11 +403,6 @@ impl ExternalTracker {
     pub fn spawn(cfg: &ExternalConfig, cameras: &[CameraInfo], window_us: i64) -> Result<Vec<ExternalTracker>, String> {
         let session = Arc::new(Mutex::new(Session::spawn(cfg, cameras, window_us)?));
         Ok(cameras.iter().map(|c| ExternalTracker { session: session.clone(), camera: c.id, window: (0, 0), velocity: None }).collect())
-    }
-
-    /// The name the tracker gave in its HELLO.
-    pub fn tracker_name(&self) -> String {
-        self.session.lock().expect("no panics while holding").name.clone()
     }
 
     fn request(&mut self, kind: u8, bbox: Option<BBox>, events: &[Event]) -> Option<Vec<u8>> {
