@@ -217,16 +217,14 @@ impl PerceptionState {
                         TrackerKind::CircleFit => Box::new(CircleFitTracker::new(CircleFitConfig { width: cfg.width, height: cfg.height, ..CircleFitConfig::default() })),
                         TrackerKind::Correlation => Box::new(CorrelationTracker::new(CorrelationConfig { width: cfg.width, height: cfg.height, ..CorrelationConfig::default() })),
                         TrackerKind::MotionCentroid => Box::new(MotionCentroidTracker::new(cfg.clone())),
-                        TrackerKind::Centroid | TrackerKind::External => Box::new(CentroidTracker::new(cfg.clone())),
+                        TrackerKind::Centroid => Box::new(CentroidTracker::new(cfg.clone())),
+                        TrackerKind::External => unreachable!("external trackers are spawned, not made"),
                     }
                 };
-                let trackers: Vec<Box<dyn Tracker>> = if tc.kind == TrackerKind::External {
+                let trackers: Vec<Box<dyn Tracker>> = match tc.kind {
                     // one process for both cameras (a network loads once), started per trial
-                    let info = |id| CameraInfo { id, width: cfg.width, height: cfg.height };
-                    let window_us = (p.window_ms * 1000.0).round() as i64;
-                    ExternalTracker::spawn(&tc.external(), &[info(0), info(1)], window_us)?.into_iter().map(|t| Box::new(t) as Box<dyn Tracker>).collect()
-                } else {
-                    vec![make(), make()]
+                    TrackerKind::External => spawn_external(rig)?.into_iter().map(|t| Box::new(t) as Box<dyn Tracker>).collect(),
+                    _ => vec![make(), make()],
                 };
                 detectors = vec![CentroidTracker::new(cfg.clone()), CentroidTracker::new(cfg.clone())];
                 (cams, vec![EventStream::new(), EventStream::new()], trackers, vec![None, None], None)
@@ -329,6 +327,13 @@ impl PerceptionState {
     }
 }
 
+/// The configured external tracker for the rig's two cameras (one process).
+fn spawn_external(rig: &Rig) -> Result<Vec<ExternalTracker>, String> {
+    let p = &rig.cfg.perception;
+    let info = |id| CameraInfo { id, width: rig.cfg.camera.width, height: rig.cfg.camera.height };
+    ExternalTracker::spawn(&p.tracker.external(), &[info(0), info(1)], (p.window_ms * 1000.0).round() as i64)
+}
+
 /// Starts the configured external tracker once and completes its handshake, so that a
 /// command that cannot run is reported as bad configuration before any trial; Ok for the
 /// in-process trackers.
@@ -337,8 +342,7 @@ pub fn check_tracker(rig: &Rig) -> Result<(), String> {
     if p.source != Source::Events || p.tracker.kind != TrackerKind::External {
         return Ok(());
     }
-    let info = |id| CameraInfo { id, width: rig.cfg.camera.width, height: rig.cfg.camera.height };
-    ExternalTracker::spawn(&p.tracker.external(), &[info(0), info(1)], (p.window_ms * 1000.0).round() as i64)
+    spawn_external(rig)
         .map(drop)
         .map_err(|e| format!("perception.tracker.command: {e}"))
 }
