@@ -14,8 +14,8 @@ pub const K_DRAG: f64 = 1.204 * 0.47 * std::f64::consts::PI * RADIUS * RADIUS / 
 const TABLE_E: f64 = 0.90;
 const TABLE_KEEP_T: f64 = 0.92;
 /// Half sizes of the ITTF table.
-const HALF_W: f64 = 1.525 / 2.0;
-const HALF_L: f64 = 2.74 / 2.0;
+pub const HALF_W: f64 = 1.525 / 2.0;
+pub const HALF_L: f64 = 2.74 / 2.0;
 
 /// A ball state (position, velocity) at a time.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -86,6 +86,11 @@ impl BallEstimator {
         true
     }
 
+    /// How many measurements of the current flight segment back the fit.
+    pub fn measurements(&self) -> usize {
+        self.segment.len()
+    }
+
     /// The fitted state at the newest measurement's capture time, if there is one.
     pub fn fit(&self) -> Option<Ball> {
         self.fit_with_covariance().map(|(b, _)| b)

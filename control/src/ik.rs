@@ -23,7 +23,7 @@ pub struct Limits {
 }
 
 /// The bat's face normal in the tip frame.
-const TIP_NORMAL: Vector3<f64> = Vector3::new(0.0, 0.0, 1.0);
+pub const TIP_NORMAL: Vector3<f64> = Vector3::new(0.0, 0.0, 1.0);
 
 /// The Jacobian with its angular rows projected off the normal (roll about it is free).
 fn task_jacobian(chain: &Chain, q: &[f64]) -> (Vector3<f64>, Vector3<f64>, DMatrix<f64>) {

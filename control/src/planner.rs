@@ -21,6 +21,8 @@ use serde::{Deserialize, Serialize};
 const BALL_RADIUS: f64 = 0.02;
 /// Half the thickness of the blade with its rubbers (robots/rm65_bat.urdf).
 const BLADE_HALF_THICKNESS: f64 = 0.006;
+/// The blade's radius (robots/rm65_bat.urdf).
+const BLADE_RADIUS: f64 = 0.076;
 
 /// Parameters of the planner.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -41,7 +43,10 @@ pub struct PlannerConfig {
     pub max_jerk: f64,
     /// Replan no more often than this (us): the command period.
     pub replan_period_us: i64,
+    /// Estimates of the current flight the first swing waits for.
+    pub commit_estimates: usize,
 }
+
 
 impl Default for PlannerConfig {
     fn default() -> Self {
@@ -54,6 +59,7 @@ impl Default for PlannerConfig {
             max_acceleration: 25.0,
             max_jerk: 500.0,
             replan_period_us: 5_000,
+            commit_estimates: 3,
         }
     }
 }
@@ -70,7 +76,8 @@ impl PlannerConfig {
         chk("bat_restitution", self.bat_restitution, 0.3, 1.0)?;
         chk("max_acceleration", self.max_acceleration, 0.1, 1000.0)?;
         chk("max_jerk", self.max_jerk, 1.0, 100000.0)?;
-        chk("replan_period_us", self.replan_period_us as f64, 500.0, 100000.0)
+        chk("replan_period_us", self.replan_period_us as f64, 500.0, 100000.0)?;
+        chk("commit_estimates", self.commit_estimates as f64, 2.0, 20.0)
     }
 }
 
@@ -192,6 +199,11 @@ impl Planner {
 
     /// Predicts the crossing of the hitting plane and solves the hit there.
     fn plan_hit(&mut self) -> Option<HitPlan> {
+        // The first swing waits for a few estimates: a fit of two or three early ones can be
+        // wrong by metres at the hitting plane, and an arm already moving is slow to turn.
+        if self.traj.is_none() && self.estimator.measurements() < self.cfg.commit_estimates {
+            return None;
+        }
         let fit = self.estimator.fit()?;
         if fit.v.y >= -0.5 {
             return None; // not coming toward the robot
@@ -233,6 +245,43 @@ impl Planner {
     fn hit_pose(&self, start: &[f64], p: &Vector3<f64>, n: &Vector3<f64>) -> Result<Vec<f64>, Vec<f64>> {
         let bat_p = p - (BALL_RADIUS + BLADE_HALF_THICKNESS) * n;
         ik::solve_pose(&self.chain, &self.limits, start, &self.ready_q, &bat_p, n).map_err(|(q, _)| q)
+    }
+
+    /// The trajectory to follow toward `plan`, or None to keep the current one. A new swing
+    /// that arrives on time (2 ms slack) always replaces it; a late one only if it promises
+    /// the better return (see [`Planner::return_miss`]): an early, wrong plan must not hold
+    /// the arm once better estimates arrive, but a swing that still meets the ball beats a
+    /// late one caught mid-acceleration.
+    fn swing(&self, now_us: i64, from: &Sample, plan: &HitPlan) -> Option<JointTrajectory> {
+        let min_s = (plan.t_hit_us - now_us) as f64 * 1e-6;
+        let new = JointTrajectory::plan(now_us, from, &plan.q, &plan.qd, &self.traj_limits, min_s).ok()?;
+        if new.end_us() <= plan.t_hit_us + 2_000 {
+            return Some(new);
+        }
+        match self.traj.as_ref().filter(|t| t.end_us() > now_us) {
+            Some(old) if self.return_miss(old, plan) <= self.return_miss(&new, plan) => None,
+            _ => Some(new),
+        }
+    }
+
+    /// How far from the landing target the ball of `plan` returns if the arm follows `traj`:
+    /// the bat's pose and velocity at the planned hit time, the mirror law of the module doc
+    /// with the bat's velocity along its normal, and the flight with drag. Off the blade, or
+    /// landing off the opponent's half, counts as 10 m plus the distance.
+    fn return_miss(&self, traj: &JointTrajectory, plan: &HitPlan) -> f64 {
+        let s = traj.at(plan.t_hit_us);
+        let (tip, j) = self.chain.jacobian(&s.q);
+        let n = tip.rotation * ik::TIP_NORMAL;
+        let bat_v = j.fixed_rows::<3>(0) * nalgebra::DVector::from_column_slice(&s.qd);
+        let off = plan.ball.p - tip.translation.vector;
+        let off_face = (off - off.dot(&n) * n).norm();
+        let v_in = plan.ball.v;
+        let v_out = v_in + (1.0 + self.cfg.bat_restitution) * (bat_v.dot(&n) - n.dot(&v_in)) * n;
+        let target = Vector3::new(self.cfg.target_xy[0], self.cfg.target_xy[1], 0.0);
+        let Some(l) = ballistics::landing(&plan.ball.p, &v_out) else { return f64::INFINITY };
+        let miss = ((l - target).xy()).norm();
+        let on_half = l.x.abs() <= ballistics::HALF_W && l.y > 0.0 && l.y <= ballistics::HALF_L;
+        if off_face > BLADE_RADIUS || !on_half { 10.0 + miss } else { miss }
     }
 
     fn current_sample(&self, now_us: i64, arm: &ArmState) -> Sample {
@@ -291,13 +340,7 @@ impl Policy for Planner {
                 self.last_replan_us = now_us;
             } else if self.plan_dirty && due {
                 let from = self.current_sample(now_us, arm);
-                let min_s = (plan.t_hit_us - now_us) as f64 * 1e-6;
-                // Keep the current swing unless the new one still arrives on time (2 ms slack):
-                // a late swing meets the ball nowhere near its plan.
-                let on_time = |t: &JointTrajectory| t.end_us() <= plan.t_hit_us + 2_000;
-                if let Ok(t) = JointTrajectory::plan(now_us, &from, &plan.q, &plan.qd, &self.traj_limits, min_s)
-                    && (on_time(&t) || self.traj.as_ref().is_none_or(|old| old.end_us() <= now_us))
-                {
+                if let Some(t) = self.swing(now_us, &from, &plan) {
                     self.traj = Some(t);
                 }
                 self.plan_dirty = false;
@@ -307,5 +350,74 @@ impl Policy for Planner {
         let s = self.current_sample(now_us, arm);
         let (q, qd) = if self.traj.is_some() { (s.q, s.qd) } else { (self.ready_q.clone(), vec![0.0; self.ready_q.len()]) };
         Some(JointCommand { t_us: now_us, q, qd })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+
+    /// The RM65-class arm as experiments/configs/default.toml places it.
+    fn planner() -> Planner {
+        let robot = urdf_rs::read_from_string(include_str!("../../robots/rm65_bat.urdf")).unwrap();
+        let base = Isometry3::from_parts(Translation3::new(0.0, -1.90, 0.30), UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 90f64.to_radians()));
+        let chain = Chain::from_urdf(&robot, "bat", base).unwrap();
+        let joints = robot.joints.iter().filter(|j| matches!(j.joint_type, urdf_rs::JointType::Revolute));
+        let limits = Limits {
+            lower: joints.clone().map(|j| j.limit.lower).collect(),
+            upper: joints.clone().map(|j| j.limit.upper).collect(),
+            velocity: joints.map(|j| j.limit.velocity).collect(),
+        };
+        let cfg = PlannerConfig::default();
+        let ready = Planner::ready_pose(&cfg, &chain, &limits, &[0.0, 0.5, 1.5, 0.0, -1.0, 0.0]).unwrap();
+        Planner::new(cfg, chain, limits, ready, Stamp::Capture)
+    }
+
+    /// Runs the planner on a flight measured every 18 ms (capture to arrival 18 ms), its
+    /// first `wrong` estimates drifting sideways at `drift` m/s, the arm following the
+    /// commands exactly. Returns how far from the blade's centre, in the face's plane, the
+    /// final plan's ball meets the swing at the planned hit time.
+    fn off_centre(wrong: usize, drift: f64) -> f64 {
+        let mut p = planner();
+        let mut truth = Ball { t: 0.2, p: Vector3::new(0.08, 0.3, 0.3), v: Vector3::new(0.0, -5.5, -1.0) };
+        let mut q = p.ready_q().to_vec();
+        let (mut latest, mut k, mut last) = (None, 0, None);
+        for tick in 0..1600 {
+            let now = tick * 500;
+            let t_in = 200_000 + k * 18_000;
+            if now >= t_in + 18_000 {
+                truth = ballistics::fly_to(&truth, t_in as f64 * 1e-6, 1e-4).0;
+                let side = if (k as usize) < wrong { drift * (t_in - 200_000) as f64 * 1e-6 } else { 0.0 };
+                latest = Some(Estimate { t_in_us: t_in, t_out_us: t_in + 18_000, xyz: (truth.p + Vector3::new(side, 0.0, 0.0)).into(), boxes: vec![] });
+                k += 1;
+            }
+            if let (Some(plan), Some(t)) = (p.plan(), p.traj.as_ref()) {
+                last = Some((plan.ball.p, t.at(plan.t_hit_us).q));
+            }
+            let qd = vec![0.0; q.len()];
+            q = p.tick(now, latest.as_ref(), &ArmState { q: &q, qd: &qd }).unwrap().q;
+            if p.swung {
+                break;
+            }
+        }
+        let (ball, q_hit) = last.expect("a swing toward a planned hit");
+        let bat = p.chain.fk(&q_hit);
+        let n = bat.rotation * ik::TIP_NORMAL;
+        let off = ball - bat.translation.vector;
+        (off - off.dot(&n) * n).norm()
+    }
+
+    #[test]
+    fn an_early_wrong_plan_does_not_hold_the_arm() {
+        // Truthful estimates: the ball meets the blade near its centre.
+        let d = off_centre(0, 0.0);
+        assert!(d < 0.02, "{d}");
+        // The first four estimates drift sideways at 1 m/s (a tracker overshooting while the
+        // ball enters its view): the first swing heads ~0.3 m wide; the arm, too slow to turn
+        // back and still arrive on time, must switch to a late swing that meets the ball on
+        // the blade (0.069 m off centre; keeping the first swing, it passes 0.28 m wide).
+        let d = off_centre(4, 1.0);
+        assert!(d < BLADE_RADIUS, "the ball meets the swing {d:.3} m off the blade's centre");
     }
 }
