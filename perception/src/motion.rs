@@ -29,6 +29,9 @@ pub struct MotionCentroidTracker {
     /// The sampling instant of the coming call (the window's end).
     to_us: Option<i64>,
     velocity: Option<[f64; 2]>,
+    /// The last answer's sampling instant and velocity (px/us): the next search region is
+    /// moved along it, so a slow cycle (the ball far from the last box) still finds the ball.
+    motion: Option<(i64, f64, f64)>,
 }
 
 /// A line fit of both coordinates against time: position at dt = 0 and velocity (px/us), and
@@ -83,7 +86,7 @@ fn fit(points: &[(f64, f64, f64)]) -> Option<Track> {
 
 impl MotionCentroidTracker {
     pub fn new(config: CentroidConfig) -> Self {
-        Self { detector: CentroidTracker::new(config.clone()), config, to_us: None, velocity: None }
+        Self { detector: CentroidTracker::new(config.clone()), config, to_us: None, velocity: None, motion: None }
     }
 
     /// Events as (t - t_ref, x, y) at pixel centres.
@@ -124,6 +127,7 @@ impl Tracker for MotionCentroidTracker {
 
     fn init(&mut self, _first: BBox, _events: &[Event]) {
         self.velocity = None;
+        self.motion = None;
     }
 
     fn sampled(&mut self, _from_us: i64, to_us: i64) {
@@ -133,11 +137,28 @@ impl Tracker for MotionCentroidTracker {
     fn track(&mut self, events: &[Event], last: Option<BBox>) -> Option<BBox> {
         self.velocity = None;
         // lost: the centroid detector finds the target, the fit starts from its box
+        let motion = self.motion.take();
         let (start, smooth) = match last {
             Some(b) => (b, true),
             None => (self.detector.track(events, None)?, false),
         };
-        let t = self.follow(events, start)?;
+        // the last box where its motion has carried it by this sampling instant
+        let moved = match (motion, self.to_us) {
+            (Some((t0, vx, vy)), Some(t)) if smooth => {
+                let dt = (t - t0) as f64;
+                BBox { x: start.x + vx * dt, y: start.y + vy * dt, ..start }
+            }
+            _ => start,
+        };
+        // lost from the last box (a slow cycle, a wrong velocity): detect afresh at once
+        let (t, smooth) = match self.follow(events, moved) {
+            Some(t) => (t, smooth),
+            None if smooth => {
+                let found = self.detector.track(events, None)?;
+                (self.follow(events, found)?, false)
+            }
+            None => return None,
+        };
         let min = self.config.min_size_px;
         let (mut w, mut h) = ((STDS_PER_SIZE * t.sx).max(min), (STDS_PER_SIZE * t.sy).max(min));
         if smooth {
@@ -145,6 +166,9 @@ impl Tracker for MotionCentroidTracker {
             h = (1.0 - SIZE_SMOOTHING) * h + SIZE_SMOOTHING * start.h.max(min);
         }
         self.velocity = Some([t.vx * 1e6, t.vy * 1e6]);
+        if let Some(t_ref) = self.to_us {
+            self.motion = Some((t_ref, t.vx, t.vy));
+        }
         Some(BBox::from_center(t.x, t.y, w, h))
     }
 
@@ -210,5 +234,46 @@ mod tests {
         assert!(v[0].abs() < 100.0 && v[1].abs() < 100.0, "{v:?}");
         assert_eq!(m.track(&[], None), None);
         assert_eq!(m.velocity_px_s(), None);
+    }
+
+    /// A 4 px disk moving at `vx` px/s along y = 100, 40 events every 0.5 ms over [t0, t1].
+    fn streak(rng: &mut ChaCha8Rng, x0: f64, vx: f64, t0: i64, t1: i64) -> Vec<Event> {
+        (t0 / 500..=t1 / 500).flat_map(|k| disk(rng, x0 + vx * (k * 500) as f64 * 1e-6, 100.0, 4.0, 40, k * 500)).collect()
+    }
+
+    #[test]
+    fn a_slow_cycle_follows_the_ball_along_its_velocity_not_to_a_blob_left_behind() {
+        // The ball crosses at 2000 px/s; the tracker answers at 10 ms, then (a 30 ms cycle)
+        // at 40 ms, when the ball is 60 px on, far outside the 8 px search margin, and a
+        // still blob (a hot cluster) sits where the ball was: the region moved along the
+        // last velocity finds the ball, not the blob.
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let mut m = MotionCentroidTracker::new(CentroidConfig::default());
+        let mut first = streak(&mut rng, 50.0, 2000.0, 0, 10_000);
+        first.sort();
+        m.sampled(0, 10_000);
+        let b = m.track(&first, None).expect("detected");
+        assert!((b.center().0 - 70.0).abs() < 0.5, "{:?}", b.center());
+        let mut second = streak(&mut rng, 50.0, 2000.0, 30_000, 40_000);
+        for k in 60..=80 {
+            second.extend(disk(&mut rng, 72.0, 100.0, 4.0, 40, k * 500));
+        }
+        second.sort();
+        m.sampled(30_000, 40_000);
+        let (x, _) = m.track(&second, Some(b)).expect("followed").center();
+        assert!((x - 130.0).abs() < 0.5, "at {x}: the ball is at 130 px, the blob at 72 px");
+    }
+
+    #[test]
+    fn a_ball_lost_from_its_last_box_is_detected_again_in_the_same_call() {
+        // The last box is 100 px from the ball (a wrong earlier answer): the answer of this
+        // call, not the next one, is the ball.
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let mut events = streak(&mut rng, 200.0, 1000.0, 0, 10_000);
+        events.sort();
+        let mut m = MotionCentroidTracker::new(CentroidConfig::default());
+        m.sampled(0, 10_000);
+        let (x, y) = m.track(&events, Some(BBox::from_center(110.0, 100.0, 6.0, 6.0))).expect("found").center();
+        assert!((x - 210.0).abs() < 0.5 && (y - 100.0).abs() < 0.5, "{x},{y}");
     }
 }
