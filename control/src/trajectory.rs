@@ -47,8 +47,11 @@ impl JointTrajectory {
             input.max_acceleration[i] = limits.acceleration[i];
             input.max_jerk[i] = limits.jerk[i];
         }
-        input.min_position = Some(DataArrayOrVec::Heap(limits.lower.clone()));
-        input.max_position = Some(DataArrayOrVec::Heap(limits.upper.clone()));
+        // infinite position limits mean none (the official Ruckig's free version has none)
+        if limits.lower.iter().chain(&limits.upper).all(|x| x.is_finite()) {
+            input.min_position = Some(DataArrayOrVec::Heap(limits.lower.clone()));
+            input.max_position = Some(DataArrayOrVec::Heap(limits.upper.clone()));
+        }
         if min_duration_s > 0.0 {
             input.minimum_duration = Some(min_duration_s);
         }
@@ -67,7 +70,12 @@ impl JointTrajectory {
 
     /// The state at absolute time `t_us` (held at the end state after the end).
     pub fn at(&self, t_us: i64) -> Sample {
-        let t = ((t_us - self.t0_us) as f64 * 1e-6).clamp(0.0, self.duration_s());
+        self.at_seconds((t_us - self.t0_us) as f64 * 1e-6)
+    }
+
+    /// The state `t` seconds after the start (clamped to the trajectory).
+    pub fn at_seconds(&self, t: f64) -> Sample {
+        let t = t.clamp(0.0, self.duration_s());
         let mut p = DataArrayOrVec::<f64, 0>::new(Some(self.dof), 0.0);
         let mut v = DataArrayOrVec::<f64, 0>::new(Some(self.dof), 0.0);
         let mut a = DataArrayOrVec::<f64, 0>::new(Some(self.dof), 0.0);

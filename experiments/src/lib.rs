@@ -14,3 +14,4 @@ pub mod rollout;
 pub mod scheduler;
 pub mod stats;
 pub mod sweep;
+pub mod trajectory;

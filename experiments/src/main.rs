@@ -237,6 +237,13 @@ enum Command {
         #[arg(long, default_value = "centroid")]
         tracker: String,
     },
+    /// One jerk-limited joint trajectory (Ruckig, as the planner plans its swings) from a JSON
+    /// request with Ruckig's InputParameter field names; prints its duration and samples.
+    Trajectory {
+        /// The request (JSON); "-" reads stdin.
+        #[arg(long)]
+        input: PathBuf,
+    },
     /// Forward kinematics of the configured arm: the bat frame at joint positions, as JSON.
     Fk {
         /// Joint positions "q1,q2,..." (rad).
@@ -717,6 +724,13 @@ fn run(command: Command) -> Result<(), ExitCode> {
                 eprintln!("error: tracker-server: {e}");
                 ExitCode::from(1)
             })?;
+        }
+        Command::Trajectory { input } => {
+            let name = input.display().to_string();
+            let text = if name == "-" { std::io::read_to_string(std::io::stdin()) } else { std::fs::read_to_string(&input) };
+            let text = text.map_err(|e| bad_input(format!("{name}: {e}")))?;
+            let out = experiments::trajectory::plan(&name, &text).map_err(bad_input)?;
+            println!("{}", serde_json::to_string_pretty(&out).expect("json"));
         }
         Command::Fk { q, cfg } => {
             let rig = Rig::new(load(&cfg, None, &[])?).map_err(bad_input)?;
