@@ -1,8 +1,11 @@
 //! Inverse kinematics of the bat: a pose (bat centre + face normal; the roll about the normal
 //! is free) and the joint velocities that give the bat a linear velocity at that pose.
 //!
-//! Damped least squares (Levenberg-Marquardt) on the geometric Jacobian with joint-limit
-//! clamping. (The clarabel QP with limits as constraints replaces it in the hitting stack.)
+//! Two pose solvers: damped least squares (Levenberg-Marquardt) on the geometric Jacobian with
+//! joint-limit clamping ([`solve_pose`]: the ready pose and the paper's blocker), and
+//! sequential quadratic programming with the limits as constraints solved by clarabel
+//! ([`solve_pose_qp`]: the planner's hit poses). Joint velocities and top swing speeds are a
+//! clarabel QP and LP.
 
 use crate::kinematics::Chain;
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
@@ -70,6 +73,90 @@ pub fn solve_pose(chain: &Chain, limits: &Limits, q_start: &[f64], q_rest: &[f64
     Err((q, err))
 }
 
+/// The hit pose by sequential quadratic programming: each step dq minimises
+/// |W (J dq - e)|^2 + LAMBDA^2 |dq - d_null|^2 (e: the position error and the rotation taking
+/// the face normal onto `n`, W weighting the normal's rows by 1 mm / 0.5 deg; d_null the pull
+/// toward `q_rest` projected onto the task's null space) subject to the joint limits,
+/// lower <= q + dq <= upper, and a 0.3 rad trust region as constraints (clarabel): a joint at
+/// its limit is held there by the QP rather than clamped after an unconstrained step, so the
+/// others still take up the task. Started from `q_start`; converged within 1 mm and 0.5
+/// degrees; otherwise Err with the closest pose and its errors (the caller reports it).
+pub fn solve_pose_qp(chain: &Chain, limits: &Limits, q_start: &[f64], q_rest: &[f64], p: &Vector3<f64>, n: &Vector3<f64>) -> Result<Vec<f64>, (Vec<f64>, Unreachable)> {
+    const LAMBDA: f64 = 0.05;
+    const TRUST_RAD: f64 = 0.3;
+    let n = n.normalize();
+    let dof = q_start.len();
+    let mut q = q_start.to_vec();
+    // the box rows, the same every step: dq_i <= hi_i, -dq_i <= -lo_i
+    let mut ineq = Vec::with_capacity(2 * dof);
+    for i in 0..dof {
+        for sign in [1.0, -1.0] {
+            let mut r = vec![0.0; dof];
+            r[i] = sign;
+            ineq.push(r);
+        }
+    }
+    for _ in 0..QP_STEPS {
+        let (pc, nc, j) = task_jacobian(chain, &q);
+        let ep = p - pc;
+        let en = nc.cross(&n);
+        if converged(ep.norm(), nc.dot(&n)) {
+            return Ok(q);
+        }
+        // the normal's rows weighted so that the two tolerances weigh alike
+        let w = TOLERANCE_M / TOLERANCE_RAD;
+        let e = DVector::from_iterator(6, ep.iter().copied().chain(en.iter().map(|x| w * x)));
+        let mut j = j;
+        j.rows_mut(3, 3).scale_mut(w);
+        // the pull toward the rest pose, projected onto the task's null space (as in
+        // solve_pose): the damping centres on it, so it moves the arm only where the task is
+        // indifferent, and keeps the solution on the rest pose's branch
+        let rest = DVector::from_iterator(dof, q_rest.iter().zip(&q).map(|(a, b)| 0.1 * (a - b)));
+        let null = &rest - dls(&j, &(&j * &rest), 1e-4);
+        let pm = j.transpose() * &j + DMatrix::identity(dof, dof) * (LAMBDA * LAMBDA);
+        let c = -(j.transpose() * &e + LAMBDA * LAMBDA * &null);
+        let hi: Vec<f64> = (0..dof).map(|i| (limits.upper[i] - q[i]).clamp(0.0, TRUST_RAD)).collect();
+        let lo: Vec<f64> = (0..dof).map(|i| (limits.lower[i] - q[i]).clamp(-TRUST_RAD, 0.0)).collect();
+        // The unconstrained minimiser (P is positive definite: Cholesky) is the QP's solution
+        // whenever it lies inside the box, as it does away from the limits; clarabel solves
+        // the QP when it does not.
+        let free = pm.clone().cholesky().map(|ch| ch.solve(&(-&c)));
+        let dq: Vec<f64> = match free {
+            Some(x) if (0..dof).all(|i| x[i] <= hi[i] && x[i] >= lo[i]) => x.iter().copied().collect(),
+            _ => {
+                let rows: Vec<Vec<f64>> = (0..dof).map(|r| (0..dof).map(|k| pm[(r, k)]).collect()).collect();
+                let b: Vec<f64> = (0..dof).flat_map(|i| [hi[i], -lo[i]]).collect();
+                let Some(x) = solve_qp(&rows, c.as_slice(), &[], &ineq, &[], &b) else { break };
+                x
+            }
+        };
+        let moved = dq.iter().map(|x| x.abs()).fold(0.0, f64::max);
+        for (qi, d) in q.iter_mut().zip(&dq) {
+            *qi += d;
+        }
+        if moved < 1e-7 {
+            break; // stuck against the limits: out of reach
+        }
+    }
+    let (pc, nc, _) = task_jacobian(chain, &q);
+    if converged((p - pc).norm(), nc.dot(&n)) {
+        return Ok(q);
+    }
+    Err((q, Unreachable { position_error_m: (p - pc).norm(), normal_error_rad: nc.dot(&n).clamp(-1.0, 1.0).acos() }))
+}
+
+/// Most SQP steps [`solve_pose_qp`] takes.
+pub const QP_STEPS: usize = 30;
+
+/// The pose tolerance: 1 mm, and 0.5 degrees between the face normal and the target's.
+const TOLERANCE_M: f64 = 1e-3;
+const TOLERANCE_RAD: f64 = 0.5 * std::f64::consts::PI / 180.0;
+
+/// Within the pose tolerance (given the position error and the normals' dot product).
+fn converged(position_error_m: f64, normal_dot: f64) -> bool {
+    position_error_m < TOLERANCE_M && normal_dot.clamp(-1.0, 1.0).acos() < TOLERANCE_RAD
+}
+
 /// Joint-velocity box |qd_i| <= margin * v_i as clarabel rows (A x <= b) for the first n
 /// variables of a problem with `nvars` variables.
 fn velocity_box(limits: &Limits, nvars: usize, margin: f64) -> (Vec<Vec<f64>>, Vec<f64>) {
@@ -87,12 +174,12 @@ fn velocity_box(limits: &Limits, nvars: usize, margin: f64) -> (Vec<Vec<f64>>, V
     (rows, b)
 }
 
-fn solve_lp_qp(p_diag: &[f64], q: &[f64], eq: &[Vec<f64>], ineq: &[Vec<f64>], b_eq: &[f64], b_ineq: &[f64]) -> Option<Vec<f64>> {
+/// min 0.5 x^T P x + q^T x s.t. eq x = b_eq, ineq x <= b_ineq, by clarabel (P dense, only its
+/// upper triangle read).
+fn solve_qp(p: &[Vec<f64>], q: &[f64], eq: &[Vec<f64>], ineq: &[Vec<f64>], b_eq: &[f64], b_ineq: &[f64]) -> Option<Vec<f64>> {
     use clarabel::algebra::CscMatrix;
     use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, ZeroConeT};
-    let n = q.len();
-    let p_rows: Vec<Vec<f64>> = (0..n).map(|i| (0..n).map(|j| if i == j { p_diag[i] } else { 0.0 }).collect()).collect();
-    let p = CscMatrix::from(&p_rows).to_triu();
+    let p = CscMatrix::from(p).to_triu();
     let rows: Vec<Vec<f64>> = eq.iter().chain(ineq).cloned().collect();
     let a = CscMatrix::from(&rows);
     let b: Vec<f64> = b_eq.iter().chain(b_ineq).copied().collect();
@@ -101,6 +188,10 @@ fn solve_lp_qp(p_diag: &[f64], q: &[f64], eq: &[Vec<f64>], ineq: &[Vec<f64>], b_
     let mut solver = DefaultSolver::new(&p, q, &a, &b, &cones, settings).ok()?;
     solver.solve();
     matches!(solver.solution.status, SolverStatus::Solved | SolverStatus::AlmostSolved).then(|| solver.solution.x.clone())
+}
+
+fn diagonal(d: &[f64]) -> Vec<Vec<f64>> {
+    (0..d.len()).map(|i| (0..d.len()).map(|j| if i == j { d[i] } else { 0.0 }).collect()).collect()
 }
 
 /// The largest bat-centre speed along the unit direction `n` the joints can give at `q`
@@ -117,7 +208,7 @@ pub fn max_speed(chain: &Chain, limits: &Limits, q: &[f64], n: &Vector3<f64>) ->
     b.push(100.0); // m/s: bounds the LP
     let mut cost = vec![0.0; nv];
     cost[dof] = -1.0;
-    solve_lp_qp(&vec![0.0; nv], &cost, &eq, &ineq, &[0.0; 3], &b).map_or(0.0, |x| x[dof].max(0.0))
+    solve_qp(&diagonal(&vec![0.0; nv]), &cost, &eq, &ineq, &[0.0; 3], &b).map_or(0.0, |x| x[dof].max(0.0))
 }
 
 /// Joint velocities giving the bat centre the linear velocity `v` at `q`, least-norm in
@@ -130,7 +221,7 @@ pub fn solve_velocity(chain: &Chain, limits: &Limits, q: &[f64], v: &Vector3<f64
     let eq: Vec<Vec<f64>> = (0..3).map(|k| (0..dof).map(|i| j[(k, i)]).collect()).collect();
     let (ineq, b) = velocity_box(limits, dof, 0.98);
     let p: Vec<f64> = limits.velocity.iter().map(|l| 1.0 / (l * l)).collect();
-    solve_lp_qp(&p, &vec![0.0; dof], &eq, &ineq, v.as_slice(), &b)
+    solve_qp(&diagonal(&p), &vec![0.0; dof], &eq, &ineq, v.as_slice(), &b)
 }
 
 #[cfg(test)]
@@ -185,5 +276,68 @@ mod tests {
         assert!(s_max > v.norm());
         assert!(solve_velocity(&chain, &lim, &q, &(0.999 * s_max * n)).is_some());
         assert!(solve_velocity(&chain, &lim, &q, &(1.01 * s_max * n)).is_none());
+    }
+
+    /// Poses along a path through the workspace (joint targets within the limits).
+    fn poses(chain: &Chain, scale: f64) -> Vec<(Vector3<f64>, Vector3<f64>)> {
+        (0..10)
+            .map(|k| {
+                let f = k as f64 / 10.0;
+                let tip = chain.fk(&[0.6 * f - 0.3, 0.5 + 0.3 * f, 1.5 - 0.4 * f, 0.3 * f, -1.0 + 0.5 * f, 0.2]);
+                (tip.translation.vector * scale, tip.rotation * TIP_NORMAL)
+            })
+            .collect()
+    }
+
+    const REST: [f64; 6] = [0.0, 0.5, 1.5, 0.0, -1.0, 0.0];
+
+    fn within_limits(q: &[f64], lim: &Limits) -> bool {
+        q.iter().zip(lim.lower.iter().zip(&lim.upper)).all(|(x, (lo, hi))| *x >= lo - 1e-9 && *x <= hi + 1e-9)
+    }
+
+    #[test]
+    fn the_qp_reaches_what_the_damped_least_squares_reaches() {
+        let (chain, lim) = rm65();
+        for (p, n) in poses(&chain, 1.0) {
+            let a = solve_pose(&chain, &lim, &REST, &REST, &p, &n).expect("reachable");
+            let b = solve_pose_qp(&chain, &lim, &REST, &REST, &p, &n).expect("reachable");
+            let t = chain.fk(&b);
+            assert!((t.translation.vector - p).norm() < TOLERANCE_M);
+            assert!((t.rotation * TIP_NORMAL).dot(&n).acos() < TOLERANCE_RAD);
+            // the same branch (another is radians away); the two stop at different points of
+            // the tolerance ball, the QP weighting the normal's error differently
+            let d = a.iter().zip(&b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+            assert!(d < 0.05, "{a:?} vs {b:?}");
+        }
+    }
+
+    #[test]
+    fn a_pose_at_a_joint_limit_is_reached_with_the_joint_held_at_it() {
+        // joint 3 at its upper limit in the target pose: the QP holds it there (a constraint)
+        let (chain, lim) = rm65();
+        let mut q_true = [0.2, 0.6, 1.2, 0.1, -1.2, 0.3];
+        q_true[2] = lim.upper[2];
+        let tip = chain.fk(&q_true);
+        let (p, n) = (tip.translation.vector, tip.rotation * TIP_NORMAL);
+        let q = solve_pose_qp(&chain, &lim, &REST, &REST, &p, &n).expect("reachable");
+        assert!(within_limits(&q, &lim), "{q:?}");
+        assert!((chain.fk(&q).translation.vector - p).norm() < TOLERANCE_M);
+    }
+
+    #[test]
+    fn an_unreachable_pose_is_reported_with_its_true_error_never_clipped() {
+        // the same poses pushed 1.5x farther from the base: out of reach
+        let (chain, lim) = rm65();
+        for (p, n) in poses(&chain, 1.5) {
+            let (q, e) = solve_pose_qp(&chain, &lim, &REST, &REST, &p, &n).expect_err("out of reach");
+            assert!(within_limits(&q, &lim));
+            // the reported error is the closest pose's real distance, and it is large
+            let real = (chain.fk(&q).translation.vector - p).norm();
+            assert!((e.position_error_m - real).abs() < 1e-12 && real > 0.2, "{e:?} vs {real}");
+            // and no farther than the damped least squares' closest pose (measured: 0.27-0.32 m
+            // against 0.28-0.40 m)
+            let (_, e_dls) = solve_pose(&chain, &lim, &REST, &REST, &p, &n).expect_err("out of reach");
+            assert!(e.position_error_m <= e_dls.position_error_m + 1e-3, "{e:?} vs {e_dls:?}");
+        }
     }
 }

@@ -244,7 +244,7 @@ impl Planner {
     /// closest pose when out of reach.
     fn hit_pose(&self, start: &[f64], p: &Vector3<f64>, n: &Vector3<f64>) -> Result<Vec<f64>, Vec<f64>> {
         let bat_p = p - (BALL_RADIUS + BLADE_HALF_THICKNESS) * n;
-        ik::solve_pose(&self.chain, &self.limits, start, &self.ready_q, &bat_p, n).map_err(|(q, _)| q)
+        ik::solve_pose_qp(&self.chain, &self.limits, start, &self.ready_q, &bat_p, n).map_err(|(q, _)| q)
     }
 
     /// The trajectory to follow toward `plan`, or None to keep the current one. A new swing

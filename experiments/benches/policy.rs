@@ -59,4 +59,42 @@ fn main() {
     println!("policy planner-kf, {} ticks of 4 recorded trials (median of 5 runs):", all_ticks);
     println!("  tick following the plan         mean {:>8.2} us", follow[2]);
     println!("  tick with a new estimate        mean {:>8.2} us   p95 {:>8.2} us   (prediction + aim + IK + LP/QP + Ruckig)", replan[2].0, replan[2].1);
+    ik_solvers(&rig);
+}
+
+/// The hit-pose IK alone, same run: the planner's clarabel SQP against the damped least
+/// squares (the ready pose's solver) on the same 200 targets (poses of joint states around the
+/// ready pose, some at the joint limits), each from the ready pose; medians of 5 runs.
+fn ik_solvers(rig: &Rig) {
+    use control::ik;
+    let ready = &rig.ready_q;
+    let targets: Vec<_> = (0..200)
+        .map(|k| {
+            let q: Vec<f64> = ready.iter().enumerate().map(|(i, r)| {
+                let x = r + 0.8 * ((k * (i + 3)) as f64 * 0.37).sin();
+                x.clamp(rig.limits.lower[i], rig.limits.upper[i])
+            }).collect();
+            let tip = rig.chain.fk(&q);
+            (tip.translation.vector, tip.rotation * ik::TIP_NORMAL)
+        })
+        .collect();
+    let time = |qp: bool| {
+        let mut runs: Vec<f64> = (0..5)
+            .map(|_| {
+                let t = Instant::now();
+                for (p, n) in &targets {
+                    let r = if qp { ik::solve_pose_qp(&rig.chain, &rig.limits, ready, ready, p, n) } else { ik::solve_pose(&rig.chain, &rig.limits, ready, ready, p, n) };
+                    std::hint::black_box(r.is_ok());
+                }
+                t.elapsed().as_secs_f64() * 1e6 / targets.len() as f64
+            })
+            .collect();
+        runs.sort_by(f64::total_cmp);
+        runs[2]
+    };
+    let (qp, dls) = (time(true), time(false));
+    let solved = |qp: bool| targets.iter().filter(|(p, n)| if qp { ik::solve_pose_qp(&rig.chain, &rig.limits, ready, ready, p, n).is_ok() } else { ik::solve_pose(&rig.chain, &rig.limits, ready, ready, p, n).is_ok() }).count();
+    println!("hit-pose IK, {} targets from the ready pose (median of 5 runs):", targets.len());
+    println!("  clarabel SQP (planner)          mean {qp:>8.2} us   solved {}", solved(true));
+    println!("  damped least squares (baseline) mean {dls:>8.2} us   solved {}   ratio {:.2}x", solved(false), qp / dls);
 }
