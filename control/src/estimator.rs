@@ -38,11 +38,15 @@ pub struct BallEstimator {
     pub gate_m: f64,
     /// Only measurements captured within this many seconds of the newest are fitted.
     pub window_s: f64,
+    /// The fit of the current measurements, computed once per accepted measurement.
+    fitted: Option<Fit>,
 }
+
+type Fit = (Ball, Option<[Matrix2<f64>; 3]>);
 
 impl Default for BallEstimator {
     fn default() -> Self {
-        Self { stamp: Stamp::Capture, segment: Vec::new(), prior: None, last_t_in_us: None, rejected: 0, gate_m: 0.15, window_s: 0.12 }
+        Self { stamp: Stamp::Capture, segment: Vec::new(), prior: None, last_t_in_us: None, rejected: 0, gate_m: 0.15, window_s: 0.12, fitted: None }
     }
 }
 
@@ -83,6 +87,7 @@ impl BallEstimator {
         let oldest = m.t - self.window_s;
         let stale = self.segment.partition_point(|x| x.t < oldest);
         self.segment.drain(..stale.min(self.segment.len().saturating_sub(3)));
+        self.fitted = self.solve();
         true
     }
 
@@ -99,7 +104,11 @@ impl BallEstimator {
     /// The fitted state and, per axis, the 2x2 covariance of (position, velocity) at the
     /// newest capture time: sigma^2 (A^T A)^-1 with sigma^2 the residual variance (n - 2
     /// degrees of freedom). None for the covariance while fewer than 3 points back the fit.
-    pub fn fit_with_covariance(&self) -> Option<(Ball, Option<[Matrix2<f64>; 3]>)> {
+    pub fn fit_with_covariance(&self) -> Option<Fit> {
+        self.fitted
+    }
+
+    fn solve(&self) -> Option<Fit> {
         let n = self.segment.len();
         if n < 3 {
             let ball = match (self.prior, self.segment.last()) {

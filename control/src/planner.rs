@@ -21,6 +21,8 @@ use serde::{Deserialize, Serialize};
 const BALL_RADIUS: f64 = 0.02;
 /// Half the thickness of the blade with its rubbers (robots/rm65_bat.urdf).
 const BLADE_HALF_THICKNESS: f64 = 0.006;
+/// Offsets of the candidate hitting planes from `hit_plane_y`, in the order they are tried (m).
+const HIT_PLANE_OFFSETS_M: [f64; 5] = [0.0, -0.1, 0.1, -0.2, -0.3];
 /// The blade's radius (robots/rm65_bat.urdf).
 const BLADE_RADIUS: f64 = 0.076;
 
@@ -205,11 +207,36 @@ impl Planner {
             return None;
         }
         let fit = self.estimator.fit()?;
-        if fit.v.y >= -0.5 {
-            return None; // not coming toward the robot
+        if fit.v.y >= -0.5 || fit.p.y <= self.cfg.hit_plane_y + HIT_PLANE_OFFSETS_M.iter().copied().fold(0.0, f64::min) {
+            return None; // not coming toward the robot, or past every candidate plane
         }
-        let y_hit = self.cfg.hit_plane_y;
-        let at = ballistics::fly_until(&fit, 1e-3, 1.5, |b| b.p.y - y_hit)?;
+        // Candidate hits: the crossing of the hitting plane, then of planes farther from the
+        // table and nearer it (never over it): the first reachable one is planned.
+        let mut closest = None;
+        for dy in HIT_PLANE_OFFSETS_M {
+            let y_hit = self.cfg.hit_plane_y + dy;
+            if y_hit > -ballistics::HALF_L - 0.03 {
+                continue;
+            }
+            let Some(at) = ballistics::fly_until(&fit, 1e-3, 1.5, |b| b.p.y - y_hit) else { continue };
+            match self.solve_hit(at) {
+                Some(Ok(plan)) => return Some(plan),
+                Some(Err(plan)) => {
+                    closest.get_or_insert(plan);
+                }
+                None => {}
+            }
+        }
+        // none in reach: the nominal plane's closest pose still swings (the record counts it)
+        self.unreachable += 1;
+        closest
+    }
+
+    /// The hit of the ball `at` (its predicted state where it is to be hit): the outgoing
+    /// velocity aimed at the target, the face normal and swing speed, the pose and the joint
+    /// velocities. Err if the pose is out of reach (holding the closest pose), None if no
+    /// return reaches the target.
+    fn solve_hit(&self, at: Ball) -> Option<Result<HitPlan, HitPlan>> {
         let target = Vector3::new(self.cfg.target_xy[0], self.cfg.target_xy[1], 0.02);
         // Warm starts from the previous plan: consecutive plans differ by little.
         let prev = self.plan.as_ref();
@@ -231,12 +258,11 @@ impl Planner {
                 pose = self.hit_pose(pose.as_ref().unwrap_or_else(|q| q), &at.p, &n);
             }
         }
-        let q = pose.unwrap_or_else(|q| {
-            self.unreachable += 1;
-            q // the closest pose: the swing still tries, the trial record shows the miss
-        });
+        let reachable = pose.is_ok();
+        let q = pose.unwrap_or_else(|q| q);
         let qd = ik::solve_velocity(&self.chain, &self.limits, &q, &(s * n)).unwrap_or_else(|| vec![0.0; q.len()]);
-        Some(HitPlan { t_hit_us: (at.t * 1e6).round() as i64, q, qd, ball: at, v_out, normal: n, bat_v: s * n })
+        let plan = HitPlan { t_hit_us: (at.t * 1e6).round() as i64, q, qd, ball: at, v_out, normal: n, bat_v: s * n };
+        Some(if reachable { Ok(plan) } else { Err(plan) })
     }
 
     /// The joint positions putting the blade against the ball at `p` with normal `n`: its
@@ -419,5 +445,34 @@ mod tests {
         // the blade (0.069 m off centre; keeping the first swing, it passes 0.28 m wide).
         let d = off_centre(4, 1.0);
         assert!(d < BLADE_RADIUS, "the ball meets the swing {d:.3} m off the blade's centre");
+    }
+
+    #[test]
+    fn a_ball_out_of_reach_at_the_hitting_plane_is_hit_at_another_plane() {
+        // A ball 0.6 m to the side: out of the arm's reach where it crosses y = -1.50, within
+        // it 0.1-0.2 m farther back (the arm leans out toward its base). A centred ball is
+        // hit at the hitting plane itself.
+        let planned = |x0: f64| {
+            let mut p = planner();
+            let truth = Ball { t: 0.2, p: Vector3::new(x0, 0.3, 0.3), v: Vector3::new(0.0, -5.5, -1.0) };
+            let q = p.ready_q().to_vec();
+            let qd = vec![0.0; q.len()];
+            for k in 0..6 {
+                let t_in = 200_000 + k * 18_000;
+                let b = ballistics::fly_to(&truth, t_in as f64 * 1e-6, 1e-4).0;
+                let e = Estimate { t_in_us: t_in, t_out_us: t_in + 18_000, xyz: b.p.into(), boxes: vec![] };
+                p.tick(t_in + 18_000, Some(&e), &ArmState { q: &q, qd: &qd });
+            }
+            let plan = p.plan().expect("planned").clone();
+            (plan, p.unreachable)
+        };
+        let (plan, unreachable) = planned(0.0);
+        assert!((plan.ball.p.y + 1.50).abs() < 1e-9 && unreachable == 0, "{:?}", plan.ball.p);
+        let (plan, unreachable) = planned(0.6);
+        assert!((plan.ball.p.y + 1.60).abs() < 1e-9 && unreachable == 0, "{:?} {unreachable}", plan.ball.p);
+        // the pose puts the blade against the ball there
+        let tip = planner().chain.fk(&plan.q).translation.vector;
+        let blade = plan.ball.p - (BALL_RADIUS + BLADE_HALF_THICKNESS) * plan.normal;
+        assert!((tip - blade).norm() < 1e-3, "{}", (tip - blade).norm());
     }
 }

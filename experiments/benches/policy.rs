@@ -59,7 +59,42 @@ fn main() {
     println!("policy planner-kf, {} ticks of 4 recorded trials (median of 5 runs):", all_ticks);
     println!("  tick following the plan         mean {:>8.2} us", follow[2]);
     println!("  tick with a new estimate        mean {:>8.2} us   p95 {:>8.2} us   (prediction + aim + IK + LP/QP + Ruckig)", replan[2].0, replan[2].1);
+    estimate_and_prediction(&rig, &trials);
     ik_solvers(&rig);
+}
+
+/// The filter update and the prediction to the hitting plane alone (what a policy tick with a
+/// new estimate does before any IK): `BallEstimator::update` + `fit` + `fly_until`.
+fn estimate_and_prediction(rig: &Rig, trials: &[Vec<(i64, Option<Estimate>)>]) {
+    use control::ballistics;
+    use control::estimator::{BallEstimator, Stamp};
+    let y_hit = rig.cfg.policy.planner.hit_plane_y;
+    let mut runs: Vec<f64> = (0..5)
+        .map(|_| {
+            let (mut total, mut n) = (0.0, 0);
+            for ticks in trials {
+                let mut est = BallEstimator::new(Stamp::Capture);
+                let mut last = None;
+                for (_, e) in ticks {
+                    let Some(e) = e else { continue };
+                    if last == Some(e.t_in_us) {
+                        continue;
+                    }
+                    last = Some(e.t_in_us);
+                    let t = Instant::now();
+                    est.update(e);
+                    // as the planner: only a ball coming toward the plane and not past it
+                    let hit = est.fit().filter(|f| f.v.y < -0.5 && f.p.y > y_hit).and_then(|f| ballistics::fly_until(&f, 1e-3, 1.5, |b| b.p.y - y_hit));
+                    std::hint::black_box(hit);
+                    total += t.elapsed().as_secs_f64() * 1e6;
+                    n += 1;
+                }
+            }
+            total / n as f64
+        })
+        .collect();
+    runs.sort_by(f64::total_cmp);
+    println!("  estimate + prediction alone     mean {:>8.2} us   (filter update, fit, flight through the bounce to the plane)", runs[2]);
 }
 
 /// The hit-pose IK alone, same run: the planner's clarabel SQP against the damped least
