@@ -273,6 +273,110 @@ mod tests {
     }
 
     #[test]
+    fn random_arm_motions_never_explode() {
+        random_arm_motions(150, 5);
+    }
+
+    /// The full sweep with the arm: `cargo test --release -p sim -- --ignored random_arm_motions_100k`.
+    #[test]
+    #[ignore]
+    fn random_arm_motions_100k() {
+        random_arm_motions(100_000, 11);
+    }
+
+    fn random_arm_motions(n: usize, seed: u64) {
+        // The RM65-class arm driven to random joint targets within its limits (a new one every
+        // 50 ms, with random target speeds up to half the joint's limit) while a ball is shot
+        // at the bat from 0.3-1 m away at up to 30 m/s with up to 1000 rad/s of spin; 0.5 s
+        // each. Checked every 1 ms step: finite arm and ball states, joints within their
+        // limits (0.1 rad of servo overshoot), the ball above the floor and never inside the
+        // table top, its mechanical energy gained only in a step with a bat contact, every
+        // bat contact adding no kinetic energy in the frame of the bat's contact point, and no ball centre crossing the blade's plane well inside
+        // the face without a bat contact (no tunnelling). Every trial ends classified.
+        use crate::arm::{Arm, ArmModel, ServoGains};
+        use crate::outcome::Referee;
+        use nalgebra::Isometry3;
+        use rand::{RngExt, SeedableRng};
+        let model = ArmModel::from_urdf_str("rm65_bat.urdf", include_str!("../../robots/rm65_bat.urdf"), "bat", Isometry3::translation(0.0, -1.9, 0.3)).unwrap();
+        let m = WorldModel::default();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let energy = |b: &BallState| crate::contact::kinetic_energy(b) + crate::ball::MASS * crate::ball::GRAVITY * b.p.z;
+        let lim = model.joints.clone();
+        let random_q = |rng: &mut rand_chacha::ChaCha8Rng| -> Vec<f64> { lim.iter().map(|j| rng.random_range(j.lower..j.upper)).collect() };
+        let (mut bat_contacts, mut outcomes) = (0, std::collections::BTreeMap::new());
+        for _ in 0..n {
+            let q0 = random_q(&mut rng);
+            let mut arm = Arm::new(&model, &q0, ServoGains::default(), 1e-3);
+            let bat = arm.bat();
+            let dir = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)).normalize();
+            let from = bat.center.coords + dir * rng.random_range(0.3..1.0);
+            let aim = bat.center.coords + Vector3::new(rng.random_range(-0.1..0.1), rng.random_range(-0.1..0.1), rng.random_range(-0.1..0.1));
+            let v = (aim - from).normalize() * rng.random_range(1.0..30.0);
+            let w = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)) * 1000.0;
+            let mut s = BallState { p: from, v, w };
+            if s.p.z < table::FLOOR_Z + RADIUS + 0.01 || (table::on_surface(s.p.x, s.p.y) && s.p.z < RADIUS + 0.01 && s.p.z > -TABLE_THICKNESS - RADIUS) {
+                continue; // started in the floor or the table: not a launch
+            }
+            let (mut contacts, mut referee) = (Vec::new(), Referee::new());
+            for k in 0..500i64 {
+                if k % 50 == 0 {
+                    let q = random_q(&mut rng);
+                    let qd: Vec<f64> = lim.iter().map(|j| rng.random_range(-0.5..0.5) * j.velocity).collect();
+                    arm.set_targets(&q, &qd);
+                }
+                let before = arm.bat();
+                let (e0, first) = (energy(&s), contacts.len());
+                let next = m.advance_ball(&s, 1e-3, k * 1000, Some(&arm), &mut contacts);
+                let hit = contacts[first..].iter().any(|c| c.kind == ContactKind::Bat);
+                for (i, c) in contacts.iter().enumerate().skip(first).filter(|(_, c)| c.kind == ContactKind::Bat) {
+                    bat_contacts += 1;
+                    // In the frame moving with the bat's contact point (an infinitely massive
+                    // bat), restitution <= 1 and friction never add kinetic energy, spin's
+                    // included. The bat's velocity there is the model's own (the same cast
+                    // again), for the step's first contact.
+                    if i > first {
+                        continue;
+                    }
+                    let chord = (m.ball.step(&s, 1e-3).p - s.p) / 1e-3;
+                    let (_, _, vb) = arm.cast_ball(&s.p, &chord, RADIUS, 1e-3).expect("the contact's cast");
+                    let e_rel = |v: &Vector3<f64>, w: &Vector3<f64>| 0.5 * crate::ball::MASS * (v - vb).norm_squared() + 0.5 * crate::ball::INERTIA * w.norm_squared();
+                    let (e_in, e_out) = (e_rel(&c.v_in, &s.w), e_rel(&c.v_out, &next.w));
+                    assert!(e_out <= e_in * (1.0 + 1e-9) + 1e-12, "energy gained off the moving bat: {e_in} -> {e_out} J");
+                }
+                for c in &contacts[first..] {
+                    referee.on_contact(c);
+                }
+                arm.step();
+                let q = arm.q();
+                assert!(q.iter().chain(arm.qd().iter()).all(|x| x.is_finite()), "arm state {q:?}");
+                for (x, j) in q.iter().zip(&lim) {
+                    assert!(*x >= j.lower - 0.1 && *x <= j.upper + 0.1, "{} at {x} outside [{}, {}]", j.name, j.lower, j.upper);
+                }
+                assert!(next.p.iter().chain(next.v.iter()).chain(next.w.iter()).all(|x| x.is_finite()), "{next:?}");
+                assert!(hit || energy(&next) <= e0 + 1e-9, "energy gained without a bat contact: {e0} -> {}", energy(&next));
+                assert!(next.p.z >= table::FLOOR_Z + RADIUS - 1e-6, "below the floor: {next:?}");
+                let in_top = table::on_surface(next.p.x, next.p.y) && next.p.z < RADIUS - 1e-4 && next.p.z > -TABLE_THICKNESS + 1e-4;
+                assert!(!in_top, "inside the table top: {next:?}");
+                // tunnelling: the centre crossed the face's plane, well inside the blade, unseen
+                let after = arm.bat();
+                let side = |b: &crate::arm::BatState, p: &Vector3<f64>| {
+                    let d = p - b.center.coords;
+                    (d.dot(&b.normal), (d - d.dot(&b.normal) * b.normal).norm())
+                };
+                let ((d0, r0), (d1, r1)) = (side(&before, &s.p), side(&after, &next.p));
+                if d0 * d1 < 0.0 && r0 < 0.05 && r1 < 0.05 {
+                    assert!(hit, "tunnelled through the blade: {d0:.4} -> {d1:.4} m from its plane, {r0:.3} / {r1:.3} m off centre");
+                }
+                s = next;
+            }
+            *outcomes.entry(referee.finish().as_str()).or_insert(0) += 1;
+        }
+        // the shots did meet the bat
+        println!("{n} trials: {bat_contacts} bat contacts, outcomes {outcomes:?}");
+        assert!(bat_contacts > n / 5, "{bat_contacts} bat contacts in {n} trials; outcomes {outcomes:?}");
+    }
+
+    #[test]
     fn table_edges_and_sides() {
         let m = WorldModel::default();
         let run = |p: Vector3<f64>, v: Vector3<f64>| {
