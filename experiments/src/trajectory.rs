@@ -70,3 +70,37 @@ pub fn plan(file: &str, text: &str) -> Result<serde_json::Value, String> {
         .collect();
     Ok(serde_json::json!({ "duration": t.duration_s(), "samples": samples }))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const OK: &str = r#"{"current_position": [0.0], "current_velocity": [0.0], "current_acceleration": [0.0],
+        "target_position": [0.5], "target_velocity": [0.0], "max_velocity": [2.0], "max_acceleration": [10.0],
+        "max_jerk": [100.0], "times": [0.0, 10.0]}"#;
+
+    #[test]
+    fn a_rest_to_rest_move_matches_its_closed_form() {
+        // 0.5 rad rest to rest, v 2, a 10, j 100: time-optimal is jerk up for t_j = a/j =
+        // 0.1 s, x s at +a, jerk down, then the mirror image; the peak speed a (t_j + x) stays
+        // below 2 and the distance is peak speed x half the duration: 0.5 = 10 (0.1 + x)
+        // (0.2 + x), x = (-0.3 + sqrt(0.21)) / 2, duration 2 (0.2 + x).
+        let out = plan("req.json", OK).unwrap();
+        let t = out["duration"].as_f64().unwrap();
+        let x = (-0.3 + 0.21f64.sqrt()) / 2.0;
+        assert!(10.0 * (0.1 + x) < 2.0);
+        assert!((t - 2.0 * (0.2 + x)).abs() < 1e-9, "{t} vs {}", 2.0 * (0.2 + x));
+        let end = &out["samples"][1];
+        assert!((end["position"][0].as_f64().unwrap() - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bad_requests_name_the_field() {
+        let e = plan("req.json", &OK.replace("\"max_jerk\": [100.0]", "\"max_jerk\": [100.0, 1.0]")).unwrap_err();
+        assert_eq!(e, "req.json: max_jerk has 2 values, current_position 1: all must have one per joint");
+        let e = plan("req.json", &OK.replace("\"max_velocity\": [2.0]", "\"max_velocity\": [0.0]")).unwrap_err();
+        assert_eq!(e, "req.json: max_velocity holds 0: limits must be positive and finite");
+        let e = plan("req.json", &OK.replace("\"times\"", "\"time\"")).unwrap_err();
+        assert!(e.starts_with("req.json: unknown field `time`"), "{e}");
+    }
+}

@@ -142,10 +142,36 @@ fn copy_seeds() {
 "#);
 }
 
+/// The `inputs` target: a selector byte, then the input (see fuzz_targets/inputs.rs).
+fn inputs_seeds() {
+    use experiments::config::{Sources, load};
+    use experiments::rig::Rig;
+    use experiments::scheduler::{run_trial, trial_seed};
+    let with = |which: u8, text: &[u8]| [&[which][..], text].concat();
+    let states = br#"[{"id": 1, "pos_x": 0.1, "pos_y": 1.2, "pos_z": 0.3, "vel_x": -0.2, "vel_y": -5.0, "vel_z": 1.0, "w_vel_x": 10.0, "w_vel_y": 0.0, "w_vel_z": -3.0}]"#;
+    save("inputs", "ball-states.json", &with(0, states));
+    save("inputs", "ball-state.txt", &with(0, b"0.1,1.2,0.3,-0.2,-5.0,1.0,10,0,-3"));
+    save("inputs", "sets.txt", &with(1, b"perception.latency.mean_ms=40\npolicy.name=\"planner\"\nlauncher.source=\"rallies\"\n"));
+    // one real journal line: a trial of the default rig, oracle perception
+    let cfg = load(&Sources { perception: Some("oracle"), ..Default::default() }).expect("config");
+    let rig = Rig::new(cfg).expect("rig");
+    let line = experiments::records::encode(&run_trial(&rig, 0, trial_seed(1, 0), None));
+    save("inputs", "journal.txt", &with(2, line.as_bytes()));
+    save("inputs", "range.txt", &with(3, b"perception.latency.mean_ms=10:50:20"));
+    save("inputs", "shard.txt", &with(3, b"1/3"));
+    let spec = experiments::sweep::Spec { key: "perception.latency.mean_ms".into(), values: vec!["10".into(), "30".into()], policies: vec!["planner".into()], trials: 4, seed: 1 };
+    let dir = std::env::temp_dir().join("pingpong-seeds-sweep");
+    experiments::sweep::Store::create(&dir, &spec, spec.fingerprint("{}")).expect("manifest");
+    save("inputs", "sweep.json", &with(4, &std::fs::read(dir.join("sweep.json")).expect("manifest")));
+    let request = br#"{"current_position": [0.0, 0.5], "current_velocity": [0.2, 0.0], "current_acceleration": [0.0, 1.0], "target_position": [0.4, -0.2], "target_velocity": [1.0, 0.0], "max_velocity": [3, 3], "max_acceleration": [20, 20], "max_jerk": [400, 400], "minimum_duration": 0.6, "times": [0, 0.3]}"#;
+    save("inputs", "trajectory.json", &with(5, request));
+}
+
 fn main() {
     aedat4_seeds();
     npy_seeds();
     anno_seeds();
     protocol_seeds();
     copy_seeds();
+    inputs_seeds();
 }
