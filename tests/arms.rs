@@ -39,6 +39,26 @@ fn rapier_and_the_urdf_chain_agree_on_the_bat_pose() {
 }
 
 #[test]
+fn rapier_and_the_urdf_chain_agree_on_gravity_torques() {
+    // the chain's link bodies (placed by its own kinematics) against the simulator's (placed
+    // by rapier's multibody), the same URDF inertials, f32 on rapier's side
+    for rig in [rig(&[], None), iiwa()] {
+        let n = rig.chain.dof();
+        let effort: Vec<f64> = rig.arm.joints.iter().map(|j| j.effort).collect();
+        for k in 0..8 {
+            let q: Vec<f64> = (0..n).map(|i| 0.5 * (rig.limits.lower[i] + rig.limits.upper[i]) + 0.3 * ((k * 5 + i) as f64).sin()).collect();
+            let arm = Arm::new(&rig.arm, &q, ServoGains::default(), 1e-3);
+            let (_, tau) = rig.chain.mass_properties(&q);
+            for (i, (a, b)) in tau.iter().zip(arm.gravity_torques()).enumerate() {
+                assert!((a + b).abs() < 1e-4 * (1.0 + b.abs()), "joint {i} at {q:?}: chain {a}, rapier holding torque {b}");
+            }
+        }
+        let acc = rig.chain.torque_limited_acceleration(&rig.ready_q, &effort);
+        println!("{}: torque-limited accelerations at the ready pose {acc:.1?} rad/s^2", rig.arm.file);
+    }
+}
+
+#[test]
 fn the_7_dof_arm_plays() {
     let rig = iiwa();
     assert_eq!(rig.chain.dof(), 7);

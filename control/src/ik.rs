@@ -23,6 +23,8 @@ pub struct Limits {
     pub lower: Vec<f64>,
     pub upper: Vec<f64>,
     pub velocity: Vec<f64>,
+    /// Rated torques (N m), the URDF's `<limit effort>`.
+    pub effort: Vec<f64>,
 }
 
 /// The bat's face normal in the tip frame.
@@ -233,13 +235,14 @@ mod tests {
         let robot = urdf_rs::read_from_string(include_str!("../../robots/rm65_bat.urdf")).unwrap();
         let chain = Chain::from_urdf(&robot, "bat", Isometry3::identity()).unwrap();
         let revolute = robot.joints.iter().filter(|j| j.joint_type == urdf_rs::JointType::Revolute);
-        let (mut lower, mut upper, mut velocity) = (vec![], vec![], vec![]);
+        let (mut lower, mut upper, mut velocity, mut effort) = (vec![], vec![], vec![], vec![]);
         for j in revolute {
             lower.push(j.limit.lower);
             upper.push(j.limit.upper);
             velocity.push(j.limit.velocity);
+            effort.push(j.limit.effort);
         }
-        (chain, Limits { lower, upper, velocity })
+        (chain, Limits { lower, upper, velocity, effort })
     }
 
     #[test]

@@ -1,6 +1,6 @@
 //! Forward kinematics and the geometric Jacobian of a serial chain read from a URDF.
 
-use nalgebra::{DMatrix, Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
+use nalgebra::{DMatrix, Isometry3, Matrix3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
 
 /// One revolute joint: its fixed origin in the parent frame and its axis.
 #[derive(Clone, Debug)]
@@ -18,6 +18,30 @@ pub struct Chain {
     tip: Isometry3<f64>,
     /// Fixed transforms between revolute joints, `pre[i]` applied before joint i's origin.
     pre: Vec<Isometry3<f64>>,
+    /// The links moved by the chain's joints, each after the last revolute joint above it.
+    bodies: Vec<Body>,
+}
+
+/// A link's mass properties, placed after revolute joint `joint` (in that joint's rotated
+/// frame) by `at`: mass, centre of mass and inertia tensor about it in the link frame.
+#[derive(Clone, Debug)]
+struct Body {
+    joint: usize,
+    at: Isometry3<f64>,
+    mass: f64,
+    com: Point3<f64>,
+    inertia: Matrix3<f64>,
+}
+
+const GRAVITY: f64 = 9.81;
+
+fn body(joint: usize, at: Isometry3<f64>, link: &urdf_rs::Link) -> Body {
+    let i = &link.inertial;
+    let o = origin_of(&i.origin);
+    let m = &i.inertia;
+    let local = Matrix3::new(m.ixx, m.ixy, m.ixz, m.ixy, m.iyy, m.iyz, m.ixz, m.iyz, m.izz);
+    let r = o.rotation.to_rotation_matrix();
+    Body { joint, at, mass: i.mass.value, com: Point3::from(o.translation.vector), inertia: r * local * r.transpose() }
 }
 
 fn origin_of(o: &urdf_rs::Pose) -> Isometry3<f64> {
@@ -47,7 +71,9 @@ impl Chain {
         path.reverse();
         let mut joints = Vec::new();
         let mut pre = Vec::new();
+        let mut bodies = Vec::new();
         let mut acc = Isometry3::identity();
+        let link_named = |name: &str| robot.links.iter().find(|l| l.name == name);
         for j in path {
             match j.joint_type {
                 urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
@@ -59,8 +85,11 @@ impl Chain {
                 urdf_rs::JointType::Fixed => acc *= origin_of(&j.origin),
                 ref t => return Err(format!("joint '{}': type {t:?} is not supported in the chain", j.name)),
             }
+            if let (Some(k), Some(link)) = (joints.len().checked_sub(1), link_named(&j.child.link)) {
+                bodies.push(body(k, acc, link));
+            }
         }
-        Ok(Self { base, joints, tip: acc, pre })
+        Ok(Self { base, joints, tip: acc, pre, bodies })
     }
 
     pub fn dof(&self) -> usize {
@@ -89,6 +118,36 @@ impl Chain {
     /// Forward kinematics: the tip pose in the world frame.
     pub fn fk(&self, q: &[f64]) -> Isometry3<f64> {
         self.frames(q).0
+    }
+
+    /// Per joint at `q`: the inertia it drives about its axis with the other joints locked
+    /// (the joint-space mass matrix's diagonal M_ii, kg m^2) and the torque gravity puts on it
+    /// (N m, the sign of a rotation about the axis), from the URDF's inertials.
+    pub fn mass_properties(&self, q: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        let (_, frames) = self.frames(q);
+        let rotated: Vec<Isometry3<f64>> = frames.iter().zip(&self.joints).zip(q).map(|((f, j), qi)| f * UnitQuaternion::from_axis_angle(&j.axis, *qi)).collect();
+        (0..self.joints.len())
+            .map(|i| {
+                let (o, z) = (frames[i].translation.vector, frames[i].rotation * self.joints[i].axis.into_inner());
+                let (mut m_ii, mut tau_g) = (0.0, 0.0);
+                for b in self.bodies.iter().filter(|b| b.joint >= i) {
+                    let w = rotated[b.joint] * b.at;
+                    let r = w.rotation.to_rotation_matrix();
+                    let c = (w * b.com).coords - o;
+                    m_ii += z.dot(&(r * b.inertia * r.transpose() * z)) + b.mass * z.cross(&c).norm_squared();
+                    tau_g += z.dot(&c.cross(&Vector3::new(0.0, 0.0, -GRAVITY * b.mass)));
+                }
+                (m_ii, tau_g)
+            })
+            .unzip()
+    }
+
+    /// Per joint, the torque its rated `effort` leaves once gravity is held, over the inertia
+    /// it drives: (effort_i - |gravity torque_i|) / M_ii (rad/s^2, at least 0) at `q`, the
+    /// top acceleration its motor gives there.
+    pub fn torque_limited_acceleration(&self, q: &[f64], effort: &[f64]) -> Vec<f64> {
+        let (m, g) = self.mass_properties(q);
+        m.iter().zip(&g).zip(effort).map(|((m, g), e)| ((e - g.abs()) / m).max(0.0)).collect()
     }
 
     /// The 6 x n geometric Jacobian of the tip point: rows 0-2 linear, 3-5 angular velocity.
@@ -152,5 +211,23 @@ mod tests {
                 assert!((j[(3 + k, i)] - dr[k]).abs() < 1e-5, "ang {k},{i}");
             }
         }
+    }
+
+    #[test]
+    fn mass_properties_of_an_offset_rod_match_the_closed_form() {
+        // one joint about y carrying 2 kg whose centre of mass is 0.3 m out along x, its own
+        // inertia about y 0.01 kg m^2: M = 0.01 + 2 * 0.3^2, gravity torque 2 g 0.3 (about +y,
+        // the mass pulling x down), at q = 0; at q = pi/2 the mass hangs below: no torque
+        let urdf = r#"<robot name="rod">
+          <link name="base"><inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+          <link name="rod"><inertial><origin xyz="0.3 0 0" rpy="0 0 0"/><mass value="2"/><inertia ixx="0.001" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+          <joint name="j" type="revolute"><parent link="base"/><child link="rod"/><axis xyz="0 1 0"/><limit lower="-3" upper="3" velocity="3" effort="10"/></joint>
+        </robot>"#;
+        let c = Chain::from_urdf(&urdf_rs::read_from_string(urdf).unwrap(), "rod", Isometry3::identity()).unwrap();
+        let (m, g) = c.mass_properties(&[0.0]);
+        assert!((m[0] - 0.19).abs() < 1e-12 && (g[0] - 2.0 * GRAVITY * 0.3).abs() < 1e-12, "{m:?} {g:?}");
+        assert!((c.torque_limited_acceleration(&[0.0], &[10.0])[0] - (10.0 - 5.886) / 0.19).abs() < 1e-9);
+        let (m, g) = c.mass_properties(&[std::f64::consts::FRAC_PI_2]);
+        assert!((m[0] - 0.19).abs() < 1e-12 && g[0].abs() < 1e-12, "{m:?} {g:?}");
     }
 }

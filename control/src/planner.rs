@@ -164,11 +164,14 @@ impl Planner {
     /// latency-compensating estimator (`planner-kf`) or the naive one (`planner`).
     pub fn new(cfg: PlannerConfig, chain: Chain, limits: Limits, ready_q: Vec<f64>, stamp: Stamp) -> Self {
         let n = chain.dof();
+        // per joint, the configured acceleration capped by what its rated torque gives at
+        // the ready pose (gravity held)
+        let torque_limited = chain.torque_limited_acceleration(&ready_q, &limits.effort);
         let traj_limits = TrajectoryLimits {
             lower: limits.lower.clone(),
             upper: limits.upper.clone(),
             velocity: limits.velocity.clone(),
-            acceleration: vec![cfg.max_acceleration; n],
+            acceleration: torque_limited.iter().map(|a| a.min(cfg.max_acceleration)).collect(),
             jerk: vec![cfg.max_jerk; n],
         };
         Self {
@@ -386,14 +389,19 @@ mod tests {
 
     /// The RM65-class arm as experiments/configs/default.toml places it.
     fn planner() -> Planner {
-        let robot = urdf_rs::read_from_string(include_str!("../../robots/rm65_bat.urdf")).unwrap();
+        planner_of(include_str!("../../robots/rm65_bat.urdf"))
+    }
+
+    fn planner_of(urdf: &str) -> Planner {
+        let robot = urdf_rs::read_from_string(urdf).unwrap();
         let base = Isometry3::from_parts(Translation3::new(0.0, -1.90, 0.30), UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 90f64.to_radians()));
         let chain = Chain::from_urdf(&robot, "bat", base).unwrap();
         let joints = robot.joints.iter().filter(|j| matches!(j.joint_type, urdf_rs::JointType::Revolute));
         let limits = Limits {
             lower: joints.clone().map(|j| j.limit.lower).collect(),
             upper: joints.clone().map(|j| j.limit.upper).collect(),
-            velocity: joints.map(|j| j.limit.velocity).collect(),
+            velocity: joints.clone().map(|j| j.limit.velocity).collect(),
+            effort: joints.map(|j| j.limit.effort).collect(),
         };
         let cfg = PlannerConfig::default();
         let ready = Planner::ready_pose(&cfg, &chain, &limits, &[0.0, 0.5, 1.5, 0.0, -1.0, 0.0]).unwrap();
@@ -474,5 +482,24 @@ mod tests {
         let tip = planner().chain.fk(&plan.q).translation.vector;
         let blade = plan.ball.p - (BALL_RADIUS + BLADE_HALF_THICKNESS) * plan.normal;
         assert!((tip - blade).norm() < 1e-3, "{}", (tip - blade).norm());
+    }
+
+    #[test]
+    fn a_weak_joint_gets_the_acceleration_its_torque_gives() {
+        // the RM65's joints all give more than the configured 25 rad/s^2 (76-14,800 at the
+        // ready pose): the configuration binds. Joint 2 rated at 20 N m instead of 60 (gravity
+        // takes 15.1 of it at the ready pose, 0.59 kg m^2 beyond it) is capped by its torque:
+        // 8.3 rad/s^2.
+        let p = planner();
+        assert_eq!(p.trajectory_limits().acceleration, vec![25.0; 6]);
+        let weak = include_str!("../../robots/rm65_bat.urdf").replace(
+            r#"<limit lower="-2.268928" upper="2.268928" velocity="3.141593" effort="60"/>"#,
+            r#"<limit lower="-2.268928" upper="2.268928" velocity="3.141593" effort="20"/>"#,
+        );
+        let p = planner_of(&weak);
+        let a = &p.trajectory_limits().acceleration;
+        let (m, g) = p.chain.mass_properties(p.ready_q());
+        assert!((a[1] - (20.0 - g[1].abs()) / m[1]).abs() < 1e-9 && (a[1] - 8.3).abs() < 0.05, "{a:?} {g:?} {m:?}");
+        assert_eq!(a[0], 25.0);
     }
 }

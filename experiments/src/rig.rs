@@ -15,6 +15,9 @@ pub const BUILTIN_ARMS: &[(&str, &str, &str)] = &[
     ("iiwa14", "robots/iiwa14_bat.urdf", include_str!("../../robots/iiwa14_bat.urdf")),
 ];
 
+/// The least acceleration (rad/s^2) a joint's rated torque must give at the ready pose.
+const MIN_ACCELERATION: f64 = 1.0;
+
 pub struct Rig {
     pub cfg: Config,
     pub world: WorldModel,
@@ -62,12 +65,25 @@ impl Rig {
             lower: arm.joints.iter().map(|j| j.lower).collect(),
             upper: arm.joints.iter().map(|j| j.upper).collect(),
             velocity: arm.joints.iter().map(|j| j.velocity).collect(),
+            effort: arm.joints.iter().map(|j| j.effort).collect(),
         };
         let c = &cfg.camera;
         let cam = |eye: [f64; 3]| Pinhole::look_at(c.width, c.height, c.focal_px, Point3::from(eye), Point3::from(c.target), Vector3::z());
         let cameras = [cam(c.left_eye), cam(c.right_eye)];
         let world = WorldModel { ball: cfg.ball, surfaces: cfg.surfaces };
         let ready_q = control::planner::Planner::ready_pose(&cfg.policy.planner, &chain, &limits, &a.q_seed).map_err(ConfigError)?;
+        // a joint whose rated torque barely holds the arm up at the ready pose cannot swing it
+        let (_, gravity) = chain.mass_properties(&ready_q);
+        for ((acc, g), j) in chain.torque_limited_acceleration(&ready_q, &limits.effort).iter().zip(&gravity).zip(&arm.joints) {
+            if !(*acc >= MIN_ACCELERATION) {
+                return Err(ConfigError(format!(
+                    "{file}: joint {}: effort {} N m leaves {acc:.2} rad/s^2 at the ready pose after holding gravity ({:.2} N m): at least {MIN_ACCELERATION} needed",
+                    j.name,
+                    j.effort,
+                    g.abs()
+                )));
+            }
+        }
         Ok(Self { cfg, world, arm, chain, limits, cameras, ready_q })
     }
 }
@@ -76,6 +92,18 @@ impl Rig {
 mod tests {
     use super::*;
     use crate::config::{Sources, load};
+
+    #[test]
+    fn a_joint_too_weak_to_hold_the_arm_is_an_error() {
+        // joint2 rated 10 N m: gravity alone takes 15.1 at the ready pose
+        let text = include_str!("../../robots/rm65_bat.urdf").replace(
+            r#"<limit lower="-2.268928" upper="2.268928" velocity="3.141593" effort="60"/>"#,
+            r#"<limit lower="-2.268928" upper="2.268928" velocity="3.141593" effort="10"/>"#,
+        );
+        let cfg = load(&Sources::default()).unwrap();
+        let e = Rig::from_urdf(cfg, "weak.urdf", &text).err().expect("refused").to_string();
+        assert_eq!(e, "weak.urdf: joint joint2: effort 10 N m leaves 0.00 rad/s^2 at the ready pose after holding gravity (15.15 N m): at least 1 needed");
+    }
 
     #[test]
     fn a_revolute_joint_off_the_way_to_the_bat_is_an_error() {

@@ -73,10 +73,12 @@ pub fn parse_range(arg: &str) -> Result<(String, Vec<String>), String> {
     if step <= 0.0 || stop < start {
         return Err(err("STEP must be > 0 and STOP >= START"));
     }
-    let n = ((stop - start) / step + 1e-6).floor() as usize + 1;
-    if n > 10_000 {
-        return Err(err(&format!("{n} values (at most 10000)")));
+    // counted in f64 first: a huge count must be refused, not saturate and wrap to 0
+    let count = ((stop - start) / step + 1e-6).floor() + 1.0;
+    if count > 10_000.0 {
+        return Err(err(&format!("{count:.0} values (at most 10000)")));
     }
+    let n = count as usize;
     let decimals = |t: &str| t.split_once('.').map_or(0, |(_, f)| f.len());
     let d = decimals(a).max(decimals(s));
     let values = (0..n).map(|k| format!("{:.*}", d, start + k as f64 * step)).collect();
@@ -296,6 +298,17 @@ mod tests {
         for bad in ["k=1:2", "k=3:1:1", "k=1:2:0", "k", "k=a:2:1", "k=0:1e9:1"] {
             assert!(parse_range(bad).is_err(), "{bad}");
         }
+    }
+
+    #[test]
+    fn a_range_of_more_values_than_a_usize_holds_is_refused() {
+        // fuzz/regressions/inputs/range-count-overflow: the count saturated to usize::MAX and
+        // the + 1 overflowed (wrapping to an empty sweep in a release build)
+        let input = include_bytes!("../../fuzz/regressions/inputs/range-count-overflow");
+        let arg = std::str::from_utf8(&input[1..]).unwrap();
+        let e = parse_range(arg).unwrap_err();
+        assert!(e.contains("values (at most 10000)"), "{e}");
+        assert!(parse_range("k=0:1e300:1e-300").unwrap_err().contains("(at most 10000)"));
     }
 
     #[test]
