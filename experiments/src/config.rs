@@ -118,6 +118,8 @@ pub enum TrackerKind {
     Correlation,
     /// The centroid with the motion over the window fitted out (perception::motion).
     MotionCentroid,
+    /// The centroid with events weighted by recency in the window (lag W/3, not W/2).
+    RecencyCentroid,
     /// A tracker in another process, over the tracker protocol (`command`).
     External,
 }

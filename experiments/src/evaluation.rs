@@ -10,7 +10,7 @@ use perception::external::{CameraInfo, ExternalConfig, ExternalTracker};
 use perception::{BBox, CentroidConfig, CentroidTracker, Latency, LatencyModel, Tracker};
 use std::path::{Path, PathBuf};
 
-pub const TRACKERS: &[&str] = &["centroid", "circle-fit", "correlation", "motion-centroid", "external"];
+pub const TRACKERS: &[&str] = &["centroid", "recency-centroid", "circle-fit", "correlation", "motion-centroid", "external"];
 
 /// The evaluation mode.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -26,6 +26,7 @@ pub enum Mode {
 pub fn make_tracker(name: &str, width: u16, height: u16) -> Result<Box<dyn Tracker>, String> {
     Ok(match name {
         "centroid" => Box::new(CentroidTracker::new(CentroidConfig { width, height, ..CentroidConfig::default() })),
+        "recency-centroid" => Box::new(CentroidTracker::recency_weighted(CentroidConfig { width, height, ..CentroidConfig::default() })),
         "circle-fit" => Box::new(CircleFitTracker::new(CircleFitConfig::default())),
         "correlation" => Box::new(CorrelationTracker::new(CorrelationConfig::default())),
         "motion-centroid" => Box::new(perception::motion::MotionCentroidTracker::new(CentroidConfig { width, height, ..CentroidConfig::default() })),

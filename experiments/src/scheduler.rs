@@ -218,6 +218,7 @@ impl PerceptionState {
                         TrackerKind::Correlation => Box::new(CorrelationTracker::new(CorrelationConfig { width: cfg.width, height: cfg.height, ..CorrelationConfig::default() })),
                         TrackerKind::MotionCentroid => Box::new(MotionCentroidTracker::new(cfg.clone())),
                         TrackerKind::Centroid => Box::new(CentroidTracker::new(cfg.clone())),
+                        TrackerKind::RecencyCentroid => Box::new(CentroidTracker::recency_weighted(cfg.clone())),
                         TrackerKind::External => unreachable!("external trackers are spawned, not made"),
                     }
                 };

@@ -99,20 +99,30 @@ fn position(e: &Event) -> (f64, f64) {
 }
 
 fn moments(events: &[Event], region: &BBox) -> Moments {
-    let (mut n, mut sx, mut sy, mut sxx, mut syy) = (0usize, 0.0, 0.0, 0.0, 0.0);
-    for (x, y) in events.iter().map(position).filter(|&(x, y)| region.contains(x, y)) {
+    weighted_moments(events, region, |_| 1.0)
+}
+
+/// The moments with each event weighted by `weight` (`n` still counts events).
+fn weighted_moments(events: &[Event], region: &BBox, weight: impl Fn(&Event) -> f64) -> Moments {
+    let (mut n, mut sw, mut sx, mut sy, mut sxx, mut syy) = (0usize, 0.0, 0.0, 0.0, 0.0, 0.0);
+    for e in events {
+        let (x, y) = position(e);
+        if !region.contains(x, y) {
+            continue;
+        }
+        let w = weight(e);
         n += 1;
-        sx += x;
-        sy += y;
-        sxx += x * x;
-        syy += y * y;
+        sw += w;
+        sx += w * x;
+        sy += w * y;
+        sxx += w * x * x;
+        syy += w * y * y;
     }
-    if n == 0 {
-        return Moments { n, cx: 0.0, cy: 0.0, sx: 0.0, sy: 0.0 };
+    if n == 0 || sw <= 0.0 {
+        return Moments { n: 0, cx: 0.0, cy: 0.0, sx: 0.0, sy: 0.0 };
     }
-    let k = n as f64;
-    let (cx, cy) = (sx / k, sy / k);
-    let var = |s2: f64, m: f64| (s2 / k - m * m).max(0.0);
+    let (cx, cy) = (sx / sw, sy / sw);
+    let var = |s2: f64, m: f64| (s2 / sw - m * m).max(0.0);
     Moments { n, cx, cy, sx: var(sxx, cx).sqrt(), sy: var(syy, cy).sqrt() }
 }
 
@@ -122,11 +132,34 @@ fn moments(events: &[Event], region: &BBox) -> Moments {
 #[derive(Clone, Debug, Default)]
 pub struct CentroidTracker {
     pub config: CentroidConfig,
+    /// Weight events by recency in the window (see [`CentroidTracker::recency_weighted`]).
+    recency: bool,
+    /// The bounds of the coming call's window (`sampled`).
+    window: Option<(i64, i64)>,
 }
 
 impl CentroidTracker {
     pub fn new(config: CentroidConfig) -> Self {
-        Self { config }
+        Self { config, recency: false, window: None }
+    }
+
+    /// The `recency-centroid`: each event of the window [t - W, t] weighs (t_i - (t - W)) / W,
+    /// a ramp from 0 at the window's start to 1 at its end. For events spread evenly in time
+    /// the weighted mean time is t - W/3: the centroid lags the target by a third of the
+    /// window instead of half, at 4/3 of the variance (effective count 3n/4). A modestly more
+    /// accurate centroid, the stand-in for the paper's slower, more accurate KeepTrack.
+    pub fn recency_weighted(config: CentroidConfig) -> Self {
+        Self { config, recency: true, window: None }
+    }
+
+    fn moments_in(&self, events: &[Event], region: &BBox) -> Moments {
+        match (self.recency, self.window) {
+            (true, Some((from, to))) if to > from => {
+                let w = (to - from) as f64;
+                weighted_moments(events, region, |e| ((e.t_us - from) as f64 / w).clamp(0.0, 1.0))
+            }
+            _ => moments(events, region),
+        }
     }
 
     /// Box from moments: centre at the centroid, size from the spread, floored at min size.
@@ -145,12 +178,12 @@ impl CentroidTracker {
     /// background noise that the first, wider region caught is mostly left out.
     fn refine(&self, events: &[Event], first: Moments, w: f64, h: f64) -> Moments {
         let region = BBox::from_center(first.cx, first.cy, w, h);
-        let m = moments(events, &region);
+        let m = self.moments_in(events, &region);
         if m.n >= self.config.min_events { m } else { first }
     }
 
     fn follow(&self, events: &[Event], last: BBox) -> Option<BBox> {
-        let m = moments(events, &last.expanded(self.config.search_margin_px));
+        let m = self.moments_in(events, &last.expanded(self.config.search_margin_px));
         if m.n < self.config.min_events {
             return None;
         }
@@ -200,7 +233,11 @@ impl CentroidTracker {
 
 impl Tracker for CentroidTracker {
     fn name(&self) -> &'static str {
-        "centroid"
+        if self.recency { "recency-centroid" } else { "centroid" }
+    }
+
+    fn sampled(&mut self, from_us: i64, to_us: i64) {
+        self.window = Some((from_us, to_us));
     }
 
     /// Nothing to learn from the template: the first box comes back as `last` on the first step.
@@ -302,5 +339,30 @@ mod tests {
         let b = CentroidTracker::default().track(&events, None).expect("a blob");
         // the blob at x 20..24, y 100..103 has its centroid at (22.0, 101.5)
         assert_eq!(b.center(), (22.0, 101.5));
+    }
+
+    #[test]
+    fn recency_weights_cut_the_lag_from_half_to_a_third_of_the_window() {
+        // a 4 px disk moving at 600 px/s, 40 events every 0.25 ms over a 10 ms window: the
+        // plain centroid sits W/2 = 3 px behind the disk's position at the window's end, the
+        // recency-weighted one W/3 = 2 px behind (discretised: 40 samples of the ramp)
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let (x0, v) = (100.0, 600.0);
+        let mut events = Vec::new();
+        for k in 0..=40i64 {
+            let t = k * 250;
+            events.extend(disk(&mut rng, x0 + v * t as f64 * 1e-6, 120.0, 4.0, 40, t));
+        }
+        let end = x0 + v * 0.01;
+        let last = BBox::from_center(end - 2.5, 120.0, 8.0, 8.0);
+        let mut plain = CentroidTracker::default();
+        let mut recent = CentroidTracker::recency_weighted(CentroidConfig::default());
+        plain.sampled(0, 10_000);
+        recent.sampled(0, 10_000);
+        let lag = |t: &mut CentroidTracker| end - t.track(&events, Some(last)).unwrap().center().0;
+        // 1640 events: the centroid's standard error is ~0.05 px; 0.25 px is 5 sigma
+        assert!((lag(&mut plain) - 3.0).abs() < 0.25, "plain lag {}", lag(&mut plain));
+        assert!((lag(&mut recent) - 2.0).abs() < 0.25, "recency lag {}", lag(&mut recent));
+        assert_eq!(recent.name(), "recency-centroid");
     }
 }
