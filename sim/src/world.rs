@@ -304,7 +304,7 @@ mod tests {
         let lim = model.joints.clone();
         let random_q = |rng: &mut rand_chacha::ChaCha8Rng| -> Vec<f64> { lim.iter().map(|j| rng.random_range(j.lower..j.upper)).collect() };
         let (mut bat_contacts, mut outcomes) = (0, std::collections::BTreeMap::new());
-        for _ in 0..n {
+        for trial in 0..n {
             let q0 = random_q(&mut rng);
             let mut arm = Arm::new(&model, &q0, ServoGains::default(), 1e-3);
             let bat = arm.bat();
@@ -333,15 +333,16 @@ mod tests {
                     // In the frame moving with the bat's contact point (an infinitely massive
                     // bat), restitution <= 1 and friction never add kinetic energy, spin's
                     // included. The bat's velocity there is the model's own (the same cast
-                    // again), for the step's first contact.
-                    if i > first {
+                    // again), for a step whose only contact this is (the spin after it is the
+                    // step's end spin).
+                    if i > first || contacts.len() > first + 1 {
                         continue;
                     }
                     let chord = (m.ball.step(&s, 1e-3).p - s.p) / 1e-3;
                     let (_, _, vb) = arm.cast_ball(&s.p, &chord, RADIUS, 1e-3).expect("the contact's cast");
                     let e_rel = |v: &Vector3<f64>, w: &Vector3<f64>| 0.5 * crate::ball::MASS * (v - vb).norm_squared() + 0.5 * crate::ball::INERTIA * w.norm_squared();
                     let (e_in, e_out) = (e_rel(&c.v_in, &s.w), e_rel(&c.v_out, &next.w));
-                    assert!(e_out <= e_in * (1.0 + 1e-9) + 1e-12, "energy gained off the moving bat: {e_in} -> {e_out} J");
+                    assert!(e_out <= e_in * (1.0 + 1e-9) + 1e-12, "trial {trial}: energy gained off the moving bat: {e_in} -> {e_out} J");
                 }
                 for c in &contacts[first..] {
                     referee.on_contact(c);
