@@ -202,10 +202,12 @@ impl Planner {
         self.plan.as_ref()
     }
 
-    /// Predicts the crossing of the hitting plane and solves the hit there.
+    /// Predicts where the ball crosses the hitting plane (or a candidate plane near it, if the
+    /// arm cannot reach it there) and solves the hit.
     fn plan_hit(&mut self) -> Option<HitPlan> {
-        // The first swing waits for a few estimates: a fit of two or three early ones can be
-        // wrong by metres at the hitting plane, and an arm already moving is slow to turn.
+        // The first swing waits for a least-squares fit: a velocity from the first two
+        // estimates can be wrong by decimetres at the hitting plane, and an arm already moving
+        // is slow to turn.
         if self.traj.is_none() && self.estimator.measurements() < self.cfg.commit_estimates {
             return None;
         }
