@@ -35,6 +35,12 @@ impl Surface {
         Self { restitution: 0.92, restitution_slope: 0.02, restitution_min: 0.70, restitution_max: 0.92, friction: 0.3 }
     }
 
+    /// The net's top tape over its cord: a taut, soft band that takes most of the normal
+    /// speed (e 0.3, mu 0.3: modelling choices, no measured figure at hand).
+    pub fn net_cord() -> Self {
+        Self { restitution: 0.3, restitution_slope: 0.0, restitution_min: 0.3, restitution_max: 0.3, friction: 0.3 }
+    }
+
     /// The restitution at a normal approach speed `v_n` (m/s).
     pub fn restitution_at(&self, v_n: f64) -> f64 {
         (self.restitution - self.restitution_slope * v_n.abs()).clamp(self.restitution_min, self.restitution_max)

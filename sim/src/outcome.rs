@@ -15,8 +15,11 @@ pub enum ContactKind {
     /// A side face of the table top (not the playing surface).
     TableSide,
     Bat,
+    /// The net's mesh, below its top: the ball is caught.
     Net,
     Floor,
+    /// The cord along the net's top: the ball is deflected and stays in play.
+    NetCord,
 }
 
 /// A contact event of the trial record.
@@ -81,6 +84,7 @@ impl Referee {
             return self.outcome;
         }
         let decided = match (self.hit.is_some(), c.kind) {
+            (_, ContactKind::NetCord) => None, // a let or a net-cord ball: play goes on
             (false, ContactKind::Table) => match table::side(c.p.y) {
                 Side::Robot => {
                     self.bounces_before_hit += 1;
@@ -149,6 +153,8 @@ mod tests {
         assert_eq!(run(&[(Table, -0.7), (Bat, -1.5), (Table, -0.3)]), Outcome::Out);
         assert_eq!(run(&[(Table, -0.7), (Bat, -1.5), (Floor, 2.0)]), Outcome::Out);
         assert_eq!(run(&[(Table, -0.7), (Bat, -1.5), (Net, 0.0)]), Outcome::Net);
+        // a return that clips the net's top cord and lands on the far half is legal
+        assert_eq!(run(&[(Table, -0.7), (Bat, -1.5), (NetCord, 0.0), (Table, 0.4)]), Outcome::LegalReturn);
         assert_eq!(run(&[(Table, -0.7), (Table, -1.2)]), Outcome::DoubleBounce);
         assert_eq!(run(&[(Table, -0.7), (Floor, -2.0)]), Outcome::Miss);
         assert_eq!(run(&[(Table, -0.7)]), Outcome::Miss);

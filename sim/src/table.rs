@@ -10,6 +10,9 @@ pub const HEIGHT: f64 = 0.76;
 pub const NET_HEIGHT: f64 = 0.1525;
 /// Net length along x, posts included (m).
 pub const NET_LENGTH: f64 = 1.83;
+/// Radius of the net's top, the cord inside its white top tape, modelled as a cylinder
+/// (a 15 mm tape: an assumed size).
+pub const NET_CORD_RADIUS: f64 = 0.0075;
 
 /// z of the floor in the table frame.
 pub const FLOOR_Z: f64 = -HEIGHT;

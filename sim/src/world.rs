@@ -144,12 +144,29 @@ impl WorldModel {
                     }
                 }
             }
-            // Net: crossing the net's plane below the tape, within its length.
-            if s.p.y.signum() != s1.p.y.signum() && s.p.y != 0.0 {
+            // Net: the centre crossing the net's plane below its top, within its length. The
+            // ball stops there (caught by the mesh).
+            let crossing = (s.p.y.signum() != s1.p.y.signum() && s.p.y != 0.0).then(|| {
                 let sign = s.p.y.signum();
-                let (tau, at) = first_crossing(&self.ball, &s, remaining, |b| sign * b.p.y);
-                if at.p.z - RADIUS < table::NET_HEIGHT && at.p.z > -RADIUS && at.p.x.abs() < 0.5 * table::NET_LENGTH + RADIUS {
-                    consider(tau, at, ContactKind::Net, Vector3::new(0.0, sign, 0.0), Vector3::zeros());
+                (sign, first_crossing(&self.ball, &s, remaining, |b| sign * b.p.y))
+            });
+            if let Some((sign, (tau, at))) = crossing
+                && at.p.z < table::NET_HEIGHT
+                && at.p.z > -RADIUS
+                && at.p.x.abs() < 0.5 * table::NET_LENGTH + RADIUS
+            {
+                consider(tau, at, ContactKind::Net, Vector3::new(0.0, sign, 0.0), Vector3::zeros());
+            }
+            // Net cord: the tape along the top, a cylinder along x at the net's height. A ball
+            // passing within its radius plus the ball's, above it, touches it and is deflected;
+            // play goes on (a ball touching the net assembly on its way over is in play).
+            let to_cord = |b: &BallState| b.p.y.hypot(b.p.z - table::NET_HEIGHT) - (RADIUS + table::NET_CORD_RADIUS);
+            let until = crossing.map_or(remaining, |(_, (tau, _))| tau);
+            if to_cord(&s) > 0.0 && to_cord(&self.ball.step(&s, until)) <= 0.0 {
+                let (tau, at) = first_crossing(&self.ball, &s, until, to_cord);
+                let n = Vector3::new(0.0, at.p.y, at.p.z - table::NET_HEIGHT).normalize();
+                if at.p.z > table::NET_HEIGHT && at.p.x.abs() < 0.5 * table::NET_LENGTH && at.v.dot(&n) < 0.0 {
+                    consider(tau, at, ContactKind::NetCord, n, Vector3::zeros());
                 }
             }
             // Floor.
@@ -177,6 +194,7 @@ impl WorldModel {
             s = match kind {
                 ContactKind::Table | ContactKind::TableSide => contact::respond(&at, &n, &u, &self.surfaces.table),
                 ContactKind::Bat => contact::respond(&at, &n, &u, &self.surfaces.bat),
+                ContactKind::NetCord => contact::respond(&at, &n, &u, &contact::Surface::net_cord()),
                 // The net and the floor end the rally: the ball stops there.
                 ContactKind::Net | ContactKind::Floor => {
                     let stopped = BallState { p: at.p, v: Vector3::zeros(), w: Vector3::zeros() };
@@ -375,6 +393,39 @@ mod tests {
         // the shots did meet the bat
         println!("{n} trials: {bat_contacts} bat contacts, outcomes {outcomes:?}");
         assert!(bat_contacts > n / 5, "{bat_contacts} bat contacts in {n} trials; outcomes {outcomes:?}");
+    }
+
+    #[test]
+    fn the_net_cord_deflects_a_grazing_ball_and_the_mesh_catches_a_low_one() {
+        // Balls flying level toward the net at 5 m/s, their centres crossing its plane at
+        // heights relative to its 152.5 mm top: 15 mm above touches the cord (within the ball's
+        // 20 mm plus the cord's 7.5 mm) and is deflected up, slower, still in play; 35 mm above
+        // clears it; 10 mm below is caught by the mesh.
+        let m = WorldModel::default();
+        let fly = |dz: f64| {
+            // start 0.1 m before the net, compensating the 20 ms of fall to the plane
+            let z0 = table::NET_HEIGHT + dz + 0.5 * 9.81 * 0.02f64.powi(2);
+            let mut s = BallState { p: Vector3::new(0.2, 0.1, z0), v: Vector3::new(0.0, -5.0, 0.0), w: Vector3::zeros() };
+            let mut contacts = Vec::new();
+            for k in 0..40 {
+                s = m.advance_ball(&s, 1e-3, k * 1000, None, &mut contacts);
+            }
+            (contacts, s)
+        };
+        let (c, s) = fly(0.015);
+        assert_eq!(c.iter().map(|c| c.kind).collect::<Vec<_>>(), vec![ContactKind::NetCord], "{c:?}");
+        let c = c[0];
+        let n = Vector3::new(0.0, c.p.y, c.p.z - table::NET_HEIGHT).normalize();
+        assert!((c.p.y.hypot(c.p.z - table::NET_HEIGHT) - (RADIUS + table::NET_CORD_RADIUS)).abs() < 1e-6, "touches at the cord's reach");
+        assert!(c.v_out.z > 0.3 && c.v_out.norm() < c.v_in.norm(), "{:?} -> {:?}", c.v_in, c.v_out);
+        // the normal speed comes back at e = 0.3
+        assert!((c.v_out.dot(&n) + 0.3 * c.v_in.dot(&n)).abs() < 1e-9);
+        assert!(s.v.norm() > 1.0, "still flying: {s:?}");
+        let (c, s) = fly(0.035);
+        assert!(c.is_empty() && s.p.y < -0.05, "{c:?}");
+        let (c, _) = fly(-0.010);
+        assert_eq!(c[0].kind, ContactKind::Net, "{c:?}");
+        assert_eq!(c[0].v_out, Vector3::zeros(), "stopped (then it drops)");
     }
 
     #[test]
