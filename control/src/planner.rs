@@ -452,9 +452,10 @@ mod tests {
         // The first four estimates drift sideways at 1 m/s (a tracker overshooting while the
         // ball enters its view): the first swing heads ~0.3 m wide; the arm, too slow to turn
         // back and still arrive on time, must switch to a late swing that meets the ball on
-        // the blade (0.069 m off centre; keeping the first swing, it passes 0.28 m wide).
+        // the blade, wholly (its radius less the ball's: measured 3 mm off centre; the rule
+        // that kept the first swing passed 0.28 m wide, measured with the earlier IK).
         let d = off_centre(4, 1.0);
-        assert!(d < BLADE_RADIUS, "the ball meets the swing {d:.3} m off the blade's centre");
+        assert!(d < BLADE_RADIUS - BALL_RADIUS, "the ball meets the swing {d:.3} m off the blade's centre");
     }
 
     #[test]
