@@ -161,8 +161,9 @@ impl WorldModel {
             // passing within its radius plus the ball's, above it, touches it and is deflected;
             // play goes on (a ball touching the net assembly on its way over is in play).
             let to_cord = |b: &BallState| b.p.y.hypot(b.p.z - table::NET_HEIGHT) - (RADIUS + table::NET_CORD_RADIUS);
-            let until = crossing.map_or(remaining, |(_, (tau, _))| tau);
-            if to_cord(&s) > 0.0 && to_cord(&self.ball.step(&s, until)) <= 0.0 {
+            // up to the plane crossing if there is one (the cord lies in the plane), else the step
+            let (until, end) = crossing.map_or((remaining, s1), |(_, c)| c);
+            if to_cord(&s) > 0.0 && to_cord(&end) <= 0.0 {
                 let (tau, at) = first_crossing(&self.ball, &s, until, to_cord);
                 let n = Vector3::new(0.0, at.p.y, at.p.z - table::NET_HEIGHT).normalize();
                 if at.p.z > table::NET_HEIGHT && at.p.x.abs() < 0.5 * table::NET_LENGTH && at.v.dot(&n) < 0.0 {
@@ -309,8 +310,9 @@ mod tests {
         // each. Checked every 1 ms step: finite arm and ball states, joints within their
         // limits (0.1 rad of servo overshoot), the ball above the floor and never inside the
         // table top, its mechanical energy gained only in a step with a bat contact, every
-        // bat contact adding no kinetic energy in the frame of the bat's contact point, and no ball centre crossing the blade's plane well inside
-        // the face without a bat contact (no tunnelling). Every trial ends classified.
+        // bat contact adding no kinetic energy in the frame of the bat's contact point, and
+        // no ball centre crossing the blade's plane well inside the face without a bat
+        // contact (no tunnelling). Every trial ends classified.
         use crate::arm::{Arm, ArmModel, ServoGains};
         use crate::outcome::Referee;
         use nalgebra::Isometry3;
