@@ -46,28 +46,59 @@ fn dls(j: &DMatrix<f64>, e: &DVector<f64>, lambda: f64) -> DVector<f64> {
     j.transpose() * y
 }
 
+impl Unreachable {
+    /// The errors of a bat at `pc` with normal `nc` against the target: position error `ep`
+    /// and normal `n`.
+    fn of(ep: &Vector3<f64>, nc: &Vector3<f64>, n: &Vector3<f64>) -> Self {
+        Unreachable { position_error_m: ep.norm(), normal_error_rad: nc.dot(n).clamp(-1.0, 1.0).acos() }
+    }
+
+    /// Within the pose tolerance: 1 mm, and 0.5 degrees between the normals.
+    fn within_tolerance(&self) -> bool {
+        self.position_error_m < TOLERANCE_M && self.normal_error_rad < TOLERANCE_RAD
+    }
+}
+
+/// The pull toward the rest pose, 0.1 (q_rest - q), projected onto the null space of the
+/// task Jacobian `j`, (I - J+ J): it moves the arm only where the task is indifferent and
+/// keeps the solution on the rest pose's branch (elbow up, wrist not flipped).
+fn rest_pull(j: &DMatrix<f64>, q_rest: &[f64], q: &[f64]) -> DVector<f64> {
+    let rest = DVector::from_iterator(q.len(), q_rest.iter().zip(q).map(|(a, b)| 0.1 * (a - b)));
+    &rest - dls(j, &(j * &rest), 1e-4)
+}
+
+/// Rows +x_i and -x_i (i < n) of a problem with `nvars` variables: a box as clarabel's
+/// A x <= b rows.
+fn box_rows(n: usize, nvars: usize) -> Vec<Vec<f64>> {
+    (0..n)
+        .flat_map(|i| {
+            [1.0, -1.0].map(|sign| {
+                let mut r = vec![0.0; nvars];
+                r[i] = sign;
+                r
+            })
+        })
+        .collect()
+}
+
 /// Solves for joint positions putting the bat centre at `p` with face normal `n`, starting
 /// from `q_start` (a warm start), and pulled toward `q_rest` in the task's null space so the
 /// solution stays on the rest pose's branch (elbow up, wrist not flipped). Converged when
 /// within 1 mm and 0.5 degrees.
 pub fn solve_pose(chain: &Chain, limits: &Limits, q_start: &[f64], q_rest: &[f64], p: &Vector3<f64>, n: &Vector3<f64>) -> Result<Vec<f64>, (Vec<f64>, Unreachable)> {
     let n = n.normalize();
-    let q0 = q_rest;
     let mut q = q_start.to_vec();
     let mut err = Unreachable { position_error_m: f64::INFINITY, normal_error_rad: f64::INFINITY };
     for _ in 0..100 {
         let (pc, nc, j) = task_jacobian(chain, &q);
         let ep = p - pc;
         let en = nc.cross(&n); // rotation vector (sin of the angle) taking nc onto n
-        err = Unreachable { position_error_m: ep.norm(), normal_error_rad: nc.dot(&n).clamp(-1.0, 1.0).acos() };
-        if err.position_error_m < 1e-3 && err.normal_error_rad < 0.5f64.to_radians() {
+        err = Unreachable::of(&ep, &nc, &n);
+        if err.within_tolerance() {
             return Ok(q);
         }
         let e = DVector::from_iterator(6, ep.iter().chain(en.iter()).copied());
-        let mut dq = dls(&j, &e, 0.05);
-        // Null-space pull toward the seed: (I - J+ J) k (q0 - q).
-        let rest = DVector::from_iterator(q.len(), q0.iter().zip(&q).map(|(a, b)| 0.1 * (a - b)));
-        dq += &rest - dls(&j, &(&j * &rest), 1e-4);
+        let dq = dls(&j, &e, 0.05) + rest_pull(&j, q_rest, &q);
         for (i, qi) in q.iter_mut().enumerate() {
             *qi = (*qi + dq[i].clamp(-0.3, 0.3)).clamp(limits.lower[i], limits.upper[i]);
         }
@@ -90,19 +121,12 @@ pub fn solve_pose_qp(chain: &Chain, limits: &Limits, q_start: &[f64], q_rest: &[
     let dof = q_start.len();
     let mut q = q_start.to_vec();
     // the box rows, the same every step: dq_i <= hi_i, -dq_i <= -lo_i
-    let mut ineq = Vec::with_capacity(2 * dof);
-    for i in 0..dof {
-        for sign in [1.0, -1.0] {
-            let mut r = vec![0.0; dof];
-            r[i] = sign;
-            ineq.push(r);
-        }
-    }
+    let ineq = box_rows(dof, dof);
     for _ in 0..QP_STEPS {
         let (pc, nc, j) = task_jacobian(chain, &q);
         let ep = p - pc;
         let en = nc.cross(&n);
-        if converged(ep.norm(), nc.dot(&n)) {
+        if Unreachable::of(&ep, &nc, &n).within_tolerance() {
             return Ok(q);
         }
         // the normal's rows weighted so that the two tolerances weigh alike
@@ -110,11 +134,8 @@ pub fn solve_pose_qp(chain: &Chain, limits: &Limits, q_start: &[f64], q_rest: &[
         let e = DVector::from_iterator(6, ep.iter().copied().chain(en.iter().map(|x| w * x)));
         let mut j = j;
         j.rows_mut(3, 3).scale_mut(w);
-        // the pull toward the rest pose, projected onto the task's null space (as in
-        // solve_pose): the damping centres on it, so it moves the arm only where the task is
-        // indifferent, and keeps the solution on the rest pose's branch
-        let rest = DVector::from_iterator(dof, q_rest.iter().zip(&q).map(|(a, b)| 0.1 * (a - b)));
-        let null = &rest - dls(&j, &(&j * &rest), 1e-4);
+        // the damping centres on the rest pull, which the task does not see
+        let null = rest_pull(&j, q_rest, &q);
         let pm = j.transpose() * &j + DMatrix::identity(dof, dof) * (LAMBDA * LAMBDA);
         let c = -(j.transpose() * &e + LAMBDA * LAMBDA * &null);
         let hi: Vec<f64> = (0..dof).map(|i| (limits.upper[i] - q[i]).clamp(0.0, TRUST_RAD)).collect();
@@ -141,39 +162,22 @@ pub fn solve_pose_qp(chain: &Chain, limits: &Limits, q_start: &[f64], q_rest: &[
         }
     }
     let (pc, nc, _) = task_jacobian(chain, &q);
-    if converged((p - pc).norm(), nc.dot(&n)) {
-        return Ok(q);
-    }
-    Err((q, Unreachable { position_error_m: (p - pc).norm(), normal_error_rad: nc.dot(&n).clamp(-1.0, 1.0).acos() }))
+    let err = Unreachable::of(&(p - pc), &nc, &n);
+    if err.within_tolerance() { Ok(q) } else { Err((q, err)) }
 }
 
 /// Most SQP steps [`solve_pose_qp`] takes.
-pub const QP_STEPS: usize = 30;
+const QP_STEPS: usize = 30;
 
 /// The pose tolerance: 1 mm, and 0.5 degrees between the face normal and the target's.
 const TOLERANCE_M: f64 = 1e-3;
 const TOLERANCE_RAD: f64 = 0.5 * std::f64::consts::PI / 180.0;
 
-/// Within the pose tolerance (given the position error and the normals' dot product).
-fn converged(position_error_m: f64, normal_dot: f64) -> bool {
-    position_error_m < TOLERANCE_M && normal_dot.clamp(-1.0, 1.0).acos() < TOLERANCE_RAD
-}
-
 /// Joint-velocity box |qd_i| <= margin * v_i as clarabel rows (A x <= b) for the first n
 /// variables of a problem with `nvars` variables.
 fn velocity_box(limits: &Limits, nvars: usize, margin: f64) -> (Vec<Vec<f64>>, Vec<f64>) {
-    let n = limits.velocity.len();
-    let mut rows = Vec::with_capacity(2 * n);
-    let mut b = Vec::with_capacity(2 * n);
-    for (i, v) in limits.velocity.iter().enumerate() {
-        for sign in [1.0, -1.0] {
-            let mut r = vec![0.0; nvars];
-            r[i] = sign;
-            rows.push(r);
-            b.push(margin * v);
-        }
-    }
-    (rows, b)
+    let b = limits.velocity.iter().flat_map(|v| [margin * v; 2]).collect();
+    (box_rows(limits.velocity.len(), nvars), b)
 }
 
 /// min 0.5 x^T P x + q^T x s.t. eq x = b_eq, ineq x <= b_ineq, by clarabel (P dense, only its
@@ -226,6 +230,18 @@ pub fn solve_velocity(chain: &Chain, limits: &Limits, q: &[f64], v: &Vector3<f64
     solve_qp(&diagonal(&p), &vec![0.0; dof], &eq, &ineq, v.as_slice(), &b)
 }
 
+/// The `<limit>`s of a URDF's revolute joints, in file order (tests build arms from URDF text).
+#[cfg(test)]
+pub(crate) fn limits_of(robot: &urdf_rs::Robot) -> Limits {
+    let revolute: Vec<_> = robot.joints.iter().filter(|j| j.joint_type == urdf_rs::JointType::Revolute).map(|j| &j.limit).collect();
+    Limits {
+        lower: revolute.iter().map(|l| l.lower).collect(),
+        upper: revolute.iter().map(|l| l.upper).collect(),
+        velocity: revolute.iter().map(|l| l.velocity).collect(),
+        effort: revolute.iter().map(|l| l.effort).collect(),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -234,15 +250,7 @@ mod tests {
     fn rm65() -> (Chain, Limits) {
         let robot = urdf_rs::read_from_string(include_str!("../../robots/rm65_bat.urdf")).unwrap();
         let chain = Chain::from_urdf(&robot, "bat", Isometry3::identity()).unwrap();
-        let revolute = robot.joints.iter().filter(|j| j.joint_type == urdf_rs::JointType::Revolute);
-        let (mut lower, mut upper, mut velocity, mut effort) = (vec![], vec![], vec![], vec![]);
-        for j in revolute {
-            lower.push(j.limit.lower);
-            upper.push(j.limit.upper);
-            velocity.push(j.limit.velocity);
-            effort.push(j.limit.effort);
-        }
-        (chain, Limits { lower, upper, velocity, effort })
+        (chain, limits_of(&robot))
     }
 
     #[test]

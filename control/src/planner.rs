@@ -97,13 +97,19 @@ pub struct HitPlan {
     pub bat_v: Vector3<f64>,
 }
 
+/// The mirror law of the module doc: the ball leaving a bat face with normal `n` moving at
+/// speed `s` along it.
+fn rebound(v_in: &Vector3<f64>, n: &Vector3<f64>, s: f64, e: f64) -> Vector3<f64> {
+    v_in + (1.0 + e) * (s - n.dot(v_in)) * n
+}
+
 /// The face normal that lands the ball at `target` when the bat moves at speed `s` along it:
 /// v_out = v_in + (1 + e) (s - n.v_in) n, solved by Newton on the normal's two tilts.
 fn normal_for_speed(p: &Vector3<f64>, v_in: &Vector3<f64>, s: f64, e: f64, target: &Vector3<f64>, n0: &Vector3<f64>) -> Option<Vector3<f64>> {
     let normal = |a: f64, b: f64| Vector3::new(a, 1.0, b).normalize();
     let miss = |a: f64, b: f64| -> Option<(f64, f64)> {
         let n = normal(a, b);
-        let v_out = v_in + (1.0 + e) * (s - n.dot(v_in)) * n;
+        let v_out = rebound(v_in, &n, s, e);
         let l = ballistics::landing(p, &v_out)?;
         Some((l.x - target.x, l.y - target.y))
     };
@@ -307,7 +313,7 @@ impl Planner {
         let off = plan.ball.p - tip.translation.vector;
         let off_face = (off - off.dot(&n) * n).norm();
         let v_in = plan.ball.v;
-        let v_out = v_in + (1.0 + self.cfg.bat_restitution) * (bat_v.dot(&n) - n.dot(&v_in)) * n;
+        let v_out = rebound(&v_in, &n, bat_v.dot(&n), self.cfg.bat_restitution);
         let target = Vector3::new(self.cfg.target_xy[0], self.cfg.target_xy[1], 0.0);
         let Some(l) = ballistics::landing(&plan.ball.p, &v_out) else { return f64::INFINITY };
         let miss = ((l - target).xy()).norm();
@@ -398,13 +404,7 @@ mod tests {
         let robot = urdf_rs::read_from_string(urdf).unwrap();
         let base = Isometry3::from_parts(Translation3::new(0.0, -1.90, 0.30), UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 90f64.to_radians()));
         let chain = Chain::from_urdf(&robot, "bat", base).unwrap();
-        let joints = robot.joints.iter().filter(|j| matches!(j.joint_type, urdf_rs::JointType::Revolute));
-        let limits = Limits {
-            lower: joints.clone().map(|j| j.limit.lower).collect(),
-            upper: joints.clone().map(|j| j.limit.upper).collect(),
-            velocity: joints.clone().map(|j| j.limit.velocity).collect(),
-            effort: joints.map(|j| j.limit.effort).collect(),
-        };
+        let limits = ik::limits_of(&robot);
         let cfg = PlannerConfig::default();
         let ready = Planner::ready_pose(&cfg, &chain, &limits, &[0.0, 0.5, 1.5, 0.0, -1.0, 0.0]).unwrap();
         Planner::new(cfg, chain, limits, ready, Stamp::Capture)
