@@ -113,13 +113,13 @@ fn ik_solvers(rig: &Rig) {
             (tip.translation.vector, tip.rotation * ik::TIP_NORMAL)
         })
         .collect();
+    let solve = |qp: bool, p, n| if qp { ik::solve_pose_qp(&rig.chain, &rig.limits, ready, ready, p, n) } else { ik::solve_pose(&rig.chain, &rig.limits, ready, ready, p, n) };
     let time = |qp: bool| {
         let mut runs: Vec<f64> = (0..5)
             .map(|_| {
                 let t = Instant::now();
                 for (p, n) in &targets {
-                    let r = if qp { ik::solve_pose_qp(&rig.chain, &rig.limits, ready, ready, p, n) } else { ik::solve_pose(&rig.chain, &rig.limits, ready, ready, p, n) };
-                    std::hint::black_box(r.is_ok());
+                    std::hint::black_box(solve(qp, p, n).is_ok());
                 }
                 t.elapsed().as_secs_f64() * 1e6 / targets.len() as f64
             })
@@ -128,7 +128,7 @@ fn ik_solvers(rig: &Rig) {
         runs[2]
     };
     let (qp, dls) = (time(true), time(false));
-    let solved = |qp: bool| targets.iter().filter(|(p, n)| if qp { ik::solve_pose_qp(&rig.chain, &rig.limits, ready, ready, p, n).is_ok() } else { ik::solve_pose(&rig.chain, &rig.limits, ready, ready, p, n).is_ok() }).count();
+    let solved = |qp: bool| targets.iter().filter(|(p, n)| solve(qp, p, n).is_ok()).count();
     println!("hit-pose IK, {} targets from the ready pose (median of 5 runs):", targets.len());
     println!("  clarabel SQP (planner)          mean {qp:>8.2} us   solved {}", solved(true));
     println!("  damped least squares (baseline) mean {dls:>8.2} us   solved {}   ratio {:.2}x", solved(false), qp / dls);
