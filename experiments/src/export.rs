@@ -4,14 +4,28 @@
 //! first event; invisible rows are `0 0 0 0`), and the split list `test.txt`.
 
 use crate::rig::Rig;
-use crate::scheduler::{History, trial_seed};
+use crate::scheduler::{History, Trace, trial_seed, try_run_trial};
+use nalgebra::{Point3, UnitQuaternion, Vector3};
 use perception::formats::aedat4::write_aedat4;
 use perception::{Event, Pinhole};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use sim::ball::RADIUS;
-use sim::camera::EventCamera;
+use sim::ball::{BallState, RADIUS};
+use sim::camera::{BatPose, EventCamera, Scene, SceneState};
+use sim::optics::SensorPreset;
 use std::path::Path;
+
+/// What an exported sequence shows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum SceneKind {
+    /// The closed loop's scene: a flat ball over a uniform background, ideal lens; the ball
+    /// flown alone (table, net, floor).
+    Ball,
+    /// The full scene (`Scene::table_tennis`): the table with its lines, the net, the
+    /// textured ball spinning as simulated, the bat of a closed-loop trial (oracle perception,
+    /// the configured policy and arm), the sensor preset's lens distortion.
+    Full,
+}
 
 /// The sensor of an exported sequence.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -23,6 +37,13 @@ pub enum Sensor {
 }
 
 impl Sensor {
+    fn preset(self) -> SensorPreset {
+        match self {
+            Sensor::Davis346 => SensorPreset::Davis346,
+            Sensor::Imx636 => SensorPreset::Imx636,
+        }
+    }
+
     /// (width, height, focal length in pixels) — f_px = lens focal length / pixel pitch.
     pub fn geometry(self) -> (u16, u16, f64) {
         match self {
@@ -44,23 +65,46 @@ pub struct ExportedSequence {
     pub anno: String,
 }
 
-/// Renders sequence `index`: a launch from the rig's launcher, flown alone (table, net,
-/// floor) for `duration_s`, seen by the rig's left camera re-built for `sensor`.
-pub fn sequence(rig: &Rig, sensor: Sensor, seed: u64, index: usize, duration_s: f64) -> ExportedSequence {
+/// Renders sequence `index`, seen by the rig's left camera re-built for `sensor`: with
+/// [`SceneKind::Ball`] a launch from the rig's launcher flown alone for `duration_s`; with
+/// [`SceneKind::Full`] a closed-loop trial of `rig` (which should run oracle perception: the
+/// sequence does not depend on a tracker), up to `duration_s` or the trial's end.
+pub fn sequence(rig: &Rig, sensor: Sensor, scene: SceneKind, seed: u64, index: usize, duration_s: f64) -> ExportedSequence {
     let s = trial_seed(seed, index as u64);
-    let mut rng = ChaCha8Rng::seed_from_u64(s);
-    let launch = rig.cfg.launcher.sample(&rig.world, &mut rng);
-    let rows = crate::rollout::rollout(&rig.world, &launch.state, duration_s, 1e-3);
     let (w, h, f) = sensor.geometry();
     let c = &rig.cfg.camera;
-    let pin = Pinhole::look_at(w, h, f, c.left_eye.into(), c.target.into(), nalgebra::Vector3::z());
-    let mut cam = EventCamera::new(pin, c.sensor.clone(), s ^ 0x5eed, 0);
-    // Interpolated between the 1 ms samples as in the closed loop.
-    let history = History::from_samples(rows.iter().map(|(t, b)| ((t * 1e6).round() as i64, *b)).collect());
+    let pin = Pinhole::look_at(w, h, f, c.left_eye.into(), c.target.into(), Vector3::z());
+    let (history, cam, end_us, mut events) = match scene {
+        SceneKind::Ball => {
+            let mut rng = ChaCha8Rng::seed_from_u64(s);
+            let launch = rig.cfg.launcher.sample(&rig.world, &mut rng);
+            let rows = crate::rollout::rollout(&rig.world, &launch.state, duration_s, 1e-3);
+            let mut cam = EventCamera::new(pin, c.sensor.clone(), s ^ 0x5eed, 0);
+            // Interpolated between the 1 ms samples as in the closed loop.
+            let history = History::from_samples(rows.iter().map(|(t, b)| ((t * 1e6).round() as i64, *b)).collect());
+            let end_us = (duration_s * 1e6).round() as i64;
+            let mut events = Vec::new();
+            cam.advance(end_us, RADIUS, &|t| history.at(t), &mut events);
+            (history, cam, end_us, events)
+        }
+        SceneKind::Full => {
+            let mut trace = Trace::default();
+            let record = try_run_trial(rig, index, s, Some(&mut trace)).unwrap_or_else(|why| panic!("trial {index}: {why}"));
+            let end_us = ((duration_s.min(record.duration_s)) * 1e6).round() as i64;
+            // A bat without a cylinder blade is drawn with the standard blade's size (ITTF-legal
+            // blades are ~150 mm across).
+            let motion = FullMotion::new(&trace, rig.arm.bat_radius().unwrap_or(0.076));
+            let mut cam = EventCamera::with_scene(pin, sensor.preset().lens_distortion(), Scene::table_tennis(), c.sensor.clone(), s ^ 0x5eed, 0);
+            let mut events = Vec::new();
+            // 1 ms calls: each gets the render step its own motion needs.
+            while cam.t_last_us() < end_us {
+                let t = (cam.t_last_us() + 1000).min(end_us);
+                cam.advance_scene(t, &|t_us| motion.at(t_us), &mut events, None);
+            }
+            (History::from_samples(trace.ball_states), cam, end_us, events)
+        }
+    };
     let at = |t_us: f64| history.at(t_us);
-    let end_us = (duration_s * 1e6).round() as i64;
-    let mut events = Vec::new();
-    cam.advance(end_us, RADIUS, &at, &mut events);
     // A sequence starts where the ball is first in view (its first GT box initialises the
     // tracker, as in ESOT500); events before are dropped.
     let visible = |t_us: f64| cam.ball_box(&at(t_us), RADIUS).is_some_and(|b| b.w >= 1.0 && b.h >= 1.0);
@@ -77,6 +121,50 @@ pub fn sequence(rig: &Rig, sensor: Sensor, seed: u64, index: usize, duration_s: 
         anno += &format!("{t_rel:.3} {x} {y} {bw} {bh}\n");
     }
     ExportedSequence { name: format!("pingpong_{index:04}"), width: w, height: h, events, anno }
+}
+
+/// The moving scene of a recorded trial: the ball's position from its history (Hermite, as
+/// the closed loop's cameras see it), its orientation by integrating the recorded spin (held
+/// constant between samples), the bat's pose interpolated linearly between physics steps.
+struct FullMotion {
+    history: History,
+    /// (t_us, state, orientation at t_us) per history sample.
+    spin: Vec<(i64, BallState, UnitQuaternion<f64>)>,
+    /// (t_us, centre, face normal) per physics step.
+    bat: Vec<(i64, Point3<f64>, Vector3<f64>)>,
+    bat_radius_m: f64,
+}
+
+impl FullMotion {
+    fn new(trace: &Trace, bat_radius_m: f64) -> Self {
+        let mut spin: Vec<(i64, BallState, UnitQuaternion<f64>)> = Vec::with_capacity(trace.ball_states.len());
+        for &(t, b) in &trace.ball_states {
+            let q = spin.last().map_or(UnitQuaternion::identity(), |(t0, b0, q0)| UnitQuaternion::from_scaled_axis(b0.w * ((t - t0) as f64 * 1e-6)) * q0);
+            spin.push((t, b, q));
+        }
+        let bat = trace.frames.iter().map(|f| (f.t_us, Point3::from(f.bat), Vector3::from(f.bat_normal))).collect();
+        Self { history: History::from_samples(trace.ball_states.clone()), spin, bat, bat_radius_m }
+    }
+
+    fn at(&self, t_us: f64) -> SceneState {
+        let k = self.spin.partition_point(|(t, _, _)| (*t as f64) <= t_us).max(1) - 1;
+        let (t0, b0, q0) = &self.spin[k];
+        let ball_orientation = UnitQuaternion::from_scaled_axis(b0.w * ((t_us - *t0 as f64).max(0.0) * 1e-6)) * q0;
+        let j = self.bat.partition_point(|(t, _, _)| (*t as f64) <= t_us);
+        let bat = match (j.checked_sub(1).map(|i| self.bat[i]), self.bat.get(j)) {
+            (Some((ta, ca, na)), Some(&(tb, cb, nb))) => {
+                let s = (t_us - ta as f64) / (tb - ta) as f64;
+                Some((ca + (cb - ca) * s, na.lerp(&nb, s)))
+            }
+            (Some((_, c, n)), None) | (None, Some(&(_, c, n))) => Some((c, n)),
+            (None, None) => None,
+        };
+        SceneState {
+            ball_center: self.history.at(t_us),
+            ball_orientation,
+            bat: bat.map(|(center, normal)| BatPose { center, normal, radius_m: self.bat_radius_m }),
+        }
+    }
 }
 
 /// Writes sequences to `dir` in the ESOT500 layout; returns their names.

@@ -216,6 +216,10 @@ enum Command {
         /// Simulated seconds per sequence.
         #[arg(long, default_value_t = 1.0)]
         duration: f64,
+        /// `ball`: the closed loop's flat ball alone; `full`: table, net, spinning textured ball
+        /// and the bat of a closed-loop trial, through the sensor preset's lens.
+        #[arg(long, value_enum, default_value = "ball")]
+        scene: experiments::export::SceneKind,
         #[command(flatten)]
         cfg: ConfigArgs,
     },
@@ -684,15 +688,30 @@ fn run(command: Command) -> Result<(), ExitCode> {
                 return Err(ExitCode::from(3));
             }
         }
-        Command::Export { out, sequences, camera, seed, duration, cfg } => {
+        Command::Export { out, sequences, camera, seed, duration, scene, cfg } => {
             if sequences == 0 || sequences > 10_000 {
                 return Err(bad_input(format!("--sequences {sequences}: allowed 1 ..= 10000")));
             }
             if !(duration > 0.0 && duration <= 60.0) {
                 return Err(bad_input(format!("--duration {duration}: allowed 0 < duration <= 60 s")));
             }
-            let rig = Rig::new(load(&cfg, None, &[])?).map_err(bad_input)?;
-            let seqs: Vec<_> = (0..sequences).map(|i| experiments::export::sequence(&rig, camera, seed, i, duration)).collect();
+            // The full scene's trial plays with oracle perception: the sequence shows the world, not a tracker's effect on it.
+            // Its trial runs up to --duration unless its outcome ends it sooner.
+            let full = scene == experiments::export::SceneKind::Full;
+            let extra: Vec<String> = if full { vec![format!("trial.max_duration_s={duration}")] } else { Vec::new() };
+            let rig = Rig::new(load(&cfg, full.then_some("oracle"), &extra)?).map_err(bad_input)?;
+            // Sequences are independent: rendered in parallel, written in order.
+            use rayon::prelude::*;
+            let bar = batch::progress_bar(sequences, 0, std::io::IsTerminal::is_terminal(&std::io::stderr()));
+            let seqs: Vec<_> = (0..sequences)
+                .into_par_iter()
+                .map(|i| {
+                    let s = experiments::export::sequence(&rig, camera, scene, seed, i, duration);
+                    bar.inc(1);
+                    s
+                })
+                .collect();
+            bar.finish_and_clear();
             let names = experiments::export::write_dataset(&out, &seqs).map_err(|e| {
                 eprintln!("error: writing {}: {e}", out.display());
                 ExitCode::from(1)

@@ -115,6 +115,9 @@ pub struct Trace {
     pub estimate_errors: Vec<(i64, f64, f64)>,
     /// The policy's plan each time it changed: (tick time, intent).
     pub intents: Vec<(i64, control::Intent)>,
+    /// The ball's true states as the trial's [`History`] samples them (step ends and both
+    /// sides of every contact), spin included.
+    pub ball_states: Vec<(i64, BallState)>,
 }
 
 /// The true world at one instant (for replays).
@@ -500,6 +503,9 @@ pub fn try_run_trial(rig: &Rig, index: usize, seed: u64, mut trace: Option<&mut 
             }
             next_latch += COMMAND_PERIOD_US;
         }
+    }
+    if let Some(tr) = trace {
+        tr.ball_states = history.samples;
     }
     let outcome = referee.finish();
     let bounce = contacts.iter().find(|c| c.kind == ContactKind::Table).copied();

@@ -188,3 +188,58 @@ fn the_keeptrack_stand_in_is_more_accurate_offline() {
     let (centroid, recency, motion) = (auc("centroid"), auc("recency-centroid"), auc("motion-centroid"));
     assert!(recency > centroid + 1.0 && motion > recency + 1.0, "AUC centroid {centroid}, recency-centroid {recency}, motion-centroid {motion}");
 }
+
+/// Events of an exported sequence against its ground truth: (near the ball's box, far from
+/// it, per-row median offset of the near events' centroid from the box centre in px).
+fn events_against_boxes(ds: &Path, name: &str) -> (usize, usize, f64) {
+    let bytes = std::fs::read(ds.join("aedat4").join(format!("{name}.aedat4"))).unwrap();
+    let events = perception::formats::aedat4::read_aedat4(&bytes).unwrap().events;
+    let path = ds.join("anno_t").join(format!("{name}.txt"));
+    let (_, boxes) = perception::dataset::parse_annotations(&path, &std::fs::read_to_string(&path).unwrap()).unwrap();
+    let t_first = events[0].t_us;
+    let (mut near, mut far) = (0, 0);
+    let mut rows: Vec<(f64, f64, usize)> = vec![(0.0, 0.0, 0); boxes.len()];
+    for e in &events {
+        let k = ((e.t_us - t_first) as f64 * 1e-6 * 500.0) as usize;
+        let Some(&[x, y, w, h]) = boxes.get(k) else { continue };
+        if w == 0 {
+            continue;
+        }
+        let (ex, ey) = (e.x as f64 + 0.5, e.y as f64 + 0.5);
+        // distance from the box (0 inside)
+        let dx = (x as f64 - ex).max(ex - (x + w) as f64).max(0.0);
+        let dy = (y as f64 - ey).max(ey - (y + h) as f64).max(0.0);
+        let d = dx.hypot(dy);
+        if d <= 3.0 {
+            near += 1;
+            let r = &mut rows[k];
+            *r = (r.0 + ex - (x as f64 + 0.5 * w as f64), r.1 + ey - (y as f64 + 0.5 * h as f64), r.2 + 1);
+        } else if d > 20.0 {
+            far += 1;
+        }
+    }
+    let mut offsets: Vec<f64> = rows.iter().filter(|r| r.2 >= 10).map(|r| (r.0 / r.2 as f64).hypot(r.1 / r.2 as f64)).collect();
+    offsets.sort_by(f64::total_cmp);
+    (near, far, offsets.get(offsets.len() / 2).copied().unwrap_or(f64::NAN))
+}
+
+#[test]
+fn a_full_scene_export_shows_the_bat_and_keeps_the_ball_on_its_ground_truth() {
+    // Noise-free sensor: with the ball alone every event lies within 20 px of its box; the
+    // full scene adds the swinging bat's (measured 912 and 498 far events, seed 2). The
+    // events near the box stay centred on it through the lens (median offset 0.6-0.7 px in
+    // both scenes; the DAVIS lens's k1 = -0.12 moves a point ~3 px at the image's edge).
+    let (ball, full) = (tmp("export-scene-ball"), tmp("export-scene-full"));
+    for (ds, scene) in [(&ball, "ball"), (&full, "full")] {
+        let o = pingpong().args(["export", "--sequences", "2", "--seed", "2", "--set", "camera.sensor.noise_rate_hz=0", "--scene", scene, "--out"]).arg(ds).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    for name in ["pingpong_0000", "pingpong_0001"] {
+        let (b_near, b_far, b_off) = events_against_boxes(&ball, name);
+        let (f_near, f_far, f_off) = events_against_boxes(&full, name);
+        let what = format!("{name}: ball scene near {b_near} far {b_far} offset {b_off:.2} px; full scene near {f_near} far {f_far} offset {f_off:.2} px");
+        assert!(b_near > 20_000 && f_near > 20_000, "{what}");
+        assert!(b_far == 0 && f_far > 200, "{what}");
+        assert!(b_off < 1.0 && f_off < 1.0, "{what}");
+    }
+}

@@ -101,6 +101,15 @@ impl ArmModel {
     pub fn dof(&self) -> usize {
         self.joints.len()
     }
+
+    /// The bat's blade radius (m): its link's first `<cylinder>` collision shape, if any.
+    pub fn bat_radius(&self) -> Option<f64> {
+        let link = self.urdf.links.iter().find(|l| l.name == self.bat_link)?;
+        link.collision.iter().find_map(|c| match c.geometry {
+            urdf_rs::Geometry::Cylinder { radius, .. } => Some(radius),
+            _ => None,
+        })
+    }
 }
 
 /// urdf-rs builds and drops its XML tree recursively, so thousands of nested elements
