@@ -7,12 +7,17 @@ Compared:
   Tolerance 2 mm: MuJoCo's semi-implicit Euler at dt = 5e-5 s is off by about g dt t / 2
   (< 0.1 mm over 0.4 s) and the forces are held over a step; 2 mm is far below a bat's size
   and any real model error (a 1 % drag error moves the ball ~5 mm over 0.3 s).
-* Table bounce: post-bounce velocity and spin. Rust applies an instantaneous impulse; MuJoCo's
-  contact is soft, so its "out" state is taken at separation (the ball back at z = r) and
-  Rust's at the impact instant, both extrapolated along the flight model from the CSV / step
-  just after the bounce. Tolerance 3 % of the incoming speed: the soft contact lasts ~1 ms,
-  during which gravity and drag act (~0.2 % of speed), the contact point sits ~1 mm deep
-  (lever arm off by ~5 %) and the friction is regularised (slip damped at 5000 1/s).
+* Table bounce: post-bounce velocity and spin, for every launch (deep rolling, deep sliding and
+  the sliding/rolling transition). Rust applies an instantaneous impulse; MuJoCo's normal contact
+  is a soft spring-damper, so its "out" state is taken at separation (the ball back at z = r) and
+  Rust's at the impact instant, both extrapolated along the flight model from the CSV / step just
+  after the bounce. MuJoCo's friction is made rigid Coulomb (see `ball_mjcf`): a sphere on a plane
+  has no normal/tangential coupling, so with Coulomb friction the tangential impulse is
+  min(mu J_n, 0.4 m |slip|) whatever the normal force history, which is Rust's impulse law.
+  Tolerance 3 % of the incoming speed: the soft contact lasts ~1 ms, during which gravity and drag
+  act (<= 0.3 % of speed), the contact point sits up to 0.6 mm inside the ball (lever arm up to
+  3 % short) and the spring-damper meets the restitution law within 1 %; the largest difference
+  measured over the launches is 0.6 % (see `test_bounce_velocity_and_spin_agree`).
 * Arm forward kinematics: MuJoCo's URDF loader against `pingpong fk`, to 1e-6.
 
 Timestep 5e-5 s (<= 5e-4): the contact stiffness K = 1e7 gives a ~1 ms contact, as for a real
@@ -39,7 +44,12 @@ pytestmark = pytest.mark.skipif(
 
 DT = 5e-5
 K = 1e7              # normal contact stiffness (MuJoCo negative solref)
-B_FRICTION = 5000.0  # friction damping (1/s): slip time constant 0.2 ms << 1 ms contact
+SOLIMP = (0.9, 0.95, 0.001, 0.5, 2)  # MuJoCo's default impedance, written out: d_max = 0.95
+# Friction reference: a_t = -B v_slip with B = 1/DT (MuJoCo divides a negative solref damping by
+# d_max), i.e. the hard friction solve stops the slip within one step when the cone allows it.
+B_FRICTION = SOLIMP[1] / DT
+IMPRATIO = 1e-6      # friction rows 1e6 times softer than the normal one in the main solve
+NOSLIP_ITERATIONS = 10
 
 # (x, y, z, vx, vy, vz, wx, wy, wz): 3-8 m/s toward -y, spins up to 100 rad/s about x and z.
 LAUNCHES = {
@@ -121,10 +131,29 @@ def restitution(c, vn):
 
 # ---------------------------------------------------------------- MuJoCo side
 def ball_mjcf(c, e):
+    """Ball over a box table. Normal: spring-damper (stiffness K, damping for restitution e).
+    Friction: rigid Coulomb, which MuJoCo's soft elliptic cone is not. In the cone's sliding zone
+    the normal force is set by N - mu T, with T the tangential residual (friction reference minus
+    actual slip acceleration), so a sliding ball gets an extra normal force ~ mu D_n |a_ref,t - a_t|
+    (7.8 N instead of the spring-damper's 1.1 N in the first contact step of `sidespin`). It
+    pushes the ball out while the slip is large, less once friction has slowed the slip, so it
+    does net negative work when the slip decays during the contact: v_z came out 3-11 % low near
+    the transition (rho 0.45-1.1), <= 1.1 % in the clear regimes. impratio scales only the
+    tangential impedance, which drops out of that zone, and the noslip pass keeps the normal
+    forces, so neither removes it; a lower friction damping B shrinks it, but then the regularised
+    friction falls short of Coulomb once the slip is small (B from 300 to 5000 1/s: the best,
+    ~2250 1/s, is still 5.3 % off for some launch).
+    Hence impratio 1e-6: the main solve's friction is negligible (< 0.3 % of mu J_n), so the
+    normal force is the spring-damper's alone. The noslip pass then solves the friction as a hard
+    constraint (regulariser removed) towards zero slip at the end of the step (B = 1/DT), inside
+    the Coulomb disc |f_t| <= mu f_n: the time-stepping form of rigid Coulomb stick/slip.
+    condim 3: no torsional or rolling friction, as in Rust."""
     z = -math.log(e) / math.sqrt(math.pi ** 2 + math.log(e) ** 2)
     b = 2 * z * math.sqrt(K)
+    solimp = " ".join(map(str, SOLIMP))
     return f"""<mujoco model="ball_table">
-  <option timestep="{DT}" gravity="0 0 -{c['g']}" density="0" viscosity="0" cone="elliptic"/>
+  <option timestep="{DT}" gravity="0 0 -{c['g']}" density="0" viscosity="0" cone="elliptic"
+    impratio="{IMPRATIO}" noslip_iterations="{NOSLIP_ITERATIONS}"/>
   <worldbody>
     <geom name="table" type="box" size="0.7625 1.37 0.05" pos="0 0 -0.05" contype="0" conaffinity="0"/>
     <body name="ball"><freejoint/>
@@ -133,7 +162,7 @@ def ball_mjcf(c, e):
     </body>
   </worldbody>
   <contact><pair geom1="ball" geom2="table" condim="3" friction="{c['mu']} {c['mu']}"
-    solref="-{K} -{b}" solreffriction="-{K} -{B_FRICTION}"/></contact>
+    solref="-{K} -{b}" solreffriction="-{K} -{B_FRICTION}" solimp="{solimp}"/></contact>
 </mujoco>"""
 
 
@@ -189,39 +218,49 @@ def test_flight_positions_agree_before_the_first_bounce(name, tmp_path):
     assert err < 2e-3, f"{name}: flight differs by {err * 1e3:.3f} mm"
 
 
-# Bounces in a clear regime in both models: rho = mu (1+e)|v_n| / (0.4 |slip|) is the ratio of
-# the Coulomb impulse to the one that reaches rolling (rho >= 1: Rust ends rolling).
-BOUNCE_CASES = {"steep_topspin": "rolling", "fast_backspin": "sliding", "high_fast_backspin": "sliding"}
+def slip_ratio(c, s_in):
+    """rho = mu (1+e)|v_n| / (0.4 |slip|): the Coulomb impulse over the one that reaches rolling
+    (rho >= 1: the ball leaves rolling; rho < 1: it slides throughout the contact)."""
+    e = restitution(c, s_in[5])
+    slip = np.hypot(s_in[3] - c["r"] * s_in[7], s_in[4] + c["r"] * s_in[6])
+    return c["mu"] * (1 + e) * abs(s_in[5]) / (0.4 * slip)
 
 
-@pytest.mark.parametrize("name", BOUNCE_CASES)
+def test_launches_span_sliding_rolling_and_the_transition(tmp_path):
+    """The bounce check covers deep sliding, deep rolling and the transition between them."""
+    rho = []
+    for name, state in LAUNCHES.items():
+        c, rows = rust_ball(state, tmp_path, 0.3)
+        rho.append(slip_ratio(c, rust_bounce(c, rows)[1]))
+    assert min(rho) <= 0.3 and max(rho) >= 3, rho
+    assert sum(0.4 < r < 2 for r in rho) >= 3, rho
+
+
+@pytest.mark.parametrize("name", LAUNCHES)
 def test_bounce_velocity_and_spin_agree(name, tmp_path):
-    """Post-bounce v and r*w agree within 3 % of the incoming speed in both clear regimes:
-    deep rolling (rho >= 3; Rust's capped impulse, MuJoCo's regularised static friction) and
-    deep sliding (rho <= 0.3; both give the Coulomb impulse mu (1+e)|v_n|).
+    """Post-bounce v and r*w agree within 3 % of the incoming speed for every launch.
 
-    What does not match, measured (not asserted) with the same set-up, in % of the incoming
-    speed: near the sliding/rolling transition (0.4 < rho < 2) MuJoCo's post-bounce v_z is
-    3-11 % low (rho 0.45: -3.2, 0.84: -10.1, 1.0: -10.8, 1.1: -8.7, 1.26: -7.7, 1.94: -4.1)
-    and v_y / r*w_x are up to 2 % / 3.6 % off. MuJoCo's convex (Anitescu-type) soft friction
-    cone couples slip to the normal response while the slip is being driven to zero; Rust's
-    impulse model has no such coupling. Stiffer friction damping makes it worse, softer makes
-    the friction too weak (the default friction solref, ~20 1/s, gives 16 % too little
-    tangential impulse). K = 1e5 (10 ms contact, ~1 cm penetration) adds spin errors of 5-9 %.
-    So the transition cases (flat_no_spin, sidespin, topspin_sidespin) are flight-checked only.
+    Measured, max over components of |MuJoCo - Rust| / incoming speed, v / r*w, in %:
+      steep_topspin      rho 5.07  0.16 / 0.06     sidespin            rho 0.89  0.08 / 0.55
+      fast_backspin      rho 0.25  0.13 / 0.15     high_fast_backspin  rho 0.21  0.09 / 0.15
+      backspin_sidespin  rho 0.45  0.10 / 0.29     topspin_sidespin    rho 1.10  0.37 / 0.14
+      flat_no_spin       rho 0.52  0.10 / 0.32
+    Worst case 0.50 % at DT = 2.5e-5, 0.56 % at DT = 1e-4, and 0.55 % for a friction reference
+    B from 0.5 to 1.5 / DT. The residue is the soft normal contact: gravity over the ~1 ms
+    contact, and the contact point 0.3-0.6 mm inside the ball, which shortens the lever arm of
+    the friction torque (rolling sets in at v_t = w (r - depth/2)). With MuJoCo's soft friction
+    cone instead (friction damping 5000 1/s) the transition launches came out 3-11 % low in v_z
+    (see `ball_mjcf`).
     """
     c, rows = rust_ball(LAUNCHES[name], tmp_path)
     _, s_in, s_out = rust_bounce(c, rows)
-    e = restitution(c, s_in[5])
-    slip = np.hypot(s_in[3] - c["r"] * s_in[7], s_in[4] + c["r"] * s_in[6])
-    rho = c["mu"] * (1 + e) * abs(s_in[5]) / (0.4 * slip)
-    assert (rho >= 3) if BOUNCE_CASES[name] == "rolling" else (rho <= 0.3), f"{name}: rho = {rho:.2f}"
-    _, mj_out = mj_rollout(c, e, rows[0, 1:], rows[:2, 0].tolist() + [rows[-1, 0]])
+    rho = slip_ratio(c, s_in)
+    _, mj_out = mj_rollout(c, restitution(c, s_in[5]), rows[0, 1:], rows[:2, 0].tolist() + [rows[-1, 0]])
     speed = np.linalg.norm(s_in[3:6])
     dv = np.abs(mj_out[3:6] - s_out[3:6]) / speed
     dw = np.abs(mj_out[6:9] - s_out[6:9]) * c["r"] / speed
-    assert dv.max() < 0.03, f"{name}: velocity differs by {dv * 100} % of {speed:.2f} m/s"
-    assert dw.max() < 0.03, f"{name}: r*spin differs by {dw * 100} % of {speed:.2f} m/s"
+    assert dv.max() < 0.03, f"{name} (rho {rho:.2f}): velocity differs by {dv * 100} % of {speed:.2f} m/s"
+    assert dw.max() < 0.03, f"{name} (rho {rho:.2f}): r*spin differs by {dw * 100} % of {speed:.2f} m/s"
 
 
 # ---------------------------------------------------------------- arm forward kinematics
