@@ -224,9 +224,9 @@ fn events_against_boxes(ds: &Path, name: &str) -> (usize, usize, f64) {
 }
 
 #[test]
-fn a_full_scene_export_shows_the_bat_and_keeps_the_ball_on_its_ground_truth() {
+fn a_full_scene_export_shows_the_arm_and_keeps_the_ball_on_its_ground_truth() {
     // Noise-free sensor: with the ball alone every event lies within 20 px of its box; the
-    // full scene adds the swinging bat's (measured 912 and 498 far events, seed 2). The
+    // full scene adds the moving arm's and bat's (measured 7187 and 5163 far events, seed 2). The
     // events near the box stay centred on it through the lens (median offset 0.6-0.7 px in
     // both scenes; the DAVIS lens's k1 = -0.12 moves a point ~3 px at the image's edge).
     let (ball, full) = (tmp("export-scene-ball"), tmp("export-scene-full"));
@@ -239,7 +239,7 @@ fn a_full_scene_export_shows_the_bat_and_keeps_the_ball_on_its_ground_truth() {
         let (f_near, f_far, f_off) = events_against_boxes(&full, name);
         let what = format!("{name}: ball scene near {b_near} far {b_far} offset {b_off:.2} px; full scene near {f_near} far {f_far} offset {f_off:.2} px");
         assert!(b_near > 20_000 && f_near > 20_000, "{what}");
-        assert!(b_far == 0 && f_far > 200, "{what}");
+        assert!(b_far == 0 && f_far > 1000, "{what}");
         assert!(b_off < 1.0 && f_off < 1.0, "{what}");
     }
 }

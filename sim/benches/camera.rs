@@ -14,7 +14,7 @@
 
 use nalgebra::{Point3, UnitQuaternion, Vector3};
 use perception::Event;
-use sim::camera::{BatPose, EventCamera, EventCameraConfig, Scene, SceneState};
+use sim::camera::{ArmPose, BatPose, Capsule, EventCamera, EventCameraConfig, Scene, SceneState};
 use sim::optics::SensorPreset;
 use std::time::Instant;
 
@@ -22,7 +22,7 @@ use std::time::Instant;
 const WINDOW_US: (i64, i64) = (370_000, 375_000);
 
 /// The ball bouncing back and forth along the table at 7 m/s (triangle wave in y), arcs of
-/// 0.3 m; spinning 50 rev/s about x; the bat sweeping across at the robot's end.
+/// 0.3 m; spinning 50 rev/s about x; the bat sweeping across at the robot's end on its arm.
 fn rally(t_us: f64) -> SceneState {
     let t = t_us * 1e-6;
     let half = 2.7 / 7.0; // one crossing (s)
@@ -36,7 +36,16 @@ fn rally(t_us: f64) -> SceneState {
         ball_center: Point3::new(0.15 * (3.0 * t).sin(), y, z),
         ball_orientation: spin,
         bat: Some(BatPose { center: Point3::new(bat_x, -1.5, 0.25), normal: Vector3::new(0.0, 1.0, 0.2), radius_m: 0.075 }),
+        arm: arm(bat_x),
     }
+}
+
+/// An arm behind the robot's end line reaching the bat: base column, upper arm, forearm,
+/// the wrist to the bat's handle (link radii of a 6-DoF cobot's, ~4 cm).
+fn arm(bat_x: f64) -> ArmPose {
+    let p = [Point3::new(0.0, -1.95, -0.1), Point3::new(0.0, -1.95, 0.25), Point3::new(0.5 * bat_x, -1.8, 0.5), Point3::new(0.9 * bat_x, -1.62, 0.32), Point3::new(bat_x, -1.53, 0.2)];
+    let radii = [0.05, 0.045, 0.038, 0.015];
+    ArmPose::new((0..4).map(|k| Capsule { a: p[k], b: p[k + 1], radius_m: radii[k] }))
 }
 
 /// The two eyes of the default rig, one camera each, starting at `t0_us`.

@@ -102,6 +102,22 @@ impl ArmModel {
         self.joints.len()
     }
 
+    /// The mean radius (m) of the other links' `<cylinder>` collision shapes, if any.
+    pub fn link_radius(&self) -> Option<f64> {
+        let radii: Vec<f64> = self
+            .urdf
+            .links
+            .iter()
+            .filter(|l| l.name != self.bat_link)
+            .flat_map(|l| &l.collision)
+            .filter_map(|c| match c.geometry {
+                urdf_rs::Geometry::Cylinder { radius, .. } => Some(radius),
+                _ => None,
+            })
+            .collect();
+        (!radii.is_empty()).then(|| radii.iter().sum::<f64>() / radii.len() as f64)
+    }
+
     /// The bat's blade radius (m): its link's first `<cylinder>` collision shape, if any.
     pub fn bat_radius(&self) -> Option<f64> {
         let link = self.urdf.links.iter().find(|l| l.name == self.bat_link)?;

@@ -46,10 +46,12 @@ use rand_distr::{Distribution, Normal, Poisson};
 use crate::check_range;
 use crate::optics::Distortion;
 
+mod capsule;
 mod coverage;
 mod footprint;
 mod pixel;
 
+use capsule::TaperedCapsule;
 use coverage::{pixel_coverage_memo, ChordMemo, Disk};
 #[cfg(test)]
 use coverage::pixel_coverage;
@@ -64,6 +66,10 @@ const DISK_MARGIN_PX: f64 = 0.5;
 /// Pixels within this many px of the bat's rim polygon are evaluated (the coverage ramp
 /// reaches 0.5 px beyond the conic, the polygon is within 0.1 px of it).
 const BAT_MARGIN_PX: f64 = 2.0;
+/// Pixels within this many px of an arm link's outline polygon are evaluated (as the bat's).
+const LINK_MARGIN_PX: f64 = 2.0;
+/// The longest edge of a link's outline polygon (px): the footprint boxes each edge.
+const LINK_EDGE_PX: f64 = 4.0;
 /// The render step is chosen from probes of the scene's projection this far apart (at most).
 const PROBE_SPACING_US: i64 = 1000;
 const MIN_PROBES: i64 = 8;
@@ -213,6 +219,8 @@ pub struct Scene {
     pub net: Option<NetLook>,
     /// Radiance of the bat's red face (as seen by a monochrome sensor).
     pub bat_intensity: f64,
+    /// Radiance of the arm's links (a light grey finish).
+    pub arm_intensity: f64,
 }
 
 impl Scene {
@@ -227,6 +235,7 @@ impl Scene {
             table: None,
             net: None,
             bat_intensity: 0.2,
+            arm_intensity: 0.45,
         }
     }
 
@@ -250,6 +259,7 @@ impl Scene {
             }),
             net: Some(NetLook { length_m: table::NET_LENGTH, height_m: table::NET_HEIGHT, intensity: 0.3 }),
             bat_intensity: 0.2,
+            arm_intensity: 0.45,
         }
     }
 
@@ -291,6 +301,38 @@ pub struct BatPose {
     pub radius_m: f64,
 }
 
+/// One link of the arm at one instant: the segment `a`-`b` swept by a sphere of `radius_m`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Capsule {
+    pub a: Point3<f64>,
+    pub b: Point3<f64>,
+    pub radius_m: f64,
+}
+
+/// The arm's links at one instant (up to [`ArmPose::MAX_LINKS`]; a fixed array keeps the
+/// scene state `Copy`).
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct ArmPose {
+    links: [Option<Capsule>; ArmPose::MAX_LINKS],
+}
+
+impl ArmPose {
+    pub const MAX_LINKS: usize = 16;
+
+    /// The first [`ArmPose::MAX_LINKS`] of `links`.
+    pub fn new(links: impl IntoIterator<Item = Capsule>) -> Self {
+        let mut pose = Self::default();
+        for (slot, c) in pose.links.iter_mut().zip(links) {
+            *slot = Some(c);
+        }
+        pose
+    }
+
+    pub fn links(&self) -> impl Iterator<Item = &Capsule> {
+        self.links.iter().map_while(Option::as_ref)
+    }
+}
+
 /// The moving part of the scene at one instant.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SceneState {
@@ -298,6 +340,8 @@ pub struct SceneState {
     /// Ball body frame -> world (integrate the spin to get it).
     pub ball_orientation: UnitQuaternion<f64>,
     pub bat: Option<BatPose>,
+    /// The arm's links (none: no arm drawn).
+    pub arm: ArmPose,
 }
 
 /// Work counters, for benchmarks and cost tests.
@@ -380,11 +424,33 @@ struct BatView {
     depth: f64,
 }
 
+/// An arm link as seen at one instant.
+#[derive(Clone, Debug)]
+struct LinkView {
+    image: TaperedCapsule,
+    /// Its outline (a polygon within 0.1 px of it, edges <= `LINK_EDGE_PX`).
+    outline: Vec<(f64, f64)>,
+    /// The pixels its coverage can reach (the ramp's half pixel included).
+    bounds: BoxPx,
+    depth: f64,
+}
+
+/// What a pixel's radiance is composed of, far to near.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Layer {
+    Ball,
+    Bat,
+    Link(usize),
+}
+
 /// Everything that moves, as seen at one instant.
 #[derive(Clone, Debug, Default)]
 struct View {
     ball: Option<BallView>,
     bat: Option<BatView>,
+    links: Vec<LinkView>,
+    /// The objects in view, farthest first (by centre depth): nearer ones are drawn over.
+    layers: Vec<Layer>,
 }
 
 impl View {
@@ -398,9 +464,12 @@ impl View {
         })
     }
 
-    /// The pixels the bat can affect over a pass (its whole disk, rim band included).
-    fn bat_bounds(views: &[View]) -> Option<BoxPx> {
-        views.iter().filter_map(|v| v.bat.as_ref()).filter_map(|b| BoxPx::around(b.rim_px.iter().copied(), BAT_MARGIN_PX + 1.0)).reduce(|a, b| a.union(&b))
+    /// The pixels the arm (bat and links) can affect over a pass (whole shapes, bands included).
+    fn arm_bounds(views: &[View]) -> Option<BoxPx> {
+        let bats = views.iter().filter_map(|v| v.bat.as_ref()).filter_map(|b| BoxPx::around(b.rim_px.iter().copied(), BAT_MARGIN_PX + 1.0));
+        let m = LINK_MARGIN_PX + 1.0;
+        let links = views.iter().flat_map(|v| &v.links).map(|l| BoxPx { x0: l.bounds.x0 - m, y0: l.bounds.y0 - m, x1: l.bounds.x1 + m, y1: l.bounds.y1 + m });
+        bats.chain(links).reduce(|a, b| a.union(&b))
     }
 }
 
@@ -413,11 +482,11 @@ struct Tail {
     next_us: f64,
 }
 
-/// Which moving objects a render pass draws.
+/// Which moving objects a render pass draws: the ball, the arm (its bat and links), or all.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Objects {
     Ball,
-    Bat,
+    Arm,
     Both,
 }
 
@@ -750,7 +819,7 @@ impl EventCamera {
     /// instant in the interval; `ball_radius` in m. The ball does not spin and there is no
     /// bat. Sets `t_last = t1_us`. `t1_us <= t_last` is a no-op.
     pub fn advance(&mut self, t1_us: i64, ball_radius: f64, ball_at: &dyn Fn(f64) -> Point3<f64>, out: &mut Vec<Event>) {
-        let state = |t: f64| SceneState { ball_center: ball_at(t), ball_orientation: UnitQuaternion::identity(), bat: None };
+        let state = |t: f64| SceneState { ball_center: ball_at(t), ball_orientation: UnitQuaternion::identity(), bat: None, arm: ArmPose::default() };
         self.advance_inner(t1_us, ball_radius, &state, out, None);
     }
 
@@ -771,25 +840,25 @@ impl EventCamera {
         let keys = EventKeys::new(t0_us, t1_us, self.pinhole.width, self.pinhole.height);
         let mut raw = std::mem::take(&mut self.raw);
         raw.clear();
-        let (h_ball, h_bat) = self.render_steps_us(t0_us, t1_us, ball_radius, scene);
+        let (h_ball, h_arm) = self.render_steps_us(t0_us, t1_us, ball_radius, scene);
         // One pass per object, each at its own step, while their footprints over the call are
         // apart (no pixel sees both); else one pass drawing both at the finer step.
         let mut passes: Vec<(Vec<f64>, Vec<View>)> = Vec::with_capacity(2);
-        if !self.full_frame && h_ball != h_bat {
-            for (objects, h) in [(Objects::Ball, h_ball), (Objects::Bat, h_bat)] {
+        if !self.full_frame && h_ball != h_arm {
+            for (objects, h) in [(Objects::Ball, h_ball), (Objects::Arm, h_arm)] {
                 let mut instants = Vec::new();
                 render_instants_us(t0_us, t1_us, h, &mut instants);
                 let views: Vec<View> = instants.iter().map(|&t| self.view_at(&scene(t), ball_radius, objects)).collect();
                 passes.push((instants, views));
             }
-            let (ball, bat) = (View::ball_bounds(&passes[0].1), View::bat_bounds(&passes[1].1));
-            if ball.zip(bat).is_some_and(|(a, b)| a.intersects(&b)) {
+            let (ball, arm) = (View::ball_bounds(&passes[0].1), View::arm_bounds(&passes[1].1));
+            if ball.zip(arm).is_some_and(|(a, b)| a.intersects(&b)) {
                 passes.clear();
             }
         }
         if passes.is_empty() {
             let mut instants = std::mem::take(&mut self.instants);
-            render_instants_us(t0_us, t1_us, h_ball.min(h_bat), &mut instants);
+            render_instants_us(t0_us, t1_us, h_ball.min(h_arm), &mut instants);
             let views: Vec<View> = instants.iter().map(|&t| self.view_at(&scene(t), ball_radius, Objects::Both)).collect();
             passes.push((instants, views));
         }
@@ -869,7 +938,7 @@ impl EventCamera {
     /// The moving objects (those of `objects`) as seen at one instant.
     fn view_at(&self, s: &SceneState, ball_radius: f64, objects: Objects) -> View {
         let r_cw = self.pinhole.r_cw;
-        let ball = self.disk_at(&s.ball_center, ball_radius).filter(|_| objects != Objects::Bat).map(|disk| {
+        let ball = self.disk_at(&s.ball_center, ball_radius).filter(|_| objects != Objects::Arm).map(|disk| {
             let sc = &self.scene;
             let white = self.config.ball_intensity * sc.light_level;
             let flat = (sc.ball_ambient >= 1.0 && sc.logo.is_none()).then_some(white);
@@ -893,8 +962,31 @@ impl EventCamera {
                 white,
             }
         });
-        let bat = if objects == Objects::Ball { None } else { s.bat.and_then(|b| self.bat_view(&b)) };
-        View { ball, bat }
+        let (bat, links) = if objects == Objects::Ball { (None, Vec::new()) } else { (s.bat.and_then(|b| self.bat_view(&b)), s.arm.links().filter_map(|c| self.link_view(c)).collect()) };
+        let mut layers: Vec<(f64, Layer)> = Vec::with_capacity(2 + links.len());
+        layers.extend(ball.as_ref().map(|b: &BallView| (b.c_cam.z, Layer::Ball)));
+        layers.extend(bat.as_ref().map(|b: &BatView| (b.depth, Layer::Bat)));
+        layers.extend(links.iter().enumerate().map(|(k, l): (usize, &LinkView)| (l.depth, Layer::Link(k))));
+        layers.sort_by(|a, b| b.0.total_cmp(&a.0));
+        View { ball, bat, links, layers: layers.into_iter().map(|(_, l)| l).collect() }
+    }
+
+    /// A link's image: the hull of its end spheres' disks (straight in the image: the lens's
+    /// bending of its edges is neglected); `None` unless both ends are in front of the camera.
+    fn link_view(&self, c: &Capsule) -> Option<LinkView> {
+        let image = self.link_image(c)?;
+        let (x0, y0, x1, y1) = image.bounds();
+        let depth = 0.5 * (self.pinhole.to_camera(&c.a).z + self.pinhole.to_camera(&c.b).z);
+        Some(LinkView { outline: image.outline(LINK_EDGE_PX), image, bounds: BoxPx { x0: x0 - 0.5, y0: y0 - 0.5, x1: x1 + 0.5, y1: y1 + 0.5 }, depth })
+    }
+
+    /// A link's end disks, if both ends are in front of the camera.
+    fn link_image(&self, c: &Capsule) -> Option<TaperedCapsule> {
+        let near = |p: &Point3<f64>| self.pinhole.to_camera(p).z > c.radius_m + 1e-3;
+        if !(c.radius_m > 0.0) || !near(&c.a) || !near(&c.b) {
+            return None;
+        }
+        Some(TaperedCapsule::new(self.disk_at(&c.a, c.radius_m)?, self.disk_at(&c.b, c.radius_m)?))
     }
 
     fn bat_view(&self, b: &BatPose) -> Option<BatView> {
@@ -934,7 +1026,7 @@ impl EventCamera {
     /// The render step (us) of the ball alone.
     #[cfg(test)]
     fn render_step_us(&self, t0_us: i64, t1_us: i64, ball_radius: f64, ball_at: &dyn Fn(f64) -> Point3<f64>) -> i64 {
-        let state = |t: f64| SceneState { ball_center: ball_at(t), ball_orientation: UnitQuaternion::identity(), bat: None };
+        let state = |t: f64| SceneState { ball_center: ball_at(t), ball_orientation: UnitQuaternion::identity(), bat: None, arm: ArmPose::default() };
         self.render_steps_us(t0_us, t1_us, ball_radius, &state).0
     }
 
@@ -945,7 +1037,7 @@ impl EventCamera {
     fn render_steps_us(&self, t0_us: i64, t1_us: i64, ball_radius: f64, scene: &dyn Fn(f64) -> SceneState) -> (i64, i64) {
         let span_us = t1_us - t0_us;
         let n_probes = (span_us / PROBE_SPACING_US).clamp(MIN_PROBES, MAX_PROBES);
-        let (mut ball_rate, mut bat_rate): (f64, f64) = (0.0, 0.0); // px per us
+        let (mut ball_rate, mut arm_rate): (f64, f64) = (0.0, 0.0); // px per us
         let mut previous: Option<(f64, SceneState)> = None;
         for i in 0..=n_probes {
             let t_us = t0_us as f64 + span_us as f64 * i as f64 / n_probes as f64;
@@ -960,7 +1052,14 @@ impl EventCamera {
                 }
                 if let (Some(bp), Some(b)) = (sp.bat, s.bat) {
                     if let Some(m) = self.bat_motion_px(&bp, &b) {
-                        bat_rate = bat_rate.max(m / dt);
+                        arm_rate = arm_rate.max(m / dt);
+                    }
+                }
+                for (cp, c) in sp.arm.links().zip(s.arm.links()) {
+                    if let (Some(a), Some(b)) = (self.link_image(cp), self.link_image(c)) {
+                        if self.disks_in_view(&[a.a, a.b, b.a, b.b]) {
+                            arm_rate = arm_rate.max(a.a.motion_px(&b.a).max(a.b.motion_px(&b.b)) / dt);
+                        }
                     }
                 }
             }
@@ -970,8 +1069,9 @@ impl EventCamera {
             let h_max_us = if rate > 0.0 { self.config.max_step_px / rate } else { f64::INFINITY };
             ladder_step_us(h_max_us.min(span_us as f64))
         };
-        (step(ball_rate), step(bat_rate))
+        (step(ball_rate), step(arm_rate))
     }
+
 
     /// How far (px) the logo's edge can move on the image between two orientations of a ball of
     /// `r_px`: only the logo changes with the spin (the shading does not turn with the ball).
@@ -1081,7 +1181,7 @@ impl EventCamera {
                 // low-pass, a pixel with an unchanged input fires nothing): skip them unless
                 // the bat may be drawn over them or this segment starts the drawing.
                 let flat = |v: &View| v.ball.as_ref().and_then(|b| b.flat);
-                let skip_interior = continues && !first && cutoff <= 0.0 && va.bat.is_none() && vb.bat.is_none() && flat(va).is_some() && flat(va) == flat(vb);
+                let skip_interior = continues && !first && cutoff <= 0.0 && va.bat.is_none() && vb.bat.is_none() && va.links.is_empty() && vb.links.is_empty() && flat(va).is_some() && flat(va) == flat(vb);
                 self.push_ball(&mut fp, va.ball.as_ref().map(|b| &b.disk), vb.ball.as_ref().map(|b| &b.disk), skip_interior);
             }
             let bat_moved = match (&va.bat, &vb.bat) {
@@ -1100,6 +1200,20 @@ impl EventCamera {
                     if let Some(b) = BoxPx::around(bat.rim_px.iter().copied(), BAT_MARGIN_PX) {
                         fp.push_rect(b.x0, b.y0, b.x1, b.y1);
                     }
+                }
+            }
+            // The links: the band around each outline that moved (a link's image is uniform,
+            // so only its edge changes), the whole link on the first segment.
+            let paired = va.links.len() == vb.links.len();
+            for (k, link) in va.links.iter().chain(&vb.links).enumerate() {
+                let other = if k < va.links.len() { vb.links.get(k) } else { va.links.get(k - va.links.len()) };
+                let moved = first || !paired || other.is_none_or(|o| o.image != link.image);
+                if moved {
+                    fp.push_polygon_band(&link.outline, LINK_MARGIN_PX);
+                }
+                if first {
+                    let b = &link.bounds;
+                    fp.push_rect(b.x0 - LINK_MARGIN_PX, b.y0 - LINK_MARGIN_PX, b.x1 + LINK_MARGIN_PX, b.y1 + LINK_MARGIN_PX);
                 }
             }
         }
@@ -1189,39 +1303,45 @@ impl EventCamera {
         self.active = active;
     }
 
-    /// The composed linear intensity and log intensity of pixel `(x, y)` (index `i`).
-    /// A pixel no moving object covers returns the static values exactly.
+    /// The composed linear intensity and log intensity of pixel `(x, y)` (index `i`): the
+    /// static scene, then each object over it, farthest first, by its coverage. A pixel no
+    /// moving object covers returns the static values exactly.
     #[inline]
     fn pixel_intensity(&self, view: &View, x: usize, y: usize, i: usize, memo: &mut ChordMemo) -> (f64, f64) {
         let mut intensity = self.i_static[i];
         let mut covered = false;
-        let ball_first = match (&view.ball, &view.bat) {
-            (Some(b), Some(bat)) => b.c_cam.z > bat.depth,
-            _ => true,
-        };
-        for pass in 0..2 {
-            if (pass == 0) == ball_first {
-                if let Some(b) = &view.ball {
+        for layer in &view.layers {
+            let (cov, rad) = match *layer {
+                Layer::Ball => {
+                    let Some(b) = &view.ball else { continue };
                     let cov = pixel_coverage_memo(&b.disk, x, y, memo);
-                    if cov > 0.0 {
-                        covered = true;
-                        let rad = b.flat.unwrap_or_else(|| self.ball_radiance(b, i));
-                        intensity += cov * (rad - intensity);
+                    if cov <= 0.0 {
+                        continue;
                     }
+                    (cov, b.flat.unwrap_or_else(|| self.ball_radiance(b, i)))
                 }
-            } else if let Some(bat) = &view.bat {
-                let r = self.rays[i];
-                let p = Vector3::new(r[0], r[1], 1.0);
-                let qp = bat.conic * p;
-                let f = p.dot(&qp);
-                let grad = 2.0 * (qp.x * qp.x + qp.y * qp.y).sqrt();
-                let d_px = if grad > 0.0 { f / grad * self.pinhole.fx } else if f < 0.0 { f64::NEG_INFINITY } else { f64::INFINITY };
-                let cov = (0.5 - d_px).clamp(0.0, 1.0);
-                if cov > 0.0 {
-                    covered = true;
-                    let rad = self.scene.bat_intensity * self.scene.light_level;
-                    intensity += cov * (rad - intensity);
+                Layer::Bat => {
+                    let Some(bat) = &view.bat else { continue };
+                    let r = self.rays[i];
+                    let p = Vector3::new(r[0], r[1], 1.0);
+                    let qp = bat.conic * p;
+                    let f = p.dot(&qp);
+                    let grad = 2.0 * (qp.x * qp.x + qp.y * qp.y).sqrt();
+                    let d_px = if grad > 0.0 { f / grad * self.pinhole.fx } else if f < 0.0 { f64::NEG_INFINITY } else { f64::INFINITY };
+                    ((0.5 - d_px).clamp(0.0, 1.0), self.scene.bat_intensity * self.scene.light_level)
                 }
+                Layer::Link(k) => {
+                    let l = &view.links[k];
+                    let (cx, cy) = (x as f64 + 0.5, y as f64 + 0.5);
+                    if cx < l.bounds.x0 || cx > l.bounds.x1 || cy < l.bounds.y0 || cy > l.bounds.y1 {
+                        continue;
+                    }
+                    ((0.5 - l.image.signed_distance(cx, cy)).clamp(0.0, 1.0), self.scene.arm_intensity * self.scene.light_level)
+                }
+            };
+            if cov > 0.0 {
+                covered = true;
+                intensity += cov * (rad - intensity);
             }
         }
         if covered { (intensity, log_intensity(intensity)) } else { (intensity, self.l_static[i]) }
@@ -1646,7 +1766,7 @@ mod tests {
     }
 
     fn ball_state(center: Point3<f64>, orientation: UnitQuaternion<f64>) -> SceneState {
-        SceneState { ball_center: center, ball_orientation: orientation, bat: None }
+        SceneState { ball_center: center, ball_orientation: orientation, bat: None, arm: ArmPose::default() }
     }
 
     /// The per-pixel thresholds are N(C, sigma): over the 89,960 DAVIS pixels the sample std
@@ -1779,6 +1899,7 @@ mod tests {
             ball_center: Point3::new(0.0, -5.0, 0.0),
             ball_orientation: UnitQuaternion::identity(),
             bat: Some(BatPose { center: Point3::new(-0.05 + vx * t_us * 1e-6, 0.0, 0.1), normal: Vector3::new(0.0, -1.0, 0.3), radius_m: 0.075 }),
+            arm: ArmPose::default(),
         };
         let mut cam = EventCamera::with_scene(pin.clone(), Distortion::none(), Scene::table_tennis(), noise_free_config(), 1, 0);
         let still = bat_at(0.0);
@@ -1808,6 +1929,61 @@ mod tests {
             let (u, v) = (e.x as f64 + 0.5, e.y as f64 + 0.5);
             let d = view.rim_px.iter().map(|p| (p.0 - u).hypot(p.1 - v)).fold(f64::INFINITY, f64::min);
             assert!(d < 2.5 + 4.0, "event {e:?} {d:.2} px from the rim");
+        }
+    }
+
+    /// An arm link translating sideways at constant speed fires only along its outline (its
+    /// interior is not evaluated), as many events as the pixels it sweeps times the contrast's
+    /// threshold crossings; at rest it fires none.
+    #[test]
+    fn camera_link_fires_at_its_outline_only() {
+        let pin = imx_close();
+        let link_at = |vx: f64| move |t_us: f64| {
+            let dx = vx * t_us * 1e-6;
+            SceneState {
+                ball_center: Point3::new(0.0, -5.0, 0.0),
+                ball_orientation: UnitQuaternion::identity(),
+                bat: None,
+                arm: ArmPose::new([Capsule { a: Point3::new(-0.1 + dx, 0.0, 0.0), b: Point3::new(-0.1 + dx, 0.0, 0.2), radius_m: 0.03 }]),
+            }
+        };
+        let config = noise_free_config();
+        let mut cam = EventCamera::with_scene(pin.clone(), Distortion::none(), Scene::ball_only(0.02), config.clone(), 1, 0);
+        let mut out = Vec::new();
+        let still = link_at(0.0);
+        cam.advance_scene(1000, &still, &mut out, None);
+        out.clear();
+        for k in 2..=20 {
+            cam.advance_scene(k * 1000, &still, &mut out, None);
+        }
+        assert!(out.is_empty(), "{} events from a still link", out.len());
+        let moving = link_at(1.0);
+        let mut cam = EventCamera::with_scene(pin.clone(), Distortion::none(), Scene::ball_only(0.02), config.clone(), 1, 0);
+        cam.advance_scene(1000, &moving, &mut out, None);
+        out.clear();
+        for k in 2..=21 {
+            cam.advance_scene(k * 1000, &moving, &mut out, None);
+        }
+        let s = cam.stats();
+        // The image: 0.2 m x 6 cm at 1.5 m, moving 1 m/s * 20 ms = 20 mm (22 px) sideways.
+        let f = pin.fx;
+        let (len_px, width_px, swept_px) = (f * 0.2 / 1.5, f * 0.06 / 1.5, f * 0.02 / 1.5);
+        let per_segment = s.pixel_evals as f64 / s.segments as f64;
+        // The leading edge brightens each swept pixel from the background to the link, the
+        // trailing edge darkens as many back: floor(ln((eps + I_arm)/(eps + I_bg)) / C) each way.
+        let (i_bg, i_arm) = (config.background, Scene::ball_only(0.02).arm_intensity);
+        let per_pixel = (((LOG_EPS_TEST + i_arm) / (LOG_EPS_TEST + i_bg)).ln() / config.threshold_on).floor();
+        let expected = 2.0 * per_pixel * swept_px * (len_px + width_px);
+        println!("moving link: {} events (expected ~{expected:.0}), {per_segment:.0} pixel evals per segment (image area {:.0} px)", out.len(), len_px * width_px);
+        assert!(per_pixel >= 1.0);
+        // (measured within 0.2 %; the sweep's first and last columns are partly covered: 1 of 22 px)
+        assert!((out.len() as f64 - expected).abs() < 0.05 * expected, "{} events vs {expected:.0}", out.len());
+        assert!(per_segment < 0.5 * len_px * width_px);
+        // Every event lies within 2.5 px of the link's outline at its time.
+        for e in out.iter().step_by(7) {
+            let view = cam.link_view(&moving(e.t_us as f64).arm.links().next().copied().unwrap()).unwrap();
+            let d = view.image.signed_distance(e.x as f64 + 0.5, e.y as f64 + 0.5).abs();
+            assert!(d < 2.5, "event {e:?} {d:.2} px from the outline");
         }
     }
 
@@ -1906,6 +2082,8 @@ mod tests {
     // ---- The footprint logic against the full-frame reference. ----
 
     /// The DAVIS346 geometry 0.8 m in front of the x-z plane (a 40 mm ball is ~11 px wide).
+    const LOG_EPS_TEST: f64 = pixel::LOG_EPS;
+
     fn davis_near() -> Pinhole {
         Pinhole::look_at(W, H, F_PX, Point3::new(0.0, -0.8, 0.0), Point3::origin(), Vector3::z())
     }
@@ -1933,10 +2111,11 @@ mod tests {
     }
 
     /// The footprint logic (disk rows, the flat ball's skipped interior, the bat's rim band,
-    /// the closed-form tails) reproduces the full-frame evaluation exactly, event for event
-    /// and label for label: a flat ball with noise and mismatch through `advance`; a spinning
-    /// textured ball through a distorted lens; the bat alone; the ball passing in front of the
-    /// bat (their footprints overlap, so they share one step). Both objects are in view at the
+    /// the links' outline bands, the closed-form tails) reproduces the full-frame evaluation
+    /// exactly, event for event and label for label: a flat ball with noise and mismatch
+    /// through `advance`; a spinning textured ball through a distorted lens; the bat alone;
+    /// the ball passing in front of the bat (their footprints overlap, so they share one step);
+    /// the same with the arm's links, one of them still. Both objects are in view at the
     /// camera's start, so the first segment's drawing is covered too.
     #[test]
     fn camera_footprint_reproduces_full_frame_reference() {
@@ -1945,6 +2124,7 @@ mod tests {
         let spinning = move |y: f64| move |t_us: f64| SceneState {
             ball_center: ball_at(y)(t_us),
             ball_orientation: UnitQuaternion::from_axis_angle(&spin_axis, 2.0 * std::f64::consts::PI * 30.0 * t_us * 1e-6),
+            arm: ArmPose::default(),
             bat: None,
         };
         let bat = |x: f64| move |t_us: f64| BatPose { center: Point3::new(x, 0.0, -0.05 + 1.5 * t_us * 1e-6 - 0.12), normal: Vector3::new(0.0, -1.0, 0.3), radius_m: 0.075 };
@@ -1963,10 +2143,22 @@ mod tests {
 
         let table = Scene::table_tennis();
         let lens = crate::optics::SensorPreset::Davis346.lens_distortion();
-        let cases: [(&str, Box<dyn Fn(f64) -> SceneState>, Distortion); 3] = [
+        // An arm reaching the bat: a still base column, a swinging upper arm and forearm.
+        let arm = move |t_us: f64| {
+            let b = bat(0.0)(t_us).center;
+            let elbow = Point3::new(0.12, 0.15, -0.1 + 0.8 * t_us * 1e-6);
+            let base = [Point3::new(0.2, 0.3, -0.3), Point3::new(0.2, 0.3, -0.15)];
+            ArmPose::new([
+                Capsule { a: base[0], b: base[1], radius_m: 0.03 },
+                Capsule { a: base[1], b: elbow, radius_m: 0.025 },
+                Capsule { a: elbow, b: b + Vector3::new(0.0, 0.02, -0.06), radius_m: 0.02 },
+            ])
+        };
+        let cases: [(&str, Box<dyn Fn(f64) -> SceneState>, Distortion); 4] = [
             ("spinning textured ball", Box::new(spinning(0.0)), lens),
-            ("bat", Box::new(move |t| SceneState { ball_center: Point3::new(0.0, -5.0, 0.0), ball_orientation: UnitQuaternion::identity(), bat: Some(bat(0.0)(t)) }), Distortion::none()),
+            ("bat", Box::new(move |t| SceneState { ball_center: Point3::new(0.0, -5.0, 0.0), ball_orientation: UnitQuaternion::identity(), bat: Some(bat(0.0)(t)), arm: ArmPose::default() }), Distortion::none()),
             ("ball in front of the bat", Box::new(move |t| SceneState { bat: Some(bat(0.0)(t)), ..spinning(-0.2)(t) }), lens),
+            ("ball passing the arm and its bat", Box::new(move |t| SceneState { bat: Some(bat(0.0)(t)), arm: arm(t), ..spinning(-0.2)(t) }), lens),
         ];
         for (name, scene, dist) in cases {
             let make = || EventCamera::with_scene(davis_near(), dist, table.clone(), noisy.clone(), 5, t0);
@@ -1991,6 +2183,7 @@ mod tests {
         let table = Scene::table_tennis();
         let apart = |t_us: f64| SceneState {
             ball_center: Point3::new(-0.3 + 3.0 * t_us * 1e-6, 0.0, 0.02),
+            arm: ArmPose::default(),
             ball_orientation: UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 2.0 * std::f64::consts::PI * 30.0 * t_us * 1e-6),
             bat: Some(BatPose { center: Point3::new(-0.3, 0.0, -0.17 + 1.5 * t_us * 1e-6), normal: Vector3::new(0.0, -1.0, 0.3), radius_m: 0.075 }),
         };
