@@ -8,12 +8,14 @@
 //!
 //! Scene radiance (arbitrary linear units, all scaled by the global `light_level`): a static
 //! part rendered once at construction, 3 x 3 supersampled per pixel (the uniform background,
-//! the table top with its white lines, the net band), and two moving objects rendered at
+//! the table top with its white lines, the net band), and the moving objects rendered at
 //! every render instant over the pixels they can affect: the ball (its projected disk, with
 //! the exact pixel-area coverage; Lambertian shading and a dark logo patch read from its
-//! orientation through each pixel's ray) and the bat (a flat disk: its image is the conic
-//! `Q = H^-T diag(1, 1, -R^2) H^-1`, coverage a 1 px ramp across the conic's signed distance).
-//! The nearer object (by centre depth) is drawn over the farther one.
+//! orientation through each pixel's ray), the bat (a flat disk: its image is the conic
+//! `Q = H^-T diag(1, 1, -R^2) H^-1`, coverage a 1 px ramp across the conic's signed distance)
+//! and the arm's links (capsules: the image is the hull of the end spheres' disks,
+//! sim/src/camera/capsule.rs, coverage a 1 px ramp across its signed distance). Nearer
+//! objects (by centre depth) are drawn over farther ones.
 //!
 //! Pixel model: log intensity `L = ln(eps + I)`, optionally low-passed by the photoreceptor
 //! (`dLf/dt = (L - Lf) / tau(I)`, v2e's intensity-dependent cutoff); each pixel keeps a
@@ -27,7 +29,7 @@
 //! Cost scales with the moving objects' footprints, not with the sensor: each render segment
 //! visits only the pixels whose input can change over it (sim/src/camera/footprint.rs), row
 //! by row: those the ball's disk covers at either end (a flat ball's interior, covered at
-//! both, is skipped) and those near the bat's rim at either end. A pixel the objects left
+//! both, is skipped) and those near the bat's rim and the links' outlines at either end. A pixel the objects left
 //! keeps a constant input, so its low-pass tail is solved in closed form and left alone until
 //! its next crossing (no per-step work). The render step is adaptive and per object (the
 //! projected ball, its logo's surface and the bat's rim each move at most `max_step_px` per
@@ -63,11 +65,12 @@ const REGION_MARGIN_PX: f64 = 2.0;
 /// Pixels within this many px of the ball's disk at either end of a segment are evaluated:
 /// the coverage is exactly zero beyond the disk, the margin only absorbs rounding.
 const DISK_MARGIN_PX: f64 = 0.5;
-/// Pixels within this many px of the bat's rim polygon are evaluated (the coverage ramp
-/// reaches 0.5 px beyond the conic, the polygon is within 0.1 px of it).
-const BAT_MARGIN_PX: f64 = 2.0;
+/// Pixels within this many px of the bat's rim polygon are evaluated: the coverage ramp
+/// reaches 0.5 px (in ideal coordinates; a few % more through the lens) beyond the conic, the
+/// polygon is within 0.1 px of it, and a pixel square lies within its centre's distance.
+const BAT_MARGIN_PX: f64 = 1.0;
 /// Pixels within this many px of an arm link's outline polygon are evaluated (as the bat's).
-const LINK_MARGIN_PX: f64 = 2.0;
+const LINK_MARGIN_PX: f64 = 1.0;
 /// The longest edge of a link's outline polygon (px): the footprint boxes each edge.
 const LINK_EDGE_PX: f64 = 4.0;
 /// The render step is chosen from probes of the scene's projection this far apart (at most).
