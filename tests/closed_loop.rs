@@ -156,3 +156,25 @@ fn latency_compensation_holds_up_where_the_naive_planner_collapses() {
     assert!(naive80_hi < kf80_lo, "at 80 ms: planner {naive80}, planner-kf {kf80}");
     assert!(naive0 - naive80 > kf0 - kf80, "the naive planner falls faster");
 }
+
+#[test]
+fn the_full_scene_s_arm_and_bat_fire_and_cost_returns() {
+    // The same trials with the cameras drawing the full scene (table, net, textured ball,
+    // the moving arm and bat): the arm and bat fire too (trial 0: 164,943 events vs 117,959),
+    // and the trackers, calibrated on the ball alone, are drawn to them: 100 trials, batch
+    // seed 1, measured 85 vs 65 returns; the Wilson 95 % intervals must not overlap.
+    let full = ["camera.scene=\"full\""];
+    let (ball_rec, _) = traced(config(None, &[]), 0);
+    let (full_rec, _) = traced(config(None, &full), 0);
+    assert!(full_rec.events as f64 > 1.25 * ball_rec.events as f64, "events: full scene {}, ball alone {}", full_rec.events, ball_rec.events);
+    let n = 100;
+    let rate = |cfg: Config| {
+        let rig = Rig::new(cfg).unwrap();
+        let recs = batch::run(&rig, n, 1, 2, false);
+        let s = batch::summary(&rig, &recs, 1);
+        (s["returns"].as_u64().unwrap(), s["ci95"][0].as_f64().unwrap(), s["ci95"][1].as_f64().unwrap())
+    };
+    let (k_ball, lo_ball, _) = rate(config(None, &[]));
+    let (k_full, _, hi_full) = rate(config(None, &full));
+    assert!(hi_full < lo_ball, "full scene {k_full}/{n} (CI upper {hi_full}), ball alone {k_ball}/{n} (CI lower {lo_ball})");
+}

@@ -72,7 +72,19 @@ pub struct CameraConfig {
     pub left_eye: [f64; 3],
     pub right_eye: [f64; 3],
     pub target: [f64; 3],
+    /// What the cameras draw in the closed loop.
+    pub scene: CameraScene,
     pub sensor: sim::camera::EventCameraConfig,
+}
+
+/// The closed loop's camera scene (`camera.scene`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CameraScene {
+    /// A flat ball over a uniform background (the trackers' calibrated scene).
+    Ball,
+    /// The table with its lines, the net, the textured spinning ball, the moving arm and bat.
+    Full,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

@@ -5,13 +5,14 @@
 
 use crate::rig::Rig;
 use crate::scheduler::{History, Trace, trial_seed, try_run_trial};
-use nalgebra::{Point3, UnitQuaternion, Vector3};
+use crate::scene::{self, ArmTrack};
+use nalgebra::{Point3, Vector3};
 use perception::formats::aedat4::write_aedat4;
 use perception::{Event, Pinhole};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use sim::ball::{BallState, RADIUS};
-use sim::camera::{ArmPose, BatPose, Capsule, EventCamera, Scene, SceneState};
+use sim::ball::RADIUS;
+use sim::camera::{EventCamera, Scene};
 use sim::optics::SensorPreset;
 use std::path::Path;
 
@@ -91,17 +92,19 @@ pub fn sequence(rig: &Rig, sensor: Sensor, scene: SceneKind, seed: u64, index: u
             let mut trace = Trace::default();
             let record = try_run_trial(rig, index, s, Some(&mut trace)).unwrap_or_else(|why| panic!("trial {index}: {why}"));
             let end_us = ((duration_s.min(record.duration_s)) * 1e6).round() as i64;
-            // A bat without a cylinder blade is drawn with the standard blade's size (ITTF-legal
-            // blades are ~150 mm across), links without cylinders as a cobot's (~4 cm).
-            let motion = FullMotion::new(&trace, rig.arm.bat_radius().unwrap_or(0.076), rig.arm.link_radius().unwrap_or(0.04));
+            let history = History::from_samples(std::mem::take(&mut trace.ball_states));
+            let mut arm = ArmTrack::new(rig);
+            for f in &trace.frames {
+                arm.push_pose(f.t_us, Point3::from(f.bat), Vector3::from(f.bat_normal), &f.arm);
+            }
             let mut cam = EventCamera::with_scene(pin, sensor.preset().lens_distortion(), Scene::table_tennis(), c.sensor.clone(), s ^ 0x5eed, 0);
             let mut events = Vec::new();
             // 1 ms calls: each gets the render step its own motion needs.
             while cam.t_last_us() < end_us {
                 let t = (cam.t_last_us() + 1000).min(end_us);
-                cam.advance_scene(t, &|t_us| motion.at(t_us), &mut events, None);
+                cam.advance_scene(t, &|t_us| scene::state_at(&history, &arm, t_us), &mut events, None);
             }
-            (History::from_samples(trace.ball_states), cam, end_us, events)
+            (history, cam, end_us, events)
         }
     };
     let at = |t_us: f64| history.at(t_us);
@@ -121,67 +124,6 @@ pub fn sequence(rig: &Rig, sensor: Sensor, scene: SceneKind, seed: u64, index: u
         anno += &format!("{t_rel:.3} {x} {y} {bw} {bh}\n");
     }
     ExportedSequence { name: format!("pingpong_{index:04}"), width: w, height: h, events, anno }
-}
-
-/// The moving scene of a recorded trial: the ball's position from its history (Hermite, as
-/// the closed loop's cameras see it), its orientation by integrating the recorded spin (held
-/// constant between samples), the bat's pose and the arm's skeleton (base, joint origins,
-/// bat centre) interpolated linearly between physics steps. Each skeleton segment is drawn as
-/// a capsule of the links' radius, the last (the wrist to the blade's centre, mostly hidden
-/// by the blade) as the handle's.
-struct FullMotion {
-    history: History,
-    /// (t_us, state, orientation at t_us) per history sample.
-    spin: Vec<(i64, BallState, UnitQuaternion<f64>)>,
-    /// (t_us, centre, face normal, skeleton) per physics step.
-    bat: Vec<(i64, Point3<f64>, Vector3<f64>, Vec<Point3<f64>>)>,
-    bat_radius_m: f64,
-    link_radius_m: f64,
-}
-
-/// The bat's handle (m): ~25 mm thick.
-const HANDLE_RADIUS_M: f64 = 0.0125;
-
-impl FullMotion {
-    fn new(trace: &Trace, bat_radius_m: f64, link_radius_m: f64) -> Self {
-        let mut spin: Vec<(i64, BallState, UnitQuaternion<f64>)> = Vec::with_capacity(trace.ball_states.len());
-        for &(t, b) in &trace.ball_states {
-            let q = spin.last().map_or(UnitQuaternion::identity(), |(t0, b0, q0)| UnitQuaternion::from_scaled_axis(b0.w * ((t - t0) as f64 * 1e-6)) * q0);
-            spin.push((t, b, q));
-        }
-        let bat = trace.frames.iter().map(|f| (f.t_us, Point3::from(f.bat), Vector3::from(f.bat_normal), f.arm.iter().map(|&p| Point3::from(p)).collect())).collect();
-        Self { history: History::from_samples(trace.ball_states.clone()), spin, bat, bat_radius_m, link_radius_m }
-    }
-
-    fn at(&self, t_us: f64) -> SceneState {
-        let k = self.spin.partition_point(|(t, _, _)| (*t as f64) <= t_us).max(1) - 1;
-        let (t0, b0, q0) = &self.spin[k];
-        let ball_orientation = UnitQuaternion::from_scaled_axis(b0.w * ((t_us - *t0 as f64).max(0.0) * 1e-6)) * q0;
-        let j = self.bat.partition_point(|(t, _, _, _)| (*t as f64) <= t_us);
-        let (a, b) = (j.checked_sub(1).map(|i| &self.bat[i]), self.bat.get(j));
-        // the frames on either side and the fraction of the way from the first to the second
-        let (fa, fb, s) = match (a, b) {
-            (Some(fa), Some(fb)) => (fa, fb, (t_us - fa.0 as f64) / (fb.0 - fa.0) as f64),
-            (Some(f), None) | (None, Some(f)) => (f, f, 0.0),
-            (None, None) => {
-                return SceneState { ball_center: self.history.at(t_us), ball_orientation, bat: None, arm: ArmPose::default() };
-            }
-        };
-        let lerp = |p: &Point3<f64>, q: &Point3<f64>| p + (q - p) * s;
-        let skeleton: Vec<Point3<f64>> = fa.3.iter().zip(&fb.3).map(|(p, q)| lerp(p, q)).collect();
-        let n_seg = skeleton.len().saturating_sub(1);
-        let links = skeleton.windows(2).enumerate().filter(|(_, w)| (w[1] - w[0]).norm() > 1e-3).map(|(k, w)| Capsule {
-            a: w[0],
-            b: w[1],
-            radius_m: if k + 1 == n_seg { HANDLE_RADIUS_M } else { self.link_radius_m },
-        });
-        SceneState {
-            ball_center: self.history.at(t_us),
-            ball_orientation,
-            bat: Some(BatPose { center: lerp(&fa.1, &fb.1), normal: fa.2.lerp(&fb.2, s), radius_m: self.bat_radius_m }),
-            arm: ArmPose::new(links),
-        }
-    }
 }
 
 /// Writes sequences to `dir` in the ESOT500 layout; returns their names.

@@ -11,6 +11,7 @@ pub mod records;
 pub mod reproduce;
 pub mod rig;
 pub mod rollout;
+pub mod scene;
 pub mod scheduler;
 pub mod stats;
 pub mod sweep;

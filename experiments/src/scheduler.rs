@@ -13,13 +13,14 @@
 //! the arm's encoders as of the latest physics instant not after now. Nothing here reads the
 //! wall clock except the `measured` latency model.
 
-use crate::config::{SamplingMode, Source};
+use crate::config::{CameraScene, SamplingMode, Source};
+use crate::scene::{self, ArmTrack};
 use crate::rig::Rig;
 use control::blocker::Blocker;
 use control::estimator::Stamp;
 use control::planner::Planner;
 use control::{ArmState, JointCommand, Policy};
-use nalgebra::{Point3, Vector3};
+use nalgebra::{Point3, UnitQuaternion, Vector3};
 use perception::stare::Sampling;
 use crate::config::TrackerKind;
 use perception::trackers::{CircleFitConfig, CircleFitTracker, CorrelationConfig, CorrelationTracker};
@@ -31,7 +32,8 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use sim::arm::{Arm, ServoGains};
 use sim::ball::{BallState, RADIUS};
-use sim::camera::EventCamera;
+use sim::camera::{EventCamera, Scene};
+use sim::optics::Distortion;
 use sim::launcher::Launch;
 use sim::outcome::{Contact, ContactKind, Outcome, Referee};
 
@@ -64,20 +66,45 @@ pub fn trial_seed(seed: u64, index: u64) -> u64 {
 }
 
 /// The ball's true trajectory so far: samples at step ends and on both sides of contacts,
-/// interpolated by cubic Hermite splines (exact for the positions and velocities sampled).
+/// interpolated by cubic Hermite splines (exact for the positions and velocities sampled);
+/// its orientation integrated from the sampled spin (held between samples), for the cameras.
 #[derive(Default)]
 pub struct History {
     samples: Vec<(i64, BallState)>,
+    /// The ball's orientation (body -> world) at each sample, identity at the first.
+    orientations: Vec<UnitQuaternion<f64>>,
 }
 
 impl History {
     /// A history from time-ordered samples (t_us, state).
     pub fn from_samples(samples: Vec<(i64, BallState)>) -> Self {
-        Self { samples }
+        let mut h = Self::default();
+        for (t, s) in samples {
+            h.push(t, s);
+        }
+        h
     }
 
     fn push(&mut self, t_us: i64, s: BallState) {
+        let q = match (self.samples.last(), self.orientations.last()) {
+            (Some((t0, s0)), Some(q0)) => UnitQuaternion::from_scaled_axis(s0.w * ((t_us - t0) as f64 * 1e-6)) * q0,
+            _ => UnitQuaternion::identity(),
+        };
         self.samples.push((t_us, s));
+        self.orientations.push(q);
+    }
+
+    /// The samples, in time order.
+    pub fn samples(&self) -> &[(i64, BallState)] {
+        &self.samples
+    }
+
+    /// The ball's orientation at `t_us` (the spin of the sample before held constant).
+    pub fn orientation_at(&self, t_us: f64) -> UnitQuaternion<f64> {
+        let i = self.samples.partition_point(|(t, _)| (*t as f64) <= t_us);
+        let Some(k) = i.checked_sub(1) else { return UnitQuaternion::identity() };
+        let (t0, s0) = &self.samples[k];
+        UnitQuaternion::from_scaled_axis(s0.w * ((t_us - *t0 as f64) * 1e-6)) * self.orientations[k]
     }
 
     /// The ball centre at `t_us` (clamped to the recorded span).
@@ -213,7 +240,14 @@ impl PerceptionState {
                     .cameras
                     .iter()
                     .zip([Stream::LeftCamera, Stream::RightCamera])
-                    .map(|(c, s)| EventCamera::new(c.clone(), rig.cfg.camera.sensor.clone(), rand::Rng::next_u64(&mut rng(seed, s)), 0))
+                    .map(|(c, s)| {
+                        let seed = rand::Rng::next_u64(&mut rng(seed, s));
+                        match rig.cfg.camera.scene {
+                            CameraScene::Ball => EventCamera::new(c.clone(), rig.cfg.camera.sensor.clone(), seed, 0),
+                            // ideal lens: the trackers' boxes are triangulated with the ideal pinholes
+                            CameraScene::Full => EventCamera::with_scene(c.clone(), Distortion::none(), Scene::table_tennis(), rig.cfg.camera.sensor.clone(), seed, 0),
+                        }
+                    })
                     .collect();
                 let make = || -> Box<dyn Tracker> {
                     match tc.kind {
@@ -260,13 +294,16 @@ impl PerceptionState {
     /// Runs one cycle sampled at `t_in`: the algorithm runs for real on the events up to
     /// t_in, the latency model says how much virtual time it took. Fails when a tracker
     /// faults (an external process crashed, hung or broke the protocol).
-    fn start_cycle(&mut self, t_in: i64, history: &History, trace: &mut Option<&mut Trace>, events_total: &mut u64) -> Result<(), String> {
+    fn start_cycle(&mut self, t_in: i64, history: &History, arm: Option<&ArmTrack>, trace: &mut Option<&mut Trace>, events_total: &mut u64) -> Result<(), String> {
         // The world synthesises the events up to t_in first: that is the sensor's work, not
         // the tracker's, so a measured latency times only what follows.
         let ball_at = |t: f64| history.at(t);
         for (cam, stream) in self.cams.iter_mut().zip(&mut self.streams) {
             self.scratch.clear();
-            cam.advance(t_in, RADIUS, &ball_at, &mut self.scratch);
+            match arm {
+                Some(arm) => cam.advance_scene(t_in, &|t| scene::state_at(history, arm, t), &mut self.scratch, None),
+                None => cam.advance(t_in, RADIUS, &ball_at, &mut self.scratch),
+            }
             *events_total += self.scratch.len() as u64;
             stream.push_sorted(&self.scratch).expect("cameras emit in time order");
         }
@@ -395,6 +432,12 @@ pub fn try_run_trial(rig: &Rig, index: usize, seed: u64, mut trace: Option<&mut 
     let mut referee = Referee::new();
     let mut contacts: Vec<Contact> = Vec::new();
     let mut perception = PerceptionState::new(rig, seed)?;
+    // The arm's motion, for cameras that draw the full scene.
+    let full_scene = cfg.camera.scene == CameraScene::Full && cfg.perception.source == Source::Events;
+    let mut arm_track = full_scene.then(|| ArmTrack::new(rig));
+    if let Some(track) = &mut arm_track {
+        track.push(0, &arm.bat(), &rig.chain.skeleton(&arm.q()));
+    }
 
     let (mut encoder_q, mut encoder_qd) = (arm.q(), arm.qd());
     let mut latest: Option<Estimate> = None;
@@ -427,7 +470,8 @@ pub fn try_run_trial(rig: &Rig, index: usize, seed: u64, mut trace: Option<&mut 
             arm.step();
             for c in &contacts[first_new..] {
                 history.push(c.t_us, BallState { p: c.p, v: c.v_in, w: ball.w });
-                history.push(c.t_us, BallState { p: c.p, v: c.v_out, w: ball.w });
+                // (the spin after the contact: the step's end's, for the cameras' logo)
+                history.push(c.t_us, BallState { p: c.p, v: c.v_out, w: next.w });
                 if c.kind == ContactKind::Bat && referee.hit().is_none() {
                     est_error_at_contact = latest.as_ref().map(|e| (Vector3::from(e.xyz) - c.p).norm());
                 }
@@ -437,6 +481,9 @@ pub fn try_run_trial(rig: &Rig, index: usize, seed: u64, mut trace: Option<&mut 
             }
             ball = next;
             history.push(t + dt_us, ball);
+            if let Some(track) = &mut arm_track {
+                track.push(t + dt_us, &arm.bat(), &rig.chain.skeleton(&arm.q()));
+            }
             if let Some(tr) = &mut trace {
                 let b = arm.bat();
                 let arm_q = arm.q();
@@ -466,11 +513,11 @@ pub fn try_run_trial(rig: &Rig, index: usize, seed: u64, mut trace: Option<&mut 
             }
             perception.next_start_us = perception.sampling.next_start(t_in, t_out, perception.min_period_us);
             if perception.next_start_us == t {
-                perception.start_cycle(t, &history, &mut trace, &mut events_total)?;
+                perception.start_cycle(t, &history, arm_track.as_ref(), &mut trace, &mut events_total)?;
             }
         }
         if perception.pending.is_none() && perception.next_start_us == t {
-            perception.start_cycle(t, &history, &mut trace, &mut events_total)?;
+            perception.start_cycle(t, &history, arm_track.as_ref(), &mut trace, &mut events_total)?;
             // a zero-latency cycle publishes at once
             if perception.pending.as_ref().is_some_and(|p| p.1 == t) {
                 continue 'clock;
