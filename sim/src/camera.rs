@@ -77,8 +77,9 @@ const LINK_EDGE_PX: f64 = 4.0;
 const PROBE_SPACING_US: i64 = 1000;
 const MIN_PROBES: i64 = 8;
 const MAX_PROBES: i64 = 4096;
-/// Render steps are divisors of 1 ms (times powers of 1000): a caller that advances in whole
-/// milliseconds (or any multiple of the step) splits the interval exactly on render instants.
+/// Render steps of 1 ms and more are divisors of 1 ms times powers of 1000: a caller that
+/// advances in whole milliseconds (or any multiple of the step) splits the interval exactly on
+/// render instants.
 const STEP_DIVISORS_OF_MS: [i64; 16] = [1, 2, 4, 5, 8, 10, 20, 25, 40, 50, 100, 125, 200, 250, 500, 1000];
 /// Marks a pixel that has not emitted an event yet (no refractory period pending).
 const NO_EVENT_US: i64 = i64::MIN;
@@ -493,7 +494,19 @@ enum Objects {
     Both,
 }
 
-/// The largest allowed render step (us) that is at most `h_max_us` (and at least 1 us).
+/// The render step (us) for a largest allowed `h_max_us`: below 1 ms, 1 ms / n with the
+/// smallest whole n that fits (at least 1 us), so a step loses at most 1 / n of what the motion
+/// allows; from 1 ms on, the ladder.
+fn grid_step_us(h_max_us: f64) -> f64 {
+    if h_max_us < 1000.0 {
+        1000.0 / (1000.0 / h_max_us.max(1.0)).ceil()
+    } else {
+        ladder_step_us(h_max_us) as f64
+    }
+}
+
+/// The largest step of the ladder (divisors of 1 ms times powers of 1000) that is at most
+/// `h_max_us` (and at least 1 us).
 fn ladder_step_us(h_max_us: f64) -> i64 {
     let mut best = 1;
     let mut scale: i64 = 1;
@@ -512,16 +525,33 @@ fn ladder_step_us(h_max_us: f64) -> i64 {
     best
 }
 
-/// Render instants over `[t0_us, t1_us]`: both ends plus every multiple of `step_us` in
-/// between. Aligning steps to the global clock (not to `t0`) makes the instants, and so the
-/// events, independent of how the caller splits time, as long as the splits fall on the grid.
-fn render_instants_us(t0_us: i64, t1_us: i64, step_us: i64, instants: &mut Vec<f64>) {
+/// Render instants over `[t0_us, t1_us]`: both ends plus every instant of the global grid of
+/// `step_us` in between (multiples of a step of 1 ms or more; `k / n` of every millisecond for
+/// a step of 1 ms / n). Aligning steps to the global clock (not to `t0`) makes the instants,
+/// and so the events, independent of how the caller splits time, as long as the splits fall
+/// on the grid (whole milliseconds always do).
+fn render_instants_us(t0_us: i64, t1_us: i64, step_us: f64, instants: &mut Vec<f64>) {
     instants.clear();
     instants.push(t0_us as f64);
-    let mut t = (t0_us.div_euclid(step_us) + 1) * step_us;
-    while t < t1_us {
-        instants.push(t as f64);
-        t += step_us;
+    if step_us >= 1000.0 {
+        let step = step_us as i64;
+        let mut t = (t0_us.div_euclid(step) + 1) * step;
+        while t < t1_us {
+            instants.push(t as f64);
+            t += step;
+        }
+    } else {
+        let n = (1000.0 / step_us).round() as i64;
+        // grid instant j is (j div n) ms + (j mod n) / n ms
+        let at = |j: i64| (j.div_euclid(n) * 1000) as f64 + (j.rem_euclid(n) * 1000) as f64 / n as f64;
+        let mut j = (t0_us * n).div_euclid(1000);
+        while at(j) <= t0_us as f64 {
+            j += 1;
+        }
+        while at(j) < t1_us as f64 {
+            instants.push(at(j));
+            j += 1;
+        }
     }
     instants.push(t1_us as f64);
 }
@@ -1028,7 +1058,7 @@ impl EventCamera {
 
     /// The render step (us) of the ball alone.
     #[cfg(test)]
-    fn render_step_us(&self, t0_us: i64, t1_us: i64, ball_radius: f64, ball_at: &dyn Fn(f64) -> Point3<f64>) -> i64 {
+    fn render_step_us(&self, t0_us: i64, t1_us: i64, ball_radius: f64, ball_at: &dyn Fn(f64) -> Point3<f64>) -> f64 {
         let state = |t: f64| SceneState { ball_center: ball_at(t), ball_orientation: UnitQuaternion::identity(), bat: None, arm: ArmPose::default() };
         self.render_steps_us(t0_us, t1_us, ball_radius, &state).0
     }
@@ -1037,7 +1067,7 @@ impl EventCamera {
     /// the projected ball's centre and radius and its logo's surface (spin angle times the
     /// projected radius), resp. the bat's rim, move at most `max_step_px`, judged from probes
     /// of the interval; motion outside the image is ignored (it cannot produce events).
-    fn render_steps_us(&self, t0_us: i64, t1_us: i64, ball_radius: f64, scene: &dyn Fn(f64) -> SceneState) -> (i64, i64) {
+    fn render_steps_us(&self, t0_us: i64, t1_us: i64, ball_radius: f64, scene: &dyn Fn(f64) -> SceneState) -> (f64, f64) {
         let span_us = t1_us - t0_us;
         let n_probes = (span_us / PROBE_SPACING_US).clamp(MIN_PROBES, MAX_PROBES);
         let (mut ball_rate, mut arm_rate): (f64, f64) = (0.0, 0.0); // px per us
@@ -1070,7 +1100,7 @@ impl EventCamera {
         }
         let step = |rate: f64| {
             let h_max_us = if rate > 0.0 { self.config.max_step_px / rate } else { f64::INFINITY };
-            ladder_step_us(h_max_us.min(span_us as f64))
+            grid_step_us(h_max_us.min(span_us as f64))
         };
         (step(ball_rate), step(arm_rate))
     }
@@ -1713,6 +1743,19 @@ mod tests {
         assert_eq!(ladder_step_us(999.0), 500);
         assert_eq!(ladder_step_us(0.3), 1);
         assert_eq!(ladder_step_us(2.6e6), 2_000_000);
+        assert_eq!(grid_step_us(999.0), 500.0);
+        assert_eq!(grid_step_us(90.0), 1000.0 / 12.0);
+        assert_eq!(grid_step_us(0.3), 1.0);
+        assert_eq!(grid_step_us(2.6e6), 2e6);
+        // 1 ms / 12 on the global grid: split at 1.5 ms, the instants are the unsplit ones
+        let (mut a, mut b, mut c) = (Vec::new(), Vec::new(), Vec::new());
+        render_instants_us(1000, 3000, 1000.0 / 12.0, &mut a);
+        render_instants_us(1000, 2000, 1000.0 / 12.0, &mut b);
+        render_instants_us(2000, 3000, 1000.0 / 12.0, &mut c);
+        assert_eq!(a.len(), 25);
+        assert_eq!(a[..13], b[..]);
+        assert_eq!(a[12..], c[..]);
+        assert!(a.windows(2).all(|w| (w[1] - w[0] - 1000.0 / 12.0).abs() < 1e-9));
         let cam = EventCamera::new(davis(), noise_free_config(), 1, 0);
         for &speed in &[1.0, 5.0, 30.0] {
             let ball = crossing_ball(speed, 0.0);
@@ -2257,7 +2300,7 @@ mod tests {
         assert!(h_near as f64 >= 1.5 * h_oblique as f64);
         let shaded = Scene { logo: None, ..Scene::table_tennis() };
         let plain = EventCamera::with_scene(imx_close(), Distortion::none(), shaded, config.clone(), 1, 0);
-        assert_eq!(plain.render_steps_us(0, 1000, BALL_R_M, &oblique).0, 1000);
+        assert_eq!(plain.render_steps_us(0, 1000, BALL_R_M, &oblique).0, 1000.0);
         let count = |max_step_px: f64| {
             let mut cam = EventCamera::with_scene(imx_close(), Distortion::none(), Scene::table_tennis(), EventCameraConfig { max_step_px, ..config.clone() }, 1, 0);
             let mut out = Vec::new();
