@@ -1,13 +1,16 @@
 //! The rig: everything a trial needs, built once from the configuration and the URDF
 //! (MuJoCo's mjModel split: immutable here, the mutable state lives in the scheduler).
 
-use crate::config::{ConfigError, Config};
+use crate::config::{CameraScene, ConfigError, Config};
 use control::ik::Limits;
 use control::kinematics::Chain;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use perception::Pinhole;
 use sim::arm::ArmModel;
+use sim::camera::{Scene, StaticImage};
+use sim::optics::Distortion;
 use sim::world::WorldModel;
+use std::sync::{Arc, OnceLock};
 
 /// The arms shipped in `robots/`, embedded: `arm.urdf` names one of them or a file path.
 pub const BUILTIN_ARMS: &[(&str, &str, &str)] = &[
@@ -27,6 +30,9 @@ pub struct Rig {
     pub cameras: [Pinhole; 2],
     /// The policy's ready pose, solved once.
     pub ready_q: Vec<f64>,
+    /// The cameras' static images (rays and static radiance), rendered on first use and
+    /// shared by every trial.
+    images: OnceLock<[Arc<StaticImage>; 2]>,
 }
 
 impl Rig {
@@ -84,7 +90,20 @@ impl Rig {
                 )));
             }
         }
-        Ok(Self { cfg, world, arm, chain, limits, cameras, ready_q })
+        Ok(Self { cfg, world, arm, chain, limits, cameras, ready_q, images: OnceLock::new() })
+    }
+
+    /// The static images of the two cameras for the configured `camera.scene` (ideal lens:
+    /// the trackers' boxes are triangulated with the ideal pinholes).
+    pub fn camera_images(&self) -> &[Arc<StaticImage>; 2] {
+        self.images.get_or_init(|| {
+            let scene = match self.cfg.camera.scene {
+                CameraScene::Ball => Scene::ball_only(sim::ball::RADIUS),
+                CameraScene::Full => Scene::table_tennis(),
+            };
+            let background = self.cfg.camera.sensor.background;
+            self.cameras.clone().map(|pin| StaticImage::render(pin, Distortion::none(), scene.clone(), background))
+        })
     }
 }
 

@@ -32,8 +32,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use sim::arm::{Arm, ServoGains};
 use sim::ball::{BallState, RADIUS};
-use sim::camera::{EventCamera, Scene};
-use sim::optics::Distortion;
+use sim::camera::EventCamera;
 use sim::launcher::Launch;
 use sim::outcome::{Contact, ContactKind, Outcome, Referee};
 
@@ -237,17 +236,10 @@ impl PerceptionState {
                     height: rig.cfg.camera.height,
                 };
                 let cams = rig
-                    .cameras
+                    .camera_images()
                     .iter()
                     .zip([Stream::LeftCamera, Stream::RightCamera])
-                    .map(|(c, s)| {
-                        let seed = rand::Rng::next_u64(&mut rng(seed, s));
-                        match rig.cfg.camera.scene {
-                            CameraScene::Ball => EventCamera::new(c.clone(), rig.cfg.camera.sensor.clone(), seed, 0),
-                            // ideal lens: the trackers' boxes are triangulated with the ideal pinholes
-                            CameraScene::Full => EventCamera::with_scene(c.clone(), Distortion::none(), Scene::table_tennis(), rig.cfg.camera.sensor.clone(), seed, 0),
-                        }
-                    })
+                    .map(|(image, s)| EventCamera::with_image(image.clone(), rig.cfg.camera.sensor.clone(), rand::Rng::next_u64(&mut rng(seed, s)), 0))
                     .collect();
                 let make = || -> Box<dyn Tracker> {
                     match tc.kind {

@@ -40,6 +40,7 @@
 //! same events.
 
 use nalgebra::{Matrix3, Point3, UnitQuaternion, Vector3};
+use std::sync::Arc;
 use perception::{BBox, Event, Pinhole};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -346,6 +347,78 @@ pub struct SceneState {
     pub bat: Option<BatPose>,
     /// The arm's links (none: no arm drawn).
     pub arm: ArmPose,
+}
+
+/// What a camera sees of the static scene, per pixel: its ray (the ideal normalised
+/// coordinates of its centre, undistorted) and the static radiance (times the light level) and
+/// its log. Rendered once (the table's lines are 3 x 3 supersampled; the lens is inverted per
+/// pixel corner) and shared (`Arc`) by every camera with the same pinhole, lens, scene and
+/// background: a batch renders its rig's once, not per trial.
+#[derive(Debug)]
+pub struct StaticImage {
+    pinhole: Pinhole,
+    distortion: Distortion,
+    scene: Scene,
+    background: f64,
+    rays: Vec<[f64; 2]>,
+    i_static: Vec<f64>,
+    l_static: Vec<f64>,
+}
+
+impl StaticImage {
+    pub fn render(pinhole: Pinhole, distortion: Distortion, scene: Scene, background: f64) -> Arc<Self> {
+        let (w, h) = (pinhole.width as usize, pinhole.height as usize);
+        let n_pixels = w * h;
+        // Rays of the pixel corners; centres and supersamples interpolate them bilinearly.
+        let corners: Vec<[f64; 2]> = (0..=h)
+            .flat_map(|y| (0..=w).map(move |x| (x, y)))
+            .map(|(x, y)| {
+                let (xn, yn) = distortion.pixel_to_normalised(&pinhole, x as f64, y as f64);
+                [xn, yn]
+            })
+            .collect();
+        let ray_at = |x: usize, y: usize, fx: f64, fy: f64| -> [f64; 2] {
+            let c = |xx: usize, yy: usize| corners[yy * (w + 1) + xx];
+            let (a, b, c2, d) = (c(x, y), c(x + 1, y), c(x, y + 1), c(x + 1, y + 1));
+            let lerp = |k: usize| (1.0 - fy) * ((1.0 - fx) * a[k] + fx * b[k]) + fy * ((1.0 - fx) * c2[k] + fx * d[k]);
+            [lerp(0), lerp(1)]
+        };
+        let mut rays = Vec::with_capacity(n_pixels);
+        for y in 0..h {
+            for x in 0..w {
+                rays.push(if distortion.is_none() {
+                    [(x as f64 + 0.5 - pinhole.cx) / pinhole.fx, (y as f64 + 0.5 - pinhole.cy) / pinhole.fy]
+                } else {
+                    ray_at(x, y, 0.5, 0.5)
+                });
+            }
+        }
+        let light = scene.light_level;
+        let i_static: Vec<f64> = if scene.table.is_none() && scene.net.is_none() {
+            vec![background * light; n_pixels]
+        } else {
+            let r_wc = pinhole.r_cw.inverse();
+            const SS: usize = 3;
+            let mut out = Vec::with_capacity(n_pixels);
+            for y in 0..h {
+                for x in 0..w {
+                    let mut sum = 0.0;
+                    for sy in 0..SS {
+                        for sx in 0..SS {
+                            let (fx, fy) = ((sx as f64 + 0.5) / SS as f64, (sy as f64 + 0.5) / SS as f64);
+                            let r = ray_at(x, y, fx, fy);
+                            let dir = r_wc * Vector3::new(r[0], r[1], 1.0);
+                            sum += scene.static_radiance(&pinhole.center, &dir, background);
+                        }
+                    }
+                    out.push(light * sum / (SS * SS) as f64);
+                }
+            }
+            out
+        };
+        let l_static: Vec<f64> = i_static.iter().map(|&i| log_intensity(i)).collect();
+        Arc::new(Self { pinhole, distortion, scene, background, rays, i_static, l_static })
+    }
 }
 
 /// Work counters, for benchmarks and cost tests.
@@ -666,11 +739,8 @@ pub struct EventCamera {
     distortion: Distortion,
     scene: Scene,
     config: EventCameraConfig,
-    /// Ideal normalised coordinates `(x, y)` of each pixel centre's ray (row-major).
-    rays: Vec<[f64; 2]>,
-    /// Static scene radiance (times the light level) and its log, per pixel.
-    i_static: Vec<f64>,
-    l_static: Vec<f64>,
+    /// The pixels' rays and the static scene's radiance, shared with cameras that see the same.
+    image: Arc<StaticImage>,
     /// Reference log intensity etc. per pixel. f64 rather than f32: f32 rounding (about 1e-7
     /// per update) would accumulate over passes beyond `LEVEL_TOL`.
     px: Vec<PixelState>,
@@ -710,56 +780,16 @@ impl EventCamera {
     /// scene's log intensity at `t0_us`. The fixed pattern (threshold mismatch, hot pixels)
     /// is drawn from `seed`.
     pub fn with_scene(pinhole: Pinhole, distortion: Distortion, scene: Scene, config: EventCameraConfig, seed: u64, t0_us: i64) -> Self {
-        let (w, h) = (pinhole.width as usize, pinhole.height as usize);
-        let n_pixels = w * h;
-        // Rays of the pixel corners; centres and supersamples interpolate them bilinearly.
-        let corners: Vec<[f64; 2]> = (0..=h)
-            .flat_map(|y| (0..=w).map(move |x| (x, y)))
-            .map(|(x, y)| {
-                let (xn, yn) = distortion.pixel_to_normalised(&pinhole, x as f64, y as f64);
-                [xn, yn]
-            })
-            .collect();
-        let ray_at = |x: usize, y: usize, fx: f64, fy: f64| -> [f64; 2] {
-            let c = |xx: usize, yy: usize| corners[yy * (w + 1) + xx];
-            let (a, b, c2, d) = (c(x, y), c(x + 1, y), c(x, y + 1), c(x + 1, y + 1));
-            let lerp = |k: usize| (1.0 - fy) * ((1.0 - fx) * a[k] + fx * b[k]) + fy * ((1.0 - fx) * c2[k] + fx * d[k]);
-            [lerp(0), lerp(1)]
-        };
-        let mut rays = Vec::with_capacity(n_pixels);
-        for y in 0..h {
-            for x in 0..w {
-                rays.push(if distortion.is_none() {
-                    [(x as f64 + 0.5 - pinhole.cx) / pinhole.fx, (y as f64 + 0.5 - pinhole.cy) / pinhole.fy]
-                } else {
-                    ray_at(x, y, 0.5, 0.5)
-                });
-            }
-        }
-        let light = scene.light_level;
-        let i_static: Vec<f64> = if scene.table.is_none() && scene.net.is_none() {
-            vec![config.background * light; n_pixels]
-        } else {
-            let r_wc = pinhole.r_cw.inverse();
-            const SS: usize = 3;
-            let mut out = Vec::with_capacity(n_pixels);
-            for y in 0..h {
-                for x in 0..w {
-                    let mut sum = 0.0;
-                    for sy in 0..SS {
-                        for sx in 0..SS {
-                            let (fx, fy) = ((sx as f64 + 0.5) / SS as f64, (sy as f64 + 0.5) / SS as f64);
-                            let r = ray_at(x, y, fx, fy);
-                            let dir = r_wc * Vector3::new(r[0], r[1], 1.0);
-                            sum += scene.static_radiance(&pinhole.center, &dir, config.background);
-                        }
-                    }
-                    out.push(light * sum / (SS * SS) as f64);
-                }
-            }
-            out
-        };
-        let l_static: Vec<f64> = i_static.iter().map(|&i| log_intensity(i)).collect();
+        let image = StaticImage::render(pinhole, distortion, scene, config.background);
+        Self::with_image(image, config, seed, t0_us)
+    }
+
+    /// A camera over an already rendered static image (see [`StaticImage`]): what a batch's
+    /// trials share. The image must have been rendered for `config.background`.
+    pub fn with_image(image: Arc<StaticImage>, config: EventCameraConfig, seed: u64, t0_us: i64) -> Self {
+        assert!(image.background == config.background, "the static image was rendered for background {}, the camera's is {}", image.background, config.background);
+        let n_pixels = image.rays.len();
+        let (l_static, i_static) = (&image.l_static, &image.i_static);
         // Fixed pattern: its own stream, so that it does not shift the noise draws.
         let mut fixed = ChaCha8Rng::seed_from_u64(seed ^ 0x9e37_79b9_7f4a_7c15);
         let sigma = config.threshold_sigma;
@@ -771,7 +801,7 @@ impl EventCamera {
             }
         };
         let mut px = Vec::with_capacity(n_pixels);
-        for (&l, &i_in) in l_static.iter().zip(&i_static) {
+        for (&l, &i_in) in l_static.iter().zip(i_static.iter()) {
             let c_on = draw(config.threshold_on);
             let c_off = draw(config.threshold_off);
             px.push(PixelState { l_ref: l, lf: l, tf_us: t0_us as f64, l_in: l, i_in, c_on, c_off, in_active: false });
@@ -779,14 +809,12 @@ impl EventCamera {
         let n_hot = (config.hot_pixel_fraction * n_pixels as f64).round() as usize;
         let hot = if n_hot > 0 { rand::seq::index::sample(&mut fixed, n_pixels, n_hot.min(n_pixels)).into_iter().map(|i| i as u32).collect() } else { Vec::new() };
         Self {
-            footprint: Footprint::new(pinhole.width, pinhole.height),
-            pinhole,
-            distortion,
-            scene,
+            footprint: Footprint::new(image.pinhole.width, image.pinhole.height),
+            pinhole: image.pinhole.clone(),
+            distortion: image.distortion,
+            scene: image.scene.clone(),
             config,
-            rays,
-            i_static,
-            l_static,
+            image,
             px,
             last_event_us: vec![NO_EVENT_US; n_pixels],
             hot,
@@ -1341,7 +1369,7 @@ impl EventCamera {
     /// moving object covers returns the static values exactly.
     #[inline]
     fn pixel_intensity(&self, view: &View, x: usize, y: usize, i: usize, memo: &mut ChordMemo) -> (f64, f64) {
-        let mut intensity = self.i_static[i];
+        let mut intensity = self.image.i_static[i];
         let mut covered = false;
         for layer in &view.layers {
             let (cov, rad) = match *layer {
@@ -1355,7 +1383,7 @@ impl EventCamera {
                 }
                 Layer::Bat => {
                     let Some(bat) = &view.bat else { continue };
-                    let r = self.rays[i];
+                    let r = self.image.rays[i];
                     let p = Vector3::new(r[0], r[1], 1.0);
                     let qp = bat.conic * p;
                     let f = p.dot(&qp);
@@ -1377,7 +1405,7 @@ impl EventCamera {
                 intensity += cov * (rad - intensity);
             }
         }
-        if covered { (intensity, log_intensity(intensity)) } else { (intensity, self.l_static[i]) }
+        if covered { (intensity, log_intensity(intensity)) } else { (intensity, self.image.l_static[i]) }
     }
 
     /// The ball's radiance along pixel `i`'s ray: Lambertian shading of the surface point the
@@ -1385,7 +1413,7 @@ impl EventCamera {
     /// edge anti-aliased over one pixel).
     #[inline]
     fn ball_radiance(&self, b: &BallView, i: usize) -> f64 {
-        let r = self.rays[i];
+        let r = self.image.rays[i];
         let d = Vector3::new(r[0], r[1], 1.0);
         let (a, bb) = (d.norm_squared(), d.dot(&b.c_cam));
         let disc = bb * bb - a * b.c_sq_minus_r_sq;
