@@ -93,11 +93,6 @@ impl History {
         self.orientations.push(q);
     }
 
-    /// The samples, in time order.
-    pub fn samples(&self) -> &[(i64, BallState)] {
-        &self.samples
-    }
-
     /// The ball's orientation at `t_us` (the spin of the sample before held constant).
     pub fn orientation_at(&self, t_us: f64) -> UnitQuaternion<f64> {
         let i = self.samples.partition_point(|(t, _)| (*t as f64) <= t_us);
