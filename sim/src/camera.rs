@@ -107,7 +107,7 @@ pub struct EventCameraConfig {
     /// Shot-noise events per pixel per second, over the whole sensor (0 = none). Default 0.05.
     pub noise_rate_hz: f64,
     /// Largest motion (px) of the projected ball centre (plus its radius change, its logo's
-    /// surface, the bat's rim) per render step. Default 0.5.
+    /// surface, the bat's rim, the arm links' ends) per render step. Default 0.5.
     pub max_step_px: f64,
     /// Per-pixel threshold mismatch: std (log units) of each pixel's fixed `C_on` and `C_off`
     /// around the nominal values (floor 0.01). Default 0 (REFERENCE: 0.02-0.05).
