@@ -66,50 +66,77 @@ pub struct ExportedSequence {
     pub anno: String,
 }
 
-/// Renders sequence `index`, seen by the rig's left camera re-built for `sensor`: with
-/// [`SceneKind::Ball`] a launch from the rig's launcher flown alone for `duration_s`; with
-/// [`SceneKind::Full`] a closed-loop trial of `rig` (which should run oracle perception: the
-/// sequence does not depend on a tracker), up to `duration_s` or the trial's end.
-pub fn sequence(rig: &Rig, sensor: Sensor, scene: SceneKind, seed: u64, index: usize, duration_s: f64) -> ExportedSequence {
+/// The camera eyes of an export: the rig's left eye, or both.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Eyes {
+    Left,
+    Stereo,
+}
+
+/// Renders sequence `index` seen by the rig's left camera (`pingpong_<index>`) or by both
+/// (`pingpong_<index>_left`, `_right`), re-built for `sensor`: with [`SceneKind::Ball`] a
+/// launch from the rig's launcher flown alone for `duration_s`; with [`SceneKind::Full`] a
+/// closed-loop trial of `rig` (which should run oracle perception: the sequence does not
+/// depend on a tracker), up to `duration_s` or the trial's end. Both eyes see the same motion.
+pub fn sequence(rig: &Rig, sensor: Sensor, scene: SceneKind, eyes: Eyes, seed: u64, index: usize, duration_s: f64) -> Vec<ExportedSequence> {
     let s = trial_seed(seed, index as u64);
-    let (w, h, f) = sensor.geometry();
-    let c = &rig.cfg.camera;
-    let pin = Pinhole::look_at(w, h, f, c.left_eye.into(), c.target.into(), Vector3::z());
-    let (history, cam, end_us, mut events) = match scene {
+    let (history, arm, end_us) = match scene {
         SceneKind::Ball => {
             let mut rng = ChaCha8Rng::seed_from_u64(s);
             let launch = rig.cfg.launcher.sample(&rig.world, &mut rng);
             let rows = crate::rollout::rollout(&rig.world, &launch.state, duration_s, 1e-3);
-            let mut cam = EventCamera::new(pin, c.sensor.clone(), s ^ 0x5eed, 0);
             // Interpolated between the 1 ms samples as in the closed loop.
             let history = History::from_samples(rows.iter().map(|(t, b)| ((t * 1e6).round() as i64, *b)).collect());
-            let end_us = (duration_s * 1e6).round() as i64;
-            let mut events = Vec::new();
-            cam.advance(end_us, RADIUS, &|t| history.at(t), &mut events);
-            (history, cam, end_us, events)
+            (history, None, (duration_s * 1e6).round() as i64)
         }
         SceneKind::Full => {
             let mut trace = Trace::default();
             let record = try_run_trial(rig, index, s, Some(&mut trace)).unwrap_or_else(|why| panic!("trial {index}: {why}"));
-            let end_us = ((duration_s.min(record.duration_s)) * 1e6).round() as i64;
-            let history = History::from_samples(std::mem::take(&mut trace.ball_states));
             let mut arm = ArmTrack::new(rig);
             for f in &trace.frames {
                 arm.push_pose(f.t_us, Point3::from(f.bat), Vector3::from(f.bat_normal), &f.arm);
             }
-            let mut cam = EventCamera::with_scene(pin, sensor.preset().lens_distortion(), Scene::table_tennis(), c.sensor.clone(), s ^ 0x5eed, 0);
-            let mut events = Vec::new();
-            // 1 ms calls: each gets the render step its own motion needs.
-            while cam.t_last_us() < end_us {
-                let t = (cam.t_last_us() + 1000).min(end_us);
-                cam.advance_scene(t, &|t_us| scene::state_at(&history, &arm, t_us), &mut events, None);
-            }
-            (history, cam, end_us, events)
+            (History::from_samples(std::mem::take(&mut trace.ball_states)), Some(arm), ((duration_s.min(record.duration_s)) * 1e6).round() as i64)
         }
     };
+    let c = &rig.cfg.camera;
+    let views: &[(&str, [f64; 3], u64)] = match eyes {
+        Eyes::Left => &[("", c.left_eye, 0)],
+        Eyes::Stereo => &[("_left", c.left_eye, 0), ("_right", c.right_eye, 1)],
+    };
+    views
+        .iter()
+        .map(|&(suffix, eye, k)| {
+            let (w, h, f) = sensor.geometry();
+            let pin = Pinhole::look_at(w, h, f, eye.into(), c.target.into(), Vector3::z());
+            let cam_seed = s ^ 0x5eed ^ k;
+            let mut events = Vec::new();
+            let cam = match &arm {
+                None => {
+                    let mut cam = EventCamera::new(pin, c.sensor.clone(), cam_seed, 0);
+                    cam.advance(end_us, RADIUS, &|t| history.at(t), &mut events);
+                    cam
+                }
+                Some(arm) => {
+                    let mut cam = EventCamera::with_scene(pin, sensor.preset().lens_distortion(), Scene::table_tennis(), c.sensor.clone(), cam_seed, 0);
+                    // 1 ms calls: each gets the render step its own motion needs.
+                    while cam.t_last_us() < end_us {
+                        let t = (cam.t_last_us() + 1000).min(end_us);
+                        cam.advance_scene(t, &|t_us| scene::state_at(&history, arm, t_us), &mut events, None);
+                    }
+                    cam
+                }
+            };
+            let (events, anno) = annotate(&cam, &history, events, end_us);
+            ExportedSequence { name: format!("pingpong_{index:04}{suffix}"), width: w, height: h, events, anno }
+        })
+        .collect()
+}
+
+/// The sequence's events from the moment the ball is first in view (its first GT box
+/// initialises the tracker, as in ESOT500) and the ball's box at 500 Hz from the first event on.
+fn annotate(cam: &EventCamera, history: &History, mut events: Vec<Event>, end_us: i64) -> (Vec<Event>, String) {
     let at = |t_us: f64| history.at(t_us);
-    // A sequence starts where the ball is first in view (its first GT box initialises the
-    // tracker, as in ESOT500); events before are dropped.
     let visible = |t_us: f64| cam.ball_box(&at(t_us), RADIUS).is_some_and(|b| b.w >= 1.0 && b.h >= 1.0);
     let t_view = (0..end_us / 2000).map(|k| k * 2000).find(|&t| visible(t as f64)).unwrap_or(0);
     events.retain(|e| e.t_us >= t_view);
@@ -123,7 +150,7 @@ pub fn sequence(rig: &Rig, sensor: Sensor, scene: SceneKind, seed: u64, index: u
         let (x, y, bw, bh) = b.map_or((0, 0, 0, 0), |b| (b.x.round() as i64, b.y.round() as i64, b.w.round().max(1.0) as i64, b.h.round().max(1.0) as i64));
         anno += &format!("{t_rel:.3} {x} {y} {bw} {bh}\n");
     }
-    ExportedSequence { name: format!("pingpong_{index:04}"), width: w, height: h, events, anno }
+    (events, anno)
 }
 
 /// Writes sequences to `dir` in the ESOT500 layout; returns their names.

@@ -220,6 +220,9 @@ enum Command {
         /// and the bat of a closed-loop trial, through the sensor preset's lens.
         #[arg(long, value_enum, default_value = "ball")]
         scene: experiments::export::SceneKind,
+        /// Both cameras of the rig: sequences `<name>_left` and `<name>_right` of the same motion.
+        #[arg(long)]
+        stereo: bool,
         #[command(flatten)]
         cfg: ConfigArgs,
     },
@@ -688,7 +691,7 @@ fn run(command: Command) -> Result<(), ExitCode> {
                 return Err(ExitCode::from(3));
             }
         }
-        Command::Export { out, sequences, camera, seed, duration, scene, cfg } => {
+        Command::Export { out, sequences, camera, seed, duration, scene, stereo, cfg } => {
             if sequences == 0 || sequences > 10_000 {
                 return Err(bad_input(format!("--sequences {sequences}: allowed 1 ..= 10000")));
             }
@@ -703,10 +706,11 @@ fn run(command: Command) -> Result<(), ExitCode> {
             // Sequences are independent: rendered in parallel, written in order.
             use rayon::prelude::*;
             let bar = batch::progress_bar(sequences, 0, std::io::IsTerminal::is_terminal(&std::io::stderr()));
+            let eyes = if stereo { experiments::export::Eyes::Stereo } else { experiments::export::Eyes::Left };
             let seqs: Vec<_> = (0..sequences)
                 .into_par_iter()
-                .map(|i| {
-                    let s = experiments::export::sequence(&rig, camera, scene, seed, i, duration);
+                .flat_map_iter(|i| {
+                    let s = experiments::export::sequence(&rig, camera, scene, eyes, seed, i, duration);
                     bar.inc(1);
                     s
                 })

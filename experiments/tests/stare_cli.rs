@@ -226,20 +226,35 @@ fn events_against_boxes(ds: &Path, name: &str) -> (usize, usize, f64) {
 #[test]
 fn a_full_scene_export_shows_the_arm_and_keeps_the_ball_on_its_ground_truth() {
     // Noise-free sensor: with the ball alone every event lies within 20 px of its box; the
-    // full scene adds the moving arm's and bat's (measured 7187 and 5163 far events, seed 2). The
-    // events near the box stay centred on it through the lens (median offset 0.6-0.7 px in
-    // both scenes; the DAVIS lens's k1 = -0.12 moves a point ~3 px at the image's edge).
-    let (ball, full) = (tmp("export-scene-ball"), tmp("export-scene-full"));
-    for (ds, scene) in [(&ball, "ball"), (&full, "full")] {
-        let o = pingpong().args(["export", "--sequences", "2", "--seed", "2", "--set", "camera.sensor.noise_rate_hz=0", "--scene", scene, "--out"]).arg(ds).output().unwrap();
+    // full scene adds the moving arm's and bat's (measured 7187 and 5163 far events in the
+    // left camera, seed 2). The events near the box stay centred on it through the lens
+    // (median offset 0.6-0.7 px in both scenes; the DAVIS lens's k1 = -0.12 moves a point ~3 px
+    // at the image's edge), in both cameras of a stereo export.
+    let (ball, full, ball_stereo) = (tmp("export-scene-ball"), tmp("export-scene-full"), tmp("export-scene-ball-stereo"));
+    for (ds, scene, stereo) in [(&ball, "ball", false), (&full, "full", true), (&ball_stereo, "ball", true)] {
+        let mut cmd = pingpong();
+        cmd.args(["export", "--sequences", "2", "--seed", "2", "--set", "camera.sensor.noise_rate_hz=0", "--scene", scene, "--out"]).arg(ds);
+        if stereo {
+            cmd.arg("--stereo");
+        }
+        let o = cmd.output().unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     }
-    for name in ["pingpong_0000", "pingpong_0001"] {
-        let (b_near, b_far, b_off) = events_against_boxes(&ball, name);
-        let (f_near, f_far, f_off) = events_against_boxes(&full, name);
-        let what = format!("{name}: ball scene near {b_near} far {b_far} offset {b_off:.2} px; full scene near {f_near} far {f_far} offset {f_off:.2} px");
-        assert!(b_near > 20_000 && f_near > 20_000, "{what}");
-        assert!(b_far == 0 && f_far > 1000, "{what}");
-        assert!(b_off < 1.0 && f_off < 1.0, "{what}");
+    let split = std::fs::read_to_string(full.join("test.txt")).unwrap();
+    assert_eq!(split, "pingpong_0000_left\npingpong_0000_right\npingpong_0001_left\npingpong_0001_right\n");
+    for k in ["0000", "0001"] {
+        let (b_near, b_far, b_off) = events_against_boxes(&ball, &format!("pingpong_{k}"));
+        assert!(b_near > 20_000 && b_far == 0 && b_off < 1.0, "pingpong_{k}, ball scene: near {b_near} far {b_far} offset {b_off:.2} px");
+        for eye in ["left", "right"] {
+            let name = format!("pingpong_{k}_{eye}");
+            let (f_near, f_far, f_off) = events_against_boxes(&full, &name);
+            assert!(f_near > 20_000 && f_far > 1000 && f_off < 1.0, "{name}, full scene: near {f_near} far {f_far} offset {f_off:.2} px");
+        }
+        // The stereo export's left camera is the single-camera export, byte for byte.
+        for (dir, ext) in [("aedat4", "aedat4"), ("anno_t", "txt")] {
+            let a = std::fs::read(ball.join(dir).join(format!("pingpong_{k}.{ext}"))).unwrap();
+            let b = std::fs::read(ball_stereo.join(dir).join(format!("pingpong_{k}_left.{ext}"))).unwrap();
+            assert!(a == b, "pingpong_{k}: {dir} differs");
+        }
     }
 }
