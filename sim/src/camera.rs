@@ -462,11 +462,12 @@ impl BoxPx {
     }
 }
 
-/// The ball's logo as seen at one instant: the cap's axis (body frame), its angular radius's
-/// cosine, and `r_px / sin` of it: px of the ball's surface per unit of `cos` near the edge.
+/// The ball's logo as seen at one instant: the cap's axis (in the camera frame: a surface
+/// normal's cosine to it is one dot product), its angular radius's cosine, and `r_px / sin`
+/// of it: px of the ball's surface per unit of `cos` near the edge.
 #[derive(Clone, Debug)]
 struct LogoView {
-    axis: Vector3<f64>,
+    axis_cam: Vector3<f64>,
     cos_r: f64,
     px_per_cos: f64,
     albedo: f64,
@@ -1005,7 +1006,7 @@ impl EventCamera {
             let flat = (sc.ball_ambient >= 1.0 && sc.logo.is_none()).then_some(white);
             let cam_to_body = (s.ball_orientation.inverse().to_rotation_matrix() * r_cw.inverse()).into_inner();
             let logo = sc.logo.as_ref().map(|l| LogoView {
-                axis: l.axis,
+                axis_cam: cam_to_body.transpose() * l.axis,
                 cos_r: l.angular_radius_rad.cos(),
                 px_per_cos: disk.r_px / l.angular_radius_rad.sin().max(1e-6),
                 albedo: l.albedo,
@@ -1427,8 +1428,7 @@ impl EventCamera {
         let shade = sc.ball_ambient + (1.0 - sc.ball_ambient) * n.dot(&b.light_cam).max(0.0);
         let mut albedo = 1.0;
         if let Some(logo) = &b.logo {
-            let n_body = b.cam_to_body * n;
-            let dist_px = (logo.cos_r - n_body.dot(&logo.axis)) * logo.px_per_cos;
+            let dist_px = (logo.cos_r - n.dot(&logo.axis_cam)) * logo.px_per_cos;
             let frac = (0.5 - dist_px).clamp(0.0, 1.0);
             albedo -= frac * (1.0 - logo.albedo);
         }
