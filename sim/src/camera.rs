@@ -1371,6 +1371,15 @@ impl EventCamera {
     #[inline]
     fn pixel_intensity(&self, view: &View, x: usize, y: usize, i: usize, memo: &mut ChordMemo) -> (f64, f64) {
         let mut intensity = self.image.i_static[i];
+        // The ball alone (the ball's own pass): its coverage over the static scene.
+        if let ([Layer::Ball], Some(b)) = (&view.layers[..], &view.ball) {
+            let cov = pixel_coverage_memo(&b.disk, x, y, memo);
+            if cov <= 0.0 {
+                return (intensity, self.image.l_static[i]);
+            }
+            intensity += cov * (b.flat.unwrap_or_else(|| self.ball_radiance(b, i)) - intensity);
+            return (intensity, log_intensity(intensity));
+        }
         let mut covered = false;
         for layer in &view.layers {
             let (cov, rad) = match *layer {
