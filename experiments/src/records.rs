@@ -16,7 +16,7 @@ pub fn partial_path(dir: &Path) -> PathBuf {
 }
 
 const OUTCOMES: [Outcome; 5] = [Outcome::LegalReturn, Outcome::Out, Outcome::Net, Outcome::DoubleBounce, Outcome::Miss];
-const KINDS: [ContactKind; 6] = [ContactKind::Table, ContactKind::TableSide, ContactKind::Bat, ContactKind::Net, ContactKind::Floor, ContactKind::NetCord];
+const KINDS: [ContactKind; 7] = [ContactKind::Table, ContactKind::TableSide, ContactKind::Bat, ContactKind::Net, ContactKind::Floor, ContactKind::NetCord, ContactKind::NetPost];
 
 struct Enc(Vec<u64>);
 

@@ -1,4 +1,4 @@
-//! Explicit impulse response of the ball against a surface (table or bat).
+//! Explicit impulse response of the ball against a surface (table, bat, net cord or post).
 //!
 //! Rapier detects the bat contact (a shape cast, see `arm`); the response is computed here
 //! because rapier's contact solver picks up less spin than Coulomb friction predicts
@@ -39,6 +39,12 @@ impl Surface {
     /// speed (e 0.3, mu 0.3: modelling choices, no measured figure at hand).
     pub fn net_cord() -> Self {
         Self { restitution: 0.3, restitution_slope: 0.0, restitution_min: 0.3, restitution_max: 0.3, friction: 0.3 }
+    }
+
+    /// A net post: a rigid upright, the ball's shell taking the losses (e 0.8, a little below
+    /// the table's; mu 0.2, the table's: modelling choices, no measured figure at hand).
+    pub fn net_post() -> Self {
+        Self { restitution: 0.8, restitution_slope: 0.0, restitution_min: 0.8, restitution_max: 0.8, friction: 0.2 }
     }
 
     /// The restitution at a normal approach speed `v_n` (m/s).

@@ -20,6 +20,8 @@ pub enum ContactKind {
     Floor,
     /// The cord along the net's top: the ball is deflected and stays in play.
     NetCord,
+    /// A net post: the ball bounces off it and stays in play.
+    NetPost,
 }
 
 /// A contact event of the trial record.
@@ -84,7 +86,9 @@ impl Referee {
             return self.outcome;
         }
         let decided = match (self.hit.is_some(), c.kind) {
-            (_, ContactKind::NetCord) => None, // a let or a net-cord ball: play goes on
+            // A return may touch the net assembly (cord or post) on its way over or around it
+            // (ITTF Handbook 2.7.1); an incoming ball that does flies on to the robot.
+            (_, ContactKind::NetCord | ContactKind::NetPost) => None,
             (false, ContactKind::Table) => match table::side(c.p.y) {
                 Side::Robot => {
                     self.bounces_before_hit += 1;
@@ -155,6 +159,13 @@ mod tests {
         assert_eq!(run(&[(Table, -0.7), (Bat, -1.5), (Net, 0.0)]), Outcome::Net);
         // a return that clips the net's top cord and lands on the far half is legal
         assert_eq!(run(&[(Table, -0.7), (Bat, -1.5), (NetCord, 0.0), (Table, 0.4)]), Outcome::LegalReturn);
+        // so is one that glances off a net post (around the net assembly), and an incoming
+        // ball that touched a post flies on: nothing is decided by the post
+        assert_eq!(run(&[(Table, -0.7), (Bat, -1.5), (NetPost, 0.0), (Table, 0.4)]), Outcome::LegalReturn);
+        assert_eq!(run(&[(NetPost, 0.0), (Table, -0.7), (Bat, -1.5), (Table, 0.8)]), Outcome::LegalReturn);
+        let mut r = Referee::new();
+        assert_eq!([(Table, -0.7), (Bat, -1.5), (NetPost, 0.0)].map(|(k, y)| r.on_contact(&c(k, y))), [None; 3]);
+        assert_eq!(r.finish(), Outcome::Out, "hit, then never landed");
         assert_eq!(run(&[(Table, -0.7), (Table, -1.2)]), Outcome::DoubleBounce);
         assert_eq!(run(&[(Table, -0.7), (Floor, -2.0)]), Outcome::Miss);
         assert_eq!(run(&[(Table, -0.7)]), Outcome::Miss);

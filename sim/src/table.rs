@@ -10,6 +10,12 @@ pub const HEIGHT: f64 = 0.76;
 pub const NET_HEIGHT: f64 = 0.1525;
 /// Net length along x, posts included (m).
 pub const NET_LENGTH: f64 = 1.83;
+/// The net posts (ITTF Handbook 2.2.2): upright, 15.25 cm high, their outside limits 15.25 cm
+/// outside the side lines, so at |x| = NET_LENGTH / 2. Their section is square, of this side
+/// (an assumed 20 mm; the Handbook sets no size).
+pub const NET_POST_SIZE: f64 = 0.02;
+/// |x| of a post's inner face: the net's mesh and its top cord span between the posts.
+pub const NET_POST_INNER_X: f64 = 0.5 * NET_LENGTH - NET_POST_SIZE;
 /// Radius of the net's top, the cord inside its white top tape, modelled as a cylinder
 /// (a 15 mm tape: an assumed size).
 pub const NET_CORD_RADIUS: f64 = 0.0075;

@@ -1,10 +1,10 @@
-//! One physics step of the whole world: the ball's flight with its contacts (table, net,
-//! floor, bat) and the arm's multibody.
+//! One physics step of the whole world: the ball's flight with its contacts (table, net and
+//! its posts, floor, bat) and the arm's multibody.
 //!
 //! Contacts inside a step are resolved in time order: the earliest contact time is found
-//! (bisection on the RK4 flight for the table, net and floor; rapier's shape cast for the
-//! bat), the ball is flown to it, the impulse response applied, and the rest of the step
-//! flown from there.
+//! (bisection on the RK4 flight for the table, net and floor; conservative advancement on it
+//! for the net posts; rapier's shape cast for the table's edges and the bat), the ball is flown
+//! to it, the impulse response applied, and the rest of the step flown from there.
 
 use crate::arm::Arm;
 use crate::ball::{BallModel, BallState, RADIUS};
@@ -66,6 +66,78 @@ fn near_table_rim(s: &BallState, s1: &BallState) -> bool {
 /// Table-top thickness (m): ITTF tables are at least 25 mm.
 pub const TABLE_THICKNESS: f64 = 0.025;
 
+/// The net post on the side `sign` (-1 or +1 in x) as an axis-aligned box (centre, half
+/// extents): its outer face at |x| = NET_LENGTH / 2, its top at the net's height, its foot at
+/// the table top's underside, where its clamp grips the table (the clamp is not modelled).
+fn net_post(sign: f64) -> (Vector3<f64>, Vector3<f64>) {
+    let (lo, hi) = (-TABLE_THICKNESS, table::NET_HEIGHT);
+    let centre = Vector3::new(sign * (table::NET_POST_INNER_X + 0.5 * table::NET_POST_SIZE), 0.0, 0.5 * (hi + lo));
+    (centre, Vector3::new(0.5 * table::NET_POST_SIZE, 0.5 * table::NET_POST_SIZE, 0.5 * (hi - lo)))
+}
+
+/// The distance from `p` to the net post on the side `sign` (0 inside it) and the post's
+/// outward normal toward `p`, exact in f64.
+fn to_net_post(p: &Vector3<f64>, sign: f64) -> (f64, Vector3<f64>) {
+    let (c, h) = net_post(sign);
+    let d = p - c;
+    let out = d - d.zip_map(&h, |d, h| d.clamp(-h, h)); // from the box's nearest point to p
+    let dist = out.norm();
+    (dist, if dist > 0.0 { out / dist } else { Vector3::zeros() })
+}
+
+#[cfg(test)]
+fn distance_to_net_post(p: &Vector3<f64>) -> f64 {
+    to_net_post(p, p.x.signum()).0
+}
+
+/// The first contact (time into the step, the post's outward normal) of the ball flying from
+/// `s` for `dt` with the net post on the side `sign`, by conservative advancement on the flight
+/// itself: each advance is the gap over a bound of the ball's speed in the step (drag only
+/// slows it, Magnus does no work, gravity adds at most g dt), so it never steps past the
+/// first touch, whatever the speed. (parry's f32 shape cast, used for the table's rim, misses
+/// a ball coming down onto this tall, thin box's top face.)
+fn cast_net_post(model: &BallModel, s: &BallState, dt: f64, sign: f64) -> Option<(f64, Vector3<f64>)> {
+    const TOUCH: f64 = 1e-9; // m: converged
+    const NEAR: f64 = 1e-6; // m: a pass still this close after the last advance touches
+    let v_max = s.v.norm() + crate::ball::GRAVITY * dt;
+    if v_max <= 0.0 {
+        return None;
+    }
+    let mut tau = 0.0;
+    let mut at = *s;
+    for _ in 0..200 {
+        let (dist, n) = to_net_post(&at.p, sign);
+        let gap = dist - RADIUS;
+        if gap < TOUCH {
+            return (at.v.dot(&n) < 0.0).then_some((tau, n));
+        }
+        tau += gap / v_max;
+        if tau > dt {
+            return None;
+        }
+        at = model.step(s, tau);
+    }
+    // a grazing pass, still closing in: it touches if it came within a micrometre
+    let (dist, n) = to_net_post(&at.p, sign);
+    (dist - RADIUS < NEAR && at.v.dot(&n) < 0.0).then_some((tau, n))
+}
+
+/// Which net post (its side's sign in x) the step's swept ball can reach: the chord's bounding
+/// box, grown by the ball's radius and a millimetre for the flight's curvature, overlaps the
+/// post's. Keeps the contact search off the hot path, as for the table's rim.
+fn near_net_post(s: &BallState, s1: &BallState) -> Option<f64> {
+    let reach = RADIUS + 1e-3;
+    let (lo, hi) = (s.p.inf(&s1.p).add_scalar(-reach), s.p.sup(&s1.p).add_scalar(reach));
+    let (outer, half_depth) = (0.5 * table::NET_LENGTH, 0.5 * table::NET_POST_SIZE);
+    if hi.y < -half_depth || lo.y > half_depth || hi.z < -TABLE_THICKNESS || lo.z > table::NET_HEIGHT {
+        return None;
+    }
+    [-1.0, 1.0].into_iter().find(|&sign: &f64| {
+        let (a, b) = if sign > 0.0 { (table::NET_POST_INNER_X, outer) } else { (-outer, -table::NET_POST_INNER_X) };
+        hi.x >= a && lo.x <= b
+    })
+}
+
 /// First contact (time into the step, outward normal of the obstacle) of the ball moving
 /// along its chord from `s` to `s1` over `dt` against a static shape.
 fn cast_static(s: &BallState, s1: &BallState, dt: f64, obstacle: &(rapier3d::math::Pose, rapier3d::parry::shape::Cuboid)) -> Option<(f64, Vector3<f64>)> {
@@ -104,9 +176,9 @@ fn first_crossing(model: &BallModel, s: &BallState, dt: f64, f: impl Fn(&BallSta
 
 impl WorldModel {
     /// Advances the ball by `dt` seconds starting at `t_us`, resolving contacts against the
-    /// table, the net, the floor and (if present) the bat, whose motion over the step is its
-    /// current velocity. Contacts are appended to `contacts`. A ball caught by the net or lying
-    /// on the floor stops.
+    /// table, the net and its posts, the floor and (if present) the bat, whose motion over the
+    /// step is its current velocity. Contacts are appended to `contacts`. A ball caught by the
+    /// net or lying on the floor stops.
     pub fn advance_ball(&self, ball: &BallState, dt: f64, t_us: i64, arm: Option<&Arm>, contacts: &mut Vec<Contact>) -> BallState {
         settle(self.advance_ball_unsettled(ball, dt, t_us, arm, contacts))
     }
@@ -144,7 +216,14 @@ impl WorldModel {
                     }
                 }
             }
-            // Net: the centre crossing the net's plane below its top, within its length. The
+            // Net posts: every face of the post's box (a ball touching the net assembly on its
+            // way over or around it is in play).
+            if let Some(sign) = near_net_post(&s, &s1)
+                && let Some((tau, n)) = cast_net_post(&self.ball, &s, remaining, sign)
+            {
+                consider(tau, self.ball.step(&s, tau), ContactKind::NetPost, n, Vector3::zeros());
+            }
+            // Net: the centre crossing the net's plane below its top, between the posts. The
             // ball stops there (caught by the mesh).
             let crossing = (s.p.y.signum() != s1.p.y.signum() && s.p.y != 0.0).then(|| {
                 let sign = s.p.y.signum();
@@ -153,20 +232,21 @@ impl WorldModel {
             if let Some((sign, (tau, at))) = crossing
                 && at.p.z < table::NET_HEIGHT
                 && at.p.z > -RADIUS
-                && at.p.x.abs() < 0.5 * table::NET_LENGTH + RADIUS
+                && at.p.x.abs() < table::NET_POST_INNER_X
             {
                 consider(tau, at, ContactKind::Net, Vector3::new(0.0, sign, 0.0), Vector3::zeros());
             }
-            // Net cord: the tape along the top, a cylinder along x at the net's height. A ball
-            // passing within its radius plus the ball's, above it, touches it and is deflected;
-            // play goes on (a ball touching the net assembly on its way over is in play).
+            // Net cord: the tape along the top, a cylinder along x at the net's height between
+            // the posts it is tied to. A ball passing within its radius plus the ball's, above
+            // it, touches it and is deflected; play goes on (a ball touching the net assembly
+            // on its way over is in play).
             let to_cord = |b: &BallState| b.p.y.hypot(b.p.z - table::NET_HEIGHT) - (RADIUS + table::NET_CORD_RADIUS);
             // up to the plane crossing if there is one (the cord lies in the plane), else the step
             let (until, end) = crossing.map_or((remaining, s1), |(_, c)| c);
             if to_cord(&s) > 0.0 && to_cord(&end) <= 0.0 {
                 let (tau, at) = first_crossing(&self.ball, &s, until, to_cord);
                 let n = Vector3::new(0.0, at.p.y, at.p.z - table::NET_HEIGHT).normalize();
-                if at.p.z > table::NET_HEIGHT && at.p.x.abs() < 0.5 * table::NET_LENGTH && at.v.dot(&n) < 0.0 {
+                if at.p.z > table::NET_HEIGHT && at.p.x.abs() < table::NET_POST_INNER_X && at.v.dot(&n) < 0.0 {
                     consider(tau, at, ContactKind::NetCord, n, Vector3::zeros());
                 }
             }
@@ -196,6 +276,7 @@ impl WorldModel {
                 ContactKind::Table | ContactKind::TableSide => contact::respond(&at, &n, &u, &self.surfaces.table),
                 ContactKind::Bat => contact::respond(&at, &n, &u, &self.surfaces.bat),
                 ContactKind::NetCord => contact::respond(&at, &n, &u, &contact::Surface::net_cord()),
+                ContactKind::NetPost => contact::respond(&at, &n, &u, &contact::Surface::net_post()),
                 // The net and the floor end the rally: the ball stops there.
                 ContactKind::Net | ContactKind::Floor => {
                     let stopped = BallState { p: at.p, v: Vector3::zeros(), w: Vector3::zeros() };
@@ -260,19 +341,27 @@ mod tests {
 
     fn random_launches(n: usize, seed: u64) {
         // Launches over and around the table at up to 30 m/s in any direction with up to
-        // 1000 rad/s of spin, 2 s each: finite states, mechanical energy (translation, spin,
-        // height) never gained over a step, never below the floor or inside the table top,
-        // contacts in time order.
+        // 1000 rad/s of spin, 2 s each, one in ten aimed at a random point of a net post:
+        // finite states, mechanical energy (translation, spin, height) never gained over a
+        // step, never below the floor or inside the table top or a post, contacts in time order.
         use rand::{RngExt, SeedableRng};
         let m = WorldModel::default();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        let mut contacts_seen = 0;
-        for _ in 0..n {
+        let (mut contacts_seen, mut post_contacts) = (0, 0);
+        let x_post = table::NET_POST_INNER_X + 0.5 * table::NET_POST_SIZE;
+        for i in 0..n {
             let p = Vector3::new(rng.random_range(-1.2..1.2), rng.random_range(-2.0..2.0), rng.random_range(0.0..1.0));
-            let dir = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+            let mut dir = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+            if i % 10 == 0 {
+                let sign = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+                dir = Vector3::new(sign * x_post, rng.random_range(-0.01..0.01), rng.random_range(-TABLE_THICKNESS..table::NET_HEIGHT)) - p;
+            }
             let v = dir.normalize() * rng.random_range(0.0..30.0);
             let w = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)) * 1000.0;
             let mut s = BallState { p: p + Vector3::new(0.0, 0.0, RADIUS + 0.001), v, w };
+            if distance_to_net_post(&s.p) <= RADIUS {
+                continue; // started in a post: not a launch
+            }
             let mut contacts = Vec::new();
             // Mechanical energy: drag and contacts only take it; Magnus does no work.
             let energy = |b: &BallState| crate::contact::kinetic_energy(b) + crate::ball::MASS * crate::ball::GRAVITY * b.p.z;
@@ -284,11 +373,15 @@ mod tests {
                 assert!(s.p.z >= table::FLOOR_Z + RADIUS - 1e-6, "below the floor: {s:?}");
                 let in_top = table::on_surface(s.p.x, s.p.y) && s.p.z < RADIUS - 1e-4 && s.p.z > -TABLE_THICKNESS + 1e-4;
                 assert!(!in_top, "inside the table top: {s:?}");
+                assert!(distance_to_net_post(&s.p) > RADIUS - 1e-6, "inside a net post: {s:?}");
             }
             assert!(contacts.windows(2).all(|w| w[0].t_us <= w[1].t_us));
             contacts_seen += contacts.len();
+            post_contacts += contacts.iter().filter(|c| c.kind == ContactKind::NetPost).count();
         }
+        println!("{n} launches: {contacts_seen} contacts, {post_contacts} on a net post");
         assert!(contacts_seen > n, "the launches did meet the table and floor ({contacts_seen})");
+        assert!(post_contacts > n / 200, "the aimed launches did meet the posts ({post_contacts})");
     }
 
     #[test]
@@ -309,10 +402,10 @@ mod tests {
         // at the bat from 0.3-1 m away at up to 30 m/s with up to 1000 rad/s of spin; 0.5 s
         // each. Checked every 1 ms step: finite arm and ball states, joints within their
         // limits (0.1 rad of servo overshoot), the ball above the floor and never inside the
-        // table top, its mechanical energy gained only in a step with a bat contact, every
-        // bat contact adding no kinetic energy in the frame of the bat's contact point, and
-        // no ball centre crossing the blade's plane well inside the face without a bat
-        // contact (no tunnelling). Every trial ends classified.
+        // table top or a net post, its mechanical energy gained only in a step with a bat
+        // contact, every bat contact adding no kinetic energy in the frame of the bat's contact
+        // point, and no ball centre crossing the blade's plane well inside the face without a
+        // bat contact (no tunnelling). Every trial ends classified.
         use crate::arm::{Arm, ArmModel, ServoGains};
         use crate::outcome::Referee;
         use nalgebra::Isometry3;
@@ -378,6 +471,7 @@ mod tests {
                 assert!(next.p.z >= table::FLOOR_Z + RADIUS - 1e-6, "below the floor: {next:?}");
                 let in_top = table::on_surface(next.p.x, next.p.y) && next.p.z < RADIUS - 1e-4 && next.p.z > -TABLE_THICKNESS + 1e-4;
                 assert!(!in_top, "inside the table top: {next:?}");
+                assert!(distance_to_net_post(&next.p) > RADIUS - 1e-6, "inside a net post: {next:?}");
                 // tunnelling: the centre crossed the face's plane, well inside the blade, unseen
                 let after = arm.bat();
                 let side = |b: &crate::arm::BatState, p: &Vector3<f64>| {
@@ -428,6 +522,91 @@ mod tests {
         let (c, _) = fly(-0.010);
         assert_eq!(c[0].kind, ContactKind::Net, "{c:?}");
         assert_eq!(c[0].v_out, Vector3::zeros(), "stopped (then it drops)");
+    }
+
+    #[test]
+    fn a_ball_shot_at_a_net_post_bounces_off_it_and_stays_outside() {
+        // Head-on at the +x post's front face, its outer side and its top, and at the -x post's
+        // back face, at 5-30 m/s, in 1 ms steps and in 3 ms steps (90 mm per step at 30 m/s:
+        // more than the post's 20 mm and the ball's 40 mm together, so a check of the step's
+        // end state alone would let it through): the first contact is the post, at the face's
+        // normal, the normal speed coming back at e = 0.8 (friction only acts along the face),
+        // and the ball's centre is never nearer the post than its radius.
+        let m = WorldModel::default();
+        let x_c = table::NET_POST_INNER_X + 0.5 * table::NET_POST_SIZE;
+        let half = 0.5 * table::NET_POST_SIZE;
+        // (start, direction of flight, the face's outward normal); 0.3 m from the face
+        let cases = [
+            (Vector3::new(x_c, half + RADIUS + 0.3, 0.08), -Vector3::y(), Vector3::y()),
+            (Vector3::new(0.5 * table::NET_LENGTH + RADIUS + 0.3, 0.0, 0.08), -Vector3::x(), Vector3::x()),
+            (Vector3::new(x_c, 0.0, table::NET_HEIGHT + RADIUS + 0.3), -Vector3::z(), Vector3::z()),
+            (Vector3::new(-x_c, -half - RADIUS - 0.3, 0.08), Vector3::y(), -Vector3::y()),
+        ];
+        let (mut worst_gap, mut worst_e): (f64, f64) = (0.0, 0.0);
+        for (start, dir, normal) in cases {
+            for speed in [5.0, 15.0, 30.0] {
+                for dt in [1e-3, 3e-3] {
+                    let mut s = BallState { p: start, v: speed * dir, w: Vector3::zeros() };
+                    let mut contacts = Vec::new();
+                    let steps = (0.3 / speed / dt) as i64 + 10;
+                    for k in 0..steps {
+                        s = m.advance_ball(&s, dt, k * (dt * 1e6) as i64, None, &mut contacts);
+                        let d = distance_to_net_post(&s.p);
+                        assert!(d > RADIUS - 1e-6, "{dir:?} at {speed} m/s, dt {dt}: {d} m from the post");
+                    }
+                    let case = format!("{dir:?} at {speed} m/s, dt {dt}: {contacts:?}");
+                    let c = contacts.first().expect(&case);
+                    assert_eq!(c.kind, ContactKind::NetPost, "{case}");
+                    // touching: the centre a radius off the face (the search converges to 1 nm)
+                    let gap = distance_to_net_post(&c.p) - RADIUS;
+                    worst_gap = worst_gap.max(gap.abs());
+                    assert!(gap.abs() < 1e-8, "{case}: gap {gap}");
+                    let (v_in, v_out) = (c.v_in.dot(&normal), c.v_out.dot(&normal));
+                    assert!(v_in < -0.9 * speed, "{case}");
+                    assert!((v_out + 0.8 * v_in).abs() < 1e-12 * speed, "{case}: {v_in} -> {v_out}");
+                    worst_e = worst_e.max((v_out / v_in + 0.8).abs());
+                    // it flew back off the face
+                    assert!(s.v.dot(&normal) > 0.0 && (s.p - c.p).dot(&normal) > 0.0, "{case}: {s:?}");
+                }
+            }
+        }
+        eprintln!("net post: contact within {worst_gap:e} m of touching, e within {worst_e:e} of 0.8");
+    }
+
+    #[test]
+    fn a_ball_passing_just_beside_or_over_a_net_post_is_untouched() {
+        // In vacuum (the flight a closed form): at 10 m/s along -y past the +x post, its centre
+        // 1 mm more than a radius outside the outer face (|x| = 0.915 m), or its apex 1 mm more
+        // than a radius above the top (152.5 mm), it flies free, bit for bit the flight without
+        // a post; 1 mm nearer, it touches the post.
+        let m = WorldModel { ball: BallModel { air_density: 0.0, ..Default::default() }, ..Default::default() };
+        let x_c = table::NET_POST_INNER_X + 0.5 * table::NET_POST_SIZE;
+        let fly = |s0: BallState| {
+            let (mut s, mut free) = (s0, s0);
+            let mut contacts = Vec::new();
+            for k in 0..60 {
+                s = m.advance_ball(&s, 1e-3, k * 1000, None, &mut contacts);
+                free = m.ball.step(&free, 1e-3);
+            }
+            (contacts, s, free)
+        };
+        for margin in [1e-3, -1e-3] {
+            // beside: level, from 0.3 m before the post
+            let x = 0.5 * table::NET_LENGTH + RADIUS + margin;
+            let (c, s, free) = fly(BallState { p: Vector3::new(x, 0.3, 0.08), v: Vector3::new(0.0, -10.0, 0.0), w: Vector3::zeros() });
+            // over: rising to its apex (g t = v_z) above the post, 30 ms after the start
+            let apex = table::NET_HEIGHT + RADIUS + margin;
+            let v_z = crate::ball::GRAVITY * 0.03;
+            let z0 = apex - 0.5 * crate::ball::GRAVITY * 0.03f64.powi(2);
+            let (c2, s2, free2) = fly(BallState { p: Vector3::new(x_c, 0.3, z0), v: Vector3::new(0.0, -10.0, v_z), w: Vector3::zeros() });
+            if margin > 0.0 {
+                assert!(c.is_empty() && c2.is_empty(), "{c:?} {c2:?}");
+                assert_eq!((s, s2), (free, free2));
+                assert!(s.p.y < -0.25 && s2.p.y < -0.25, "past the post");
+            } else {
+                assert_eq!(c.iter().chain(&c2).map(|c| c.kind).collect::<Vec<_>>(), vec![ContactKind::NetPost; 2], "{c:?} {c2:?}");
+            }
+        }
     }
 
     #[test]
