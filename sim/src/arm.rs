@@ -1,7 +1,8 @@
 //! The arm: a URDF robot holding a bat, simulated as a rapier multibody under gravity whose
 //! revolute joints are driven by force-based motors: the arm's servo loop, PD on the
 //! commanded position and velocity plus a gravity feedforward computed from the links'
-//! masses and centres of mass, within the URDF's position, velocity and effort limits.
+//! masses and centres of mass, within the URDF's position, velocity and effort limits. The
+//! links' collision shapes meet the table top, a fixed collider of the arm's world.
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rapier3d::prelude::*;
@@ -230,6 +231,12 @@ pub struct BatState {
     pub angvel: Vector3<f64>,
 }
 
+/// The arm's links (the bat's blade included) meet only the table top in the arm's rapier
+/// world; the links' contacts with each other are off (the loader's DISABLE_SELF_CONTACTS),
+/// and the ball is cast against the blade outside rapier's pipeline (`cast_ball`).
+const LINK_GROUPS: InteractionGroups = InteractionGroups::new(Group::GROUP_1, Group::GROUP_2, InteractionTestMode::And);
+const TABLE_GROUPS: InteractionGroups = InteractionGroups::new(Group::GROUP_2, Group::GROUP_1, InteractionTestMode::And);
+
 /// The mutable state of a simulated arm: its rapier world.
 pub struct Arm {
     world: PhysicsWorld,
@@ -238,6 +245,9 @@ pub struct Arm {
     limits: Vec<JointLimits>,
     bat_body: RigidBodyHandle,
     bat_collider: ColliderHandle,
+    /// The table top as a fixed collider of the arm's world, and the links' colliders that
+    /// meet it (None: a world without the table, whose links have no colliders but the bat's).
+    table: Option<(ColliderHandle, Vec<ColliderHandle>)>,
     gains: ServoGains,
     /// Whether the servo adds the gravity feedforward (on; off only to measure the sag).
     pub gravity_feedforward: bool,
@@ -254,8 +264,13 @@ fn to_f64(v: Vector) -> Vector3<f64> {
 }
 
 impl Arm {
-    /// Builds the multibody at joint positions `q0` (clamped into the limits).
+    /// Builds the multibody at joint positions `q0` (clamped into the limits), its links
+    /// colliding with the table top.
     pub fn new(model: &ArmModel, q0: &[f64], gains: ServoGains, dt: f64) -> Self {
+        Self::build(model, q0, gains, dt, true)
+    }
+
+    fn build(model: &ArmModel, q0: &[f64], gains: ServoGains, dt: f64, with_table: bool) -> Self {
         assert_eq!(q0.len(), model.dof(), "q0 has the wrong length");
         let t = model.base.translation.vector;
         let r = model.base.rotation;
@@ -264,13 +279,21 @@ impl Arm {
             Rotation::from_xyzw(r.i as f32, r.j as f32, r.k as f32, r.w as f32),
         );
         // Links never sleep: a resting arm must still answer new motor targets at once.
-        let options = UrdfLoaderOptions { make_roots_fixed: true, shift, rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false), ..Default::default() };
+        let options = UrdfLoaderOptions {
+            make_roots_fixed: true,
+            shift,
+            rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false),
+            // massless shapes (the URDF's inertials are the mass), meeting only the table
+            collider_blueprint: ColliderBuilder::default().density(0.0).collision_groups(LINK_GROUPS),
+            ..Default::default()
+        };
         let robot = UrdfRobot::from_robot(&model.urdf, options, std::path::Path::new("."));
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::new(0.0, 0.0, -crate::ball::GRAVITY as f32);
         world.integration_parameters.dt = dt as f32;
-        // Two solver iterations suffice for a contact-free multibody driven by its motors:
-        // ~2x faster than rapier's default of 4 with the same tracking (see the tests; one
+        // Two solver iterations suffice for the multibody driven by its motors: ~2x faster
+        // than rapier's default of 4 with the same tracking, and a link pressed on the table
+        // by the motors sinks about a millimetre into it, as with 4 (see the tests; one
         // iteration leaves the motors too soft under gravity).
         world.integration_parameters.num_solver_iterations = 2;
         let link_names: Vec<String> = robot.links.iter().map(|l| model.urdf.links[l.urdf_link_index].name.clone()).collect();
@@ -293,14 +316,23 @@ impl Arm {
         let bat_index = link_names.iter().position(|n| *n == model.bat_link).expect("validated in ArmModel");
         let bat_body = handles.links[bat_index].body;
         let bat_collider = handles.links[bat_index].colliders.first().map(|c| c.handle).expect("the bat link has a collision shape");
-        // Only the bat meets the ball; the other links' shapes would only cost broad-phase work.
-        for (i, link) in handles.links.iter().enumerate() {
-            if i != bat_index {
-                for c in &link.colliders {
-                    world.remove_collider(c.handle);
+        let table = if with_table {
+            let links = handles.links.iter().flat_map(|l| l.colliders.iter().map(|c| c.handle)).collect();
+            let (pose, top) = crate::world::table_top();
+            let h = top.half_extents;
+            let collider = ColliderBuilder::cuboid(h.x, h.y, h.z).position(pose).collision_groups(TABLE_GROUPS);
+            Some((world.colliders.insert(collider), links))
+        } else {
+            // Only the bat meets the ball; the other links' shapes would only cost broad-phase work.
+            for (i, link) in handles.links.iter().enumerate() {
+                if i != bat_index {
+                    for c in &link.colliders {
+                        world.remove_collider(c.handle);
+                    }
                 }
             }
-        }
+            None
+        };
         let joints: Vec<MultibodyJointHandle> = model
             .joints
             .iter()
@@ -309,7 +341,7 @@ impl Arm {
                 handles.joints[i].joint.expect("a multibody joint")
             })
             .collect();
-        let mut arm = Self { world, joints, limits: model.joints.clone(), bat_body, bat_collider, gains, gravity_feedforward: true, inertials };
+        let mut arm = Self { world, joints, limits: model.joints.clone(), bat_body, bat_collider, table, gains, gravity_feedforward: true, inertials };
         arm.set_q(q0);
         arm
     }
@@ -452,6 +484,34 @@ impl Arm {
         let contact_world = to_f32(p0) + to_f32(v) * hit.time_of_impact + hit.witness1;
         let vel = to_f64(rb.velocity_at_point(contact_world));
         Some((toi, n, vel))
+    }
+
+    /// Whether the table top pushed on any link (the bat included) in the last step: a contact
+    /// whose solver impulse is positive (not a merely predicted one).
+    pub fn table_contact(&self) -> bool {
+        let Some((table, _)) = &self.table else { return false };
+        self.world.narrow_phase.contact_pairs_with(*table).any(|p| p.total_impulse_magnitude() > 0.0)
+    }
+
+    /// The smallest signed distance (m) from the moving links' collision shapes to the table
+    /// top at the current pose, negative where they overlap it, by parry's contact query from
+    /// the bodies' poses; distances beyond 1 m (and a world without the table) read 1 m.
+    pub fn table_clearance(&self) -> f64 {
+        const FAR: f64 = 1.0;
+        let Some((table, links)) = &self.table else { return FAR };
+        let top = &self.world.colliders[*table];
+        let top_pose = top.position();
+        links
+            .iter()
+            .filter_map(|h| {
+                let co = &self.world.colliders[*h];
+                // the fixed base cannot move onto the table
+                let body = Some(&self.world.bodies[co.parent()?]).filter(|b| b.is_dynamic())?;
+                let pose = *body.position() * co.position_wrt_parent().copied().unwrap_or(Pose::IDENTITY);
+                let c = rapier3d::parry::query::contact(&pose, co.shape(), top_pose, top.shape(), FAR as f32).ok()??;
+                Some(c.dist as f64)
+            })
+            .fold(FAR, f64::min)
     }
 
     /// The world pose of the bat frame as an nalgebra isometry.
@@ -603,6 +663,110 @@ mod tests {
         assert!(apart < 0.01, "2 vs 4 iterations differ by {apart} rad");
         assert!(worst_one < 0.05 && worst_four < 0.05, "{worst_one} {worst_four}");
         eprintln!("tracking lag: {worst_one} rad (2 iterations), {worst_four} rad (4), apart {apart}");
+    }
+
+    /// The base on the robot's end line, 0.1 m above the surface, facing the table: the arm
+    /// reaches well over the table top and below it.
+    fn base_at_the_end_line() -> Isometry3<f64> {
+        Isometry3::from_parts(Translation3::new(0.0, -1.45, 0.1), UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2))
+    }
+
+    /// Steps the arm `steps` times toward `q`; returns the deepest overlap of the table top
+    /// seen (m) and the first step in which the table pushed on the arm.
+    fn drive(arm: &mut Arm, q: &[f64], steps: usize) -> (f64, Option<usize>) {
+        let (mut deepest, mut first) = (0.0f64, None);
+        for k in 0..steps {
+            arm.set_targets(q, &vec![0.0; q.len()]);
+            arm.step();
+            deepest = deepest.max(-arm.table_clearance());
+            if arm.table_contact() {
+                first.get_or_insert(k);
+            }
+        }
+        (deepest, first)
+    }
+
+    #[test]
+    fn an_arm_driven_through_the_table_stops_on_it() {
+        // From 0.3 m above the table, a step command to a pose that points the bat 8 cm below
+        // the surface (shoulder 1.2 rad forward, elbow 1.5, wrist 0.4: the blade's centre at
+        // z = 0.34 + 0.256 cos 1.2 + 0.21 cos 2.7 + 0.32 cos 3.1 = -0.08 m, over the table at
+        // y = -1.11 m). Without the table the arm goes there; with it the blade's rim stops on
+        // the top and the contact is reported. The motors then press on at their effort
+        // limits; rapier's contact (soft at 60 Hz against fixed bodies) lets the blade sink
+        // about a millimetre (0.98 mm at 2 solver iterations, 0.94 mm at 4), bounded here by
+        // 1.5 mm.
+        let model = rm65(base_at_the_end_line());
+        let q0 = [0.0, 0.6, 1.2, 0.0, 0.4, 0.0];
+        let through = [0.0, 1.2, 1.5, 0.0, 0.4, 0.0];
+        let mut free = Arm::build(&model, &q0, ServoGains::default(), 1e-3, false);
+        drive(&mut free, &through, 1500);
+        let bat = free.bat().center;
+        assert!(bat.z < -0.06 && bat.y > -1.2, "without the table the bat passes through it: {bat:?}");
+        let mut rests = Vec::new();
+        for iterations in [2, 4] {
+            let mut arm = Arm::new(&model, &q0, ServoGains::default(), 1e-3);
+            arm.set_solver_iterations(iterations);
+            assert!(arm.table_clearance() > 0.05 && !arm.table_contact(), "starts clear of the table");
+            let (deepest, first) = drive(&mut arm, &through, 1500);
+            let first = first.expect("the contact is reported");
+            // it reached the table at speed (the step command), within the first half second
+            assert!(first < 500, "first contact at step {first}");
+            assert!(deepest < 1.5e-3, "{iterations} iterations: overlapped the table by {deepest} m");
+            // at rest on it: still pressed, not moving (the joints' readings keep a few
+            // hundredths of rad/s into the table: the soft contact corrects the position after
+            // the velocity solve), and short of the commanded pose
+            let q_rest = arm.q();
+            drive(&mut arm, &through, 500);
+            assert!(arm.table_contact(), "resting on the table");
+            assert!(arm.table_clearance().abs() < 1.5e-3, "{}", arm.table_clearance());
+            let moved: f64 = arm.q().iter().zip(&q_rest).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            assert!(moved < 5e-3, "moved {moved} rad in 0.5 s on the table");
+            let short: f64 = arm.q().iter().zip(through).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            assert!(short > 0.05, "held off the commanded pose ({short} rad)");
+            let bat = arm.bat().center;
+            assert!(bat.z > 0.05, "the blade's centre stays a radius above the top: {bat:?}");
+            eprintln!("{iterations} iterations: first contact at {first} ms, deepest overlap {deepest:e} m, bat at {bat:?}");
+            rests.push(arm.q());
+        }
+        // the two solver settings come to rest in the same pose
+        let apart: f64 = rests[0].iter().zip(&rests[1]).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(apart < 0.01, "2 and 4 iterations rest {apart} rad apart");
+    }
+
+    #[test]
+    fn a_free_swing_above_the_table_is_unchanged_by_it() {
+        // Every joint on a 0.3 rad, 2 Hz sine about a pose that holds the bat over the table
+        // (at the sine's peak, shoulder 0.6, elbow 1.5, wrist 0.7, the blade's centre is at
+        // z = 0.34 + 0.256 cos 0.6 + 0.21 cos 2.1 + 0.32 cos 2.8 = 0.14 m): the links never
+        // come within rapier's 20 mm contact prediction of the top, and the joint trajectory
+        // is the one of the arm in a world without the table, to within float noise (rapier
+        // keeps its state in f32: an ulp of 1 rad is 1.2e-7 rad).
+        let model = rm65(base_at_the_end_line());
+        let q0 = [0.0, 0.3, 1.2, 0.0, 0.4, 0.0];
+        let w = 2.0 * std::f64::consts::PI * 2.0;
+        let run = |with_table| {
+            let mut arm = Arm::build(&model, &q0, ServoGains::default(), 1e-3, with_table);
+            let mut path = Vec::new();
+            let mut clearance = f64::INFINITY;
+            for k in 1..=1000 {
+                let t = k as f64 * 1e-3;
+                let q: Vec<f64> = q0.iter().map(|q| q + 0.3 * (w * t).sin()).collect();
+                arm.set_targets(&q, &vec![0.3 * w * (w * t).cos(); 6]);
+                arm.step();
+                assert!(!arm.table_contact(), "step {k}: touched the table");
+                clearance = clearance.min(arm.table_clearance());
+                path.push(arm.q());
+            }
+            (path, clearance, arm.bat().center)
+        };
+        let (with, clearance, bat) = run(true);
+        let (without, _, _) = run(false);
+        assert!(clearance > 0.02, "{clearance} m from the table");
+        assert!(bat.y > -1.37, "over the table: {bat:?}");
+        let apart = with.iter().zip(&without).flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs())).fold(0.0, f64::max);
+        assert!(apart < 1e-6, "the table changed a free swing by {apart} rad");
+        eprintln!("free swing: {clearance} m from the table at the closest, apart by {apart} rad");
     }
 
     #[test]

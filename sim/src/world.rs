@@ -38,7 +38,7 @@ pub struct WorldModel {
 const BISECTIONS: usize = 40;
 
 /// The table top as a cuboid (25 mm thick, its upper face at z = 0) in parry's f32 types.
-fn table_top() -> (rapier3d::math::Pose, rapier3d::parry::shape::Cuboid) {
+pub(crate) fn table_top() -> (rapier3d::math::Pose, rapier3d::parry::shape::Cuboid) {
     use rapier3d::math::{Pose, Vector};
     let half = Vector::new(0.5 * table::WIDTH as f32, 0.5 * table::LENGTH as f32, 0.5 * TABLE_THICKNESS as f32);
     (Pose::from_translation(Vector::new(0.0, 0.0, -0.5 * TABLE_THICKNESS as f32)), rapier3d::parry::shape::Cuboid::new(half))
@@ -401,11 +401,12 @@ mod tests {
         // 50 ms, with random target speeds up to half the joint's limit) while a ball is shot
         // at the bat from 0.3-1 m away at up to 30 m/s with up to 1000 rad/s of spin; 0.5 s
         // each. Checked every 1 ms step: finite arm and ball states, joints within their
-        // limits (0.1 rad of servo overshoot), the ball above the floor and never inside the
-        // table top or a net post, its mechanical energy gained only in a step with a bat
-        // contact, every bat contact adding no kinetic energy in the frame of the bat's contact
-        // point, and no ball centre crossing the blade's plane well inside the face without a
-        // bat contact (no tunnelling). Every trial ends classified.
+        // limits (0.1 rad of servo overshoot), no link more than 3 mm into the table top (arms
+        // placed into it are skipped), the ball above the floor and never inside the table
+        // top or a net post, its mechanical energy gained only in a step with a bat contact,
+        // every bat contact adding no kinetic energy in the frame of the bat's contact point,
+        // and no ball centre crossing the blade's plane well inside the face without a bat
+        // contact (no tunnelling). Every trial ends classified.
         use crate::arm::{Arm, ArmModel, ServoGains};
         use crate::outcome::Referee;
         use nalgebra::Isometry3;
@@ -417,6 +418,7 @@ mod tests {
         let lim = model.joints.clone();
         let random_q = |rng: &mut rand_chacha::ChaCha8Rng| -> Vec<f64> { lim.iter().map(|j| rng.random_range(j.lower..j.upper)).collect() };
         let (mut bat_contacts, mut outcomes) = (0, std::collections::BTreeMap::new());
+        let (mut deepest, mut table_steps) = (0.0f64, 0);
         for trial in 0..n {
             let q0 = random_q(&mut rng);
             let mut arm = Arm::new(&model, &q0, ServoGains::default(), 1e-3);
@@ -429,6 +431,9 @@ mod tests {
             let mut s = BallState { p: from, v, w };
             if s.p.z < table::FLOOR_Z + RADIUS + 0.01 || (table::on_surface(s.p.x, s.p.y) && s.p.z < RADIUS + 0.01 && s.p.z > -TABLE_THICKNESS - RADIUS) {
                 continue; // started in the floor or the table: not a launch
+            }
+            if arm.table_clearance() < 0.0 {
+                continue; // the arm placed into the table top
             }
             let (mut contacts, mut referee) = (Vec::new(), Referee::new());
             for k in 0..500i64 {
@@ -463,6 +468,10 @@ mod tests {
                 arm.step();
                 let q = arm.q();
                 assert!(q.iter().chain(arm.qd().iter()).all(|x| x.is_finite()), "arm state {q:?}");
+                let clearance = arm.table_clearance();
+                deepest = deepest.max(-clearance);
+                table_steps += usize::from(arm.table_contact());
+                assert!(clearance > -3e-3, "trial {trial}: a link {:.1} mm into the table top", -1e3 * clearance);
                 for (x, j) in q.iter().zip(&lim) {
                     assert!(*x >= j.lower - 0.1 && *x <= j.upper + 0.1, "{} at {x} outside [{}, {}]", j.name, j.lower, j.upper);
                 }
@@ -487,7 +496,7 @@ mod tests {
             *outcomes.entry(referee.finish().as_str()).or_insert(0) += 1;
         }
         // the shots did meet the bat
-        println!("{n} trials: {bat_contacts} bat contacts, outcomes {outcomes:?}");
+        println!("{n} trials: {bat_contacts} bat contacts, outcomes {outcomes:?}; the arm on the table in {table_steps} steps, {:.2} mm deep at most", 1e3 * deepest);
         assert!(bat_contacts > n / 5, "{bat_contacts} bat contacts in {n} trials; outcomes {outcomes:?}");
     }
 
