@@ -92,6 +92,28 @@ fn oracle_is_ground_truth_at_zero_latency_every_min_period() {
 }
 
 #[test]
+fn an_arm_pressed_on_the_table_is_on_the_trial_record() {
+    // The default scenario keeps the arm and the bat off the table: nothing on record. A ready
+    // pose with the blade's centre 66 mm above the surface over the table, its face toward the
+    // opponent, puts the blade's 76 mm rim 10 mm into the top: the policy presses it there
+    // from the start until its swing lifts it, and the record shows the contact from the end
+    // of the first physics step on, for a tenth of a second at least.
+    let (rec, _) = traced(config(Some("oracle"), &[]), 0);
+    assert_eq!((rec.arm_table_steps, rec.arm_table_first_us), (0, None));
+    let cfg = config(Some("oracle"), &["arm.base_xyz=[0.0, -1.7, 0.3]", "policy.ready_xyz=[0.0, -1.3, 0.066]"]);
+    let dt_us = cfg.trial.dt_us;
+    let (rec, _) = traced(cfg, 0);
+    assert_eq!(rec.arm_table_first_us, Some(dt_us));
+    assert!(rec.arm_table_steps as i64 * dt_us >= 100_000, "{} steps on the table", rec.arm_table_steps);
+    // and so does trials.csv
+    let csv = batch::csv(&[rec.clone()]);
+    let (header, row) = csv.trim_end().split_once('\n').expect("a header and a row");
+    let cell = |name: &str| row.split(',').nth(header.split(',').position(|h| h == name).expect(name)).expect("a cell").to_string();
+    assert_eq!(cell("arm_table_t_s"), format!("{:.6}", dt_us as f64 * 1e-6));
+    assert_eq!(cell("arm_table_steps"), rec.arm_table_steps.to_string());
+}
+
+#[test]
 fn batches_are_identical_whatever_the_thread_count() {
     let rig = Rig::new(config(None, &[])).unwrap();
     let a = batch::run(&rig, 6, 11, 1, false);

@@ -168,6 +168,7 @@ pub struct Totals {
     trials: usize,
     outcomes: [usize; 5],
     hits: usize,
+    arm_table_trials: usize,
     latency_ms: Running,
     cycles: u64,
     estimates: u64,
@@ -181,6 +182,7 @@ impl Totals {
         self.trials += 1;
         self.outcomes[OUTCOMES.iter().position(|o| *o == r.outcome).expect("an outcome")] += 1;
         self.hits += usize::from(r.outcome.is_hit());
+        self.arm_table_trials += usize::from(r.arm_table_steps > 0);
         r.latencies_ms.iter().for_each(|x| self.latency_ms.push(*x));
         self.cycles += u64::from(r.cycles);
         self.estimates += u64::from(r.estimates);
@@ -203,6 +205,7 @@ impl Totals {
             "success_rate": if n > 0 { returns as f64 / n as f64 } else { 0.0 },
             "ci95": [lo, hi],
             "outcomes": outcomes,
+            "arm_table_trials": self.arm_table_trials,
             "simulated_s": sim_s,
             "perception": {
                 "source": rig.cfg.perception.source,
@@ -229,7 +232,7 @@ fn opt(v: Option<f64>) -> String {
     v.map_or(String::new(), |x| format!("{x:.6}"))
 }
 
-pub const CSV_HEADER: &str = "trial,seed,launch_x,launch_y,launch_z,launch_vx,launch_vy,launch_vz,launch_wx,launch_wy,launch_wz,outcome,duration_s,bounce_t_s,bounce_x,bounce_y,contact_t_s,contact_x,contact_y,contact_z,landing_x,landing_y,est_error_at_contact_m,cycles,estimates,events,latency_mean_ms,unreachable_plans";
+pub const CSV_HEADER: &str = "trial,seed,launch_x,launch_y,launch_z,launch_vx,launch_vy,launch_vz,launch_wx,launch_wy,launch_wz,outcome,duration_s,bounce_t_s,bounce_x,bounce_y,contact_t_s,contact_x,contact_y,contact_z,landing_x,landing_y,est_error_at_contact_m,cycles,estimates,events,latency_mean_ms,unreachable_plans,arm_table_t_s,arm_table_steps";
 
 /// The header and one row per trial.
 pub fn csv(records: &[TrialRecord]) -> String {
@@ -267,6 +270,8 @@ pub fn csv_row(r: &TrialRecord) -> String {
         r.events.to_string(),
         opt(lat),
         r.unreachable_plans.to_string(),
+        opt(r.arm_table_first_us.map(|t| t as f64 * 1e-6)),
+        r.arm_table_steps.to_string(),
     ];
     row.join(",") + "\n"
 }
@@ -326,6 +331,7 @@ pub fn table(summary: &serde_json::Value) -> String {
     s += &format!("hits          {}\n", g("hits"));
     let outs = summary["outcomes"].as_object().map(|o| o.iter().map(|(k, v)| format!("{k} {v}")).collect::<Vec<_>>().join(", ")).unwrap_or_default();
     s += &format!("outcomes      {outs}\n");
+    s += &format!("arm on table  {} trials\n", g("arm_table_trials"));
     s += &format!("perception    {} / {}: {:.1} Hz", p["source"].as_str().unwrap_or(""), p["sampling"].as_str().unwrap_or(""), p["rate_hz"].as_f64().unwrap_or(0.0));
     if lat.is_object() {
         s += &format!(", latency {:.2} ms (min {:.2}, max {:.2}, std {:.2})", lat["mean"].as_f64().unwrap_or(0.0), lat["min"].as_f64().unwrap_or(0.0), lat["max"].as_f64().unwrap_or(0.0), lat["std"].as_f64().unwrap_or(0.0));

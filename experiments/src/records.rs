@@ -91,6 +91,14 @@ pub fn encode(r: &TrialRecord) -> String {
     e.0.push(r.unreachable_plans as u64);
     e.0.push(r.latencies_ms.len() as u64);
     r.latencies_ms.iter().for_each(|x| e.f(*x));
+    e.0.push(r.arm_table_steps as u64);
+    match r.arm_table_first_us {
+        None => e.0.push(0),
+        Some(t) => {
+            e.0.push(1);
+            e.0.push(t as u64);
+        }
+    }
     e.0.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(" ")
 }
 
@@ -109,6 +117,8 @@ pub fn decode(line: &str) -> Option<TrialRecord> {
     let (cycles, estimates, events, unreachable_plans) = (d.u()? as u32, d.u()? as u32, d.u()?, d.u()? as u32);
     let n = d.u()? as usize;
     let latencies_ms = (0..n).map(|_| d.f()).collect::<Option<Vec<f64>>>()?;
+    let arm_table_steps = d.u()? as u32;
+    let arm_table_first_us = if d.u()? == 1 { Some(d.u()? as i64) } else { None };
     d.u().is_none().then_some(TrialRecord {
         trial,
         seed,
@@ -124,6 +134,8 @@ pub fn decode(line: &str) -> Option<TrialRecord> {
         events,
         latencies_ms,
         unreachable_plans,
+        arm_table_steps,
+        arm_table_first_us,
     })
 }
 
@@ -182,7 +194,8 @@ pub fn read(path: &Path, fingerprint: &str) -> Result<(Vec<TrialRecord>, u64), S
 
 /// The fingerprint of a batch: everything its records depend on.
 pub fn fingerprint(cfg_json: &str, seed: u64, trials: usize) -> String {
-    format!("pingpong-batch v1 seed={seed} trials={trials} config={cfg_json}")
+    // v2: records carry the arm's table contacts
+    format!("pingpong-batch v2 seed={seed} trials={trials} config={cfg_json}")
 }
 
 #[cfg(test)]

@@ -161,6 +161,10 @@ pub struct TrialRecord {
     /// Latencies of the completed cycles (ms).
     pub latencies_ms: Vec<f64>,
     pub unreachable_plans: u32,
+    /// Physics steps in which the table top pushed on the arm or the bat, and the end of the
+    /// first of them (us): a policy that drives the arm into the table shows here.
+    pub arm_table_steps: u32,
+    pub arm_table_first_us: Option<i64>,
 }
 
 /// Perception's mutable state in a trial.
@@ -402,6 +406,7 @@ pub fn try_run_trial(rig: &Rig, index: usize, seed: u64, mut trace: Option<&mut 
     let (mut cycles, mut estimates) = (0u32, 0u32);
     let mut latencies_ms = Vec::new();
     let mut est_error_at_contact = None;
+    let (mut arm_table_steps, mut arm_table_first_us) = (0u32, None);
     let mut end_us = t_max_us;
 
     'clock: loop {
@@ -422,6 +427,10 @@ pub fn try_run_trial(rig: &Rig, index: usize, seed: u64, mut trace: Option<&mut 
             let first_new = contacts.len();
             let next = rig.world.advance_ball(&ball, dt, t, Some(&arm), &mut contacts);
             arm.step();
+            if arm.table_contact() {
+                arm_table_steps += 1;
+                arm_table_first_us.get_or_insert(t + dt_us);
+            }
             for c in &contacts[first_new..] {
                 history.push(c.t_us, BallState { p: c.p, v: c.v_in, w: ball.w });
                 history.push(c.t_us, BallState { p: c.p, v: c.v_out, w: ball.w });
@@ -518,5 +527,7 @@ pub fn try_run_trial(rig: &Rig, index: usize, seed: u64, mut trace: Option<&mut 
         events: events_total,
         latencies_ms,
         unreachable_plans: policy.unreachable_plans(),
+        arm_table_steps,
+        arm_table_first_us,
     })
 }

@@ -29,6 +29,8 @@ fn batch_twice_gives_identical_files() {
     let csv = std::fs::read_to_string(a.join("trials.csv")).unwrap();
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
     assert!(header.contains(&"duration_s") && header.contains(&"outcome"));
+    // the arm's table contacts close the row
+    assert_eq!(header[header.len() - 2..], ["arm_table_t_s", "arm_table_steps"]);
     assert_eq!(csv.lines().count(), 7);
     let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(a.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["trials"], 6);
