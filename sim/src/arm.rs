@@ -296,6 +296,10 @@ impl Arm {
         // by the motors sinks about a millimetre into it, as with 4 (see the tests; one
         // iteration leaves the motors too soft under gravity).
         world.integration_parameters.num_solver_iterations = 2;
+        // Speculative contacts with the table from 50 mm (rapier's default is 20 mm): a link
+        // closing in faster than the distance per step would sink into the top before its
+        // contact acts (a blade flung at the table's edge at 20 m/s sank 12 mm).
+        world.integration_parameters.normalized_prediction_distance = 0.05;
         let link_names: Vec<String> = robot.links.iter().map(|l| model.urdf.links[l.urdf_link_index].name.clone()).collect();
         let robot_inertials: Vec<(f32, Vector)> = robot
             .links
@@ -739,7 +743,7 @@ mod tests {
         // Every joint on a 0.3 rad, 2 Hz sine about a pose that holds the bat over the table
         // (at the sine's peak, shoulder 0.6, elbow 1.5, wrist 0.7, the blade's centre is at
         // z = 0.34 + 0.256 cos 0.6 + 0.21 cos 2.1 + 0.32 cos 2.8 = 0.14 m): the links never
-        // come within rapier's 20 mm contact prediction of the top, and the joint trajectory
+        // come within the 50 mm contact prediction of the top, and the joint trajectory
         // is the one of the arm in a world without the table, to within float noise (rapier
         // keeps its state in f32: an ulp of 1 rad is 1.2e-7 rad).
         let model = rm65(base_at_the_end_line());
@@ -762,7 +766,7 @@ mod tests {
         };
         let (with, clearance, bat) = run(true);
         let (without, _, _) = run(false);
-        assert!(clearance > 0.02, "{clearance} m from the table");
+        assert!(clearance > 0.05, "{clearance} m from the table");
         assert!(bat.y > -1.37, "over the table: {bat:?}");
         let apart = with.iter().zip(&without).flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs())).fold(0.0, f64::max);
         assert!(apart < 1e-6, "the table changed a free swing by {apart} rad");
