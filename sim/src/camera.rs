@@ -736,9 +736,6 @@ fn sort_keys(keys: &mut Vec<u64>, scratch: &mut Vec<u64>) {
 /// view at `t0_us`, its pixels fire their ON events at `t0_us + 1`.
 #[derive(Clone)]
 pub struct EventCamera {
-    pinhole: Pinhole,
-    distortion: Distortion,
-    scene: Scene,
     config: EventCameraConfig,
     /// The pixels' rays and the static scene's radiance, shared with cameras that see the same.
     image: Arc<StaticImage>,
@@ -811,9 +808,6 @@ impl EventCamera {
         let hot = if n_hot > 0 { rand::seq::index::sample(&mut fixed, n_pixels, n_hot.min(n_pixels)).into_iter().map(|i| i as u32).collect() } else { Vec::new() };
         Self {
             footprint: Footprint::new(image.pinhole.width, image.pinhole.height),
-            pinhole: image.pinhole.clone(),
-            distortion: image.distortion,
-            scene: image.scene.clone(),
             config,
             image,
             px,
@@ -841,15 +835,15 @@ impl EventCamera {
     }
 
     pub fn pinhole(&self) -> &Pinhole {
-        &self.pinhole
+        &self.image.pinhole
     }
 
     pub fn distortion(&self) -> &Distortion {
-        &self.distortion
+        &self.image.distortion
     }
 
     pub fn scene(&self) -> &Scene {
-        &self.scene
+        &self.image.scene
     }
 
     pub fn config(&self) -> &EventCameraConfig {
@@ -867,7 +861,7 @@ impl EventCamera {
 
     /// The hot pixels as `(x, y)`.
     pub fn hot_pixels(&self) -> Vec<(u16, u16)> {
-        let w = self.pinhole.width as u32;
+        let w = self.image.pinhole.width as u32;
         self.hot.iter().map(|&i| ((i % w) as u16, (i / w) as u16)).collect()
     }
 
@@ -890,7 +884,7 @@ impl EventCamera {
     /// scene's. If `labels` is given, one entry per appended event is pushed to it: `true` for
     /// an event of the scene, `false` for shot noise, leak and hot pixels.
     pub fn advance_scene(&mut self, t1_us: i64, scene: &dyn Fn(f64) -> SceneState, out: &mut Vec<Event>, labels: Option<&mut Vec<bool>>) {
-        let r = self.scene.ball_radius_m;
+        let r = self.image.scene.ball_radius_m;
         self.advance_inner(t1_us, r, scene, out, labels);
     }
 
@@ -899,7 +893,7 @@ impl EventCamera {
         if t1_us <= t0_us {
             return;
         }
-        let keys = EventKeys::new(t0_us, t1_us, self.pinhole.width, self.pinhole.height);
+        let keys = EventKeys::new(t0_us, t1_us, self.image.pinhole.width, self.image.pinhole.height);
         let mut raw = std::mem::take(&mut self.raw);
         raw.clear();
         let (h_ball, h_arm) = self.render_steps_us(t0_us, t1_us, ball_radius, scene);
@@ -968,7 +962,7 @@ impl EventCamera {
     /// outside the image).
     pub fn ball_box(&self, center: &Point3<f64>, ball_radius: f64) -> Option<BBox> {
         let disk = self.disk_at(center, ball_radius)?;
-        let (w, h) = (self.pinhole.width as f64, self.pinhole.height as f64);
+        let (w, h) = (self.image.pinhole.width as f64, self.image.pinhole.height as f64);
         let x0 = (disk.u - disk.r_px).max(0.0);
         let y0 = (disk.v - disk.r_px).max(0.0);
         let x1 = (disk.u + disk.r_px).min(w);
@@ -978,10 +972,10 @@ impl EventCamera {
 
     /// Projects a world point through the lens to pixel `(u, v)`; `None` behind the camera.
     pub fn project(&self, p: &Point3<f64>) -> Option<(f64, f64)> {
-        if self.distortion.is_none() {
-            self.pinhole.project(p)
+        if self.image.distortion.is_none() {
+            self.image.pinhole.project(p)
         } else {
-            self.distortion.project(&self.pinhole, p)
+            self.image.distortion.project(&self.image.pinhole, p)
         }
     }
 
@@ -989,19 +983,19 @@ impl EventCamera {
     /// scaled by the lens's local magnification.
     fn disk_at(&self, center: &Point3<f64>, ball_radius: f64) -> Option<Disk> {
         let (u, v) = self.project(center)?;
-        let mut r_px = self.pinhole.projected_radius(center, ball_radius).max(0.0);
-        if !self.distortion.is_none() {
-            let c = self.pinhole.to_camera(center);
-            r_px *= self.distortion.magnification(c.x / c.z, c.y / c.z);
+        let mut r_px = self.image.pinhole.projected_radius(center, ball_radius).max(0.0);
+        if !self.image.distortion.is_none() {
+            let c = self.image.pinhole.to_camera(center);
+            r_px *= self.image.distortion.magnification(c.x / c.z, c.y / c.z);
         }
         (u.is_finite() && v.is_finite() && r_px.is_finite()).then_some(Disk { u, v, r_px })
     }
 
     /// The moving objects (those of `objects`) as seen at one instant.
     fn view_at(&self, s: &SceneState, ball_radius: f64, objects: Objects) -> View {
-        let r_cw = self.pinhole.r_cw;
+        let r_cw = self.image.pinhole.r_cw;
         let ball = self.disk_at(&s.ball_center, ball_radius).filter(|_| objects != Objects::Arm).map(|disk| {
-            let sc = &self.scene;
+            let sc = &self.image.scene;
             let white = self.config.ball_intensity * sc.light_level;
             let flat = (sc.ball_ambient >= 1.0 && sc.logo.is_none()).then_some(white);
             let cam_to_body = (s.ball_orientation.inverse().to_rotation_matrix() * r_cw.inverse()).into_inner();
@@ -1011,7 +1005,7 @@ impl EventCamera {
                 px_per_cos: disk.r_px / l.angular_radius_rad.sin().max(1e-6),
                 albedo: l.albedo,
             });
-            let c_cam = self.pinhole.to_camera(&s.ball_center);
+            let c_cam = self.image.pinhole.to_camera(&s.ball_center);
             BallView {
                 disk,
                 c_cam,
@@ -1038,13 +1032,13 @@ impl EventCamera {
     fn link_view(&self, c: &Capsule) -> Option<LinkView> {
         let image = self.link_image(c)?;
         let (x0, y0, x1, y1) = image.bounds();
-        let depth = 0.5 * (self.pinhole.to_camera(&c.a).z + self.pinhole.to_camera(&c.b).z);
+        let depth = 0.5 * (self.image.pinhole.to_camera(&c.a).z + self.image.pinhole.to_camera(&c.b).z);
         Some(LinkView { outline: image.outline(LINK_EDGE_PX), image, bounds: BoxPx { x0: x0 - 0.5, y0: y0 - 0.5, x1: x1 + 0.5, y1: y1 + 0.5 }, depth })
     }
 
     /// A link's end disks, if both ends are in front of the camera.
     fn link_image(&self, c: &Capsule) -> Option<TaperedCapsule> {
-        let near = |p: &Point3<f64>| self.pinhole.to_camera(p).z > c.radius_m + 1e-3;
+        let near = |p: &Point3<f64>| self.image.pinhole.to_camera(p).z > c.radius_m + 1e-3;
         if !(c.radius_m > 0.0) || !near(&c.a) || !near(&c.b) {
             return None;
         }
@@ -1059,8 +1053,8 @@ impl EventCamera {
         let helper = if n_w.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
         let e1_w = n_w.cross(&helper).normalize();
         let e2_w = n_w.cross(&e1_w);
-        let r_cw = self.pinhole.r_cw;
-        let (c, e1, e2) = (self.pinhole.to_camera(&b.center), r_cw * e1_w, r_cw * e2_w);
+        let r_cw = self.image.pinhole.r_cw;
+        let (c, e1, e2) = (self.image.pinhole.to_camera(&b.center), r_cw * e1_w, r_cw * e2_w);
         let n_c = r_cw * n_w;
         // Entirely in front of the camera (else its image is not a bounded ellipse).
         if c.z - b.radius_m * (1.0 - n_c.z * n_c.z).max(0.0).sqrt() < 1e-3 {
@@ -1070,7 +1064,7 @@ impl EventCamera {
         let h_inv = hmat.try_inverse()?;
         let c0 = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, -b.radius_m * b.radius_m));
         let conic = h_inv.transpose() * c0 * h_inv;
-        let r_px = self.pinhole.fx * b.radius_m / c.z;
+        let r_px = self.image.pinhole.fx * b.radius_m / c.z;
         // Polygon edges of ~4 px: the sagitta is (4 px)^2 / (8 r) <= 0.1 px for r >= 20 px.
         let n = ((2.0 * std::f64::consts::PI * r_px / 4.0).ceil() as usize).clamp(16, 512);
         // The rim's angles by rotation (one sincos per polygon, not per vertex).
@@ -1142,7 +1136,7 @@ impl EventCamera {
     /// `rho + 0.5 / r_px` of the logo's axis `a`, so `psi` is at most `angle(k, a) + rho + ...`
     /// (a logo centred on the spin axis barely moves).
     fn logo_motion_px(&self, qa: &UnitQuaternion<f64>, qb: &UnitQuaternion<f64>, r_px: f64) -> f64 {
-        let Some(logo) = &self.scene.logo else { return 0.0 };
+        let Some(logo) = &self.image.scene.logo else { return 0.0 };
         let Some((k, theta)) = (qa.inverse() * qb).axis_angle() else { return 0.0 };
         let Some(a) = logo.axis.try_normalize(1e-12) else { return theta * r_px };
         let off_axis = k.angle(&a);
@@ -1166,7 +1160,7 @@ impl EventCamera {
                 .collect()
         };
         let (ra, rb) = (rim(a)?, rim(b)?);
-        let (w, h) = (self.pinhole.width as f64, self.pinhole.height as f64);
+        let (w, h) = (self.image.pinhole.width as f64, self.image.pinhole.height as f64);
         let in_view = |r: &[(f64, f64)]| {
             let (x0, x1) = r.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.0), hi.max(p.0)));
             let (y0, y1) = r.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.1), hi.max(p.1)));
@@ -1180,7 +1174,7 @@ impl EventCamera {
 
     /// Whether any pixel lies within `REGION_MARGIN_PX` of any of `disks`' bounding squares.
     fn disks_in_view(&self, disks: &[Disk]) -> bool {
-        let (w, h) = (self.pinhole.width as f64, self.pinhole.height as f64);
+        let (w, h) = (self.image.pinhole.width as f64, self.image.pinhole.height as f64);
         let lo_u = disks.iter().map(|d| d.u - d.r_px).fold(f64::INFINITY, f64::min) - REGION_MARGIN_PX;
         let hi_u = disks.iter().map(|d| d.u + d.r_px).fold(f64::NEG_INFINITY, f64::max) + REGION_MARGIN_PX;
         let lo_v = disks.iter().map(|d| d.v - d.r_px).fold(f64::INFINITY, f64::min) - REGION_MARGIN_PX;
@@ -1192,7 +1186,7 @@ impl EventCamera {
     /// segment, row by row. With `skip_interior`, the pixels fully covered at both ends are
     /// left out: a flat ball's interior keeps exactly the same input.
     fn push_ball(&self, fp: &mut Footprint, a: Option<&Disk>, b: Option<&Disk>, skip_interior: bool) {
-        let h = self.pinhole.height as f64;
+        let h = self.image.pinhole.height as f64;
         let m = DISK_MARGIN_PX;
         let disks: Vec<&Disk> = [a, b].into_iter().flatten().collect();
         let y_lo = disks.iter().map(|d| d.v - d.r_px - m).fold(f64::INFINITY, f64::min).max(0.0);
@@ -1228,7 +1222,7 @@ impl EventCamera {
     fn render_segment(&mut self, ta_us: f64, tb_us: f64, va: &View, vb: &View, first: bool, continues: bool, keys: &EventKeys, raw: &mut Vec<u64>) {
         let mut fp = std::mem::take(&mut self.footprint);
         fp.clear();
-        let (w, h) = (self.pinhole.width as f64, self.pinhole.height as f64);
+        let (w, h) = (self.image.pinhole.width as f64, self.image.pinhole.height as f64);
         let cutoff = self.config.lowpass_cutoff_hz;
         if self.full_frame {
             fp.push_rect(0.0, 0.0, w - 1.0, h - 1.0);
@@ -1267,15 +1261,15 @@ impl EventCamera {
             // The links: the band around each outline that moved (a link's image is uniform,
             // so only its edge changes), the whole link on the first segment.
             let paired = va.links.len() == vb.links.len();
-            for (k, link) in va.links.iter().chain(&vb.links).enumerate() {
-                let other = if k < va.links.len() { vb.links.get(k) } else { va.links.get(k - va.links.len()) };
-                let moved = first || !paired || other.is_none_or(|o| o.image != link.image);
-                if moved {
-                    fp.push_polygon_band(&link.outline, LINK_MARGIN_PX);
-                }
-                if first {
-                    let b = &link.bounds;
-                    fp.push_rect(b.x0 - LINK_MARGIN_PX, b.y0 - LINK_MARGIN_PX, b.x1 + LINK_MARGIN_PX, b.y1 + LINK_MARGIN_PX);
+            for (side, other) in [(&va.links, &vb.links), (&vb.links, &va.links)] {
+                for (link, o) in side.iter().zip(other.iter().map(Some).chain(std::iter::repeat(None))) {
+                    if first || !paired || o.is_none_or(|o| o.image != link.image) {
+                        fp.push_polygon_band(&link.outline, LINK_MARGIN_PX);
+                    }
+                    if first {
+                        let b = &link.bounds;
+                        fp.push_rect(b.x0 - LINK_MARGIN_PX, b.y0 - LINK_MARGIN_PX, b.x1 + LINK_MARGIN_PX, b.y1 + LINK_MARGIN_PX);
+                    }
                 }
             }
         }
@@ -1284,7 +1278,7 @@ impl EventCamera {
             return;
         }
         self.stats.segments += 1;
-        let width = self.pinhole.width as usize;
+        let width = self.image.pinhole.width as usize;
         let h_us = tb_us - ta_us;
         let mut memo = ChordMemo::new();
         let rate_scale = lowpass_rate_scale(cutoff);
@@ -1339,7 +1333,7 @@ impl EventCamera {
         if cutoff <= 0.0 {
             return;
         }
-        let width = self.pinhole.width as usize;
+        let width = self.image.pinhole.width as usize;
         let t_end = t1_us as f64;
         let mut active = std::mem::take(&mut self.active);
         active.retain_mut(|tail| {
@@ -1398,8 +1392,8 @@ impl EventCamera {
                     let qp = bat.conic * p;
                     let f = p.dot(&qp);
                     let grad = 2.0 * (qp.x * qp.x + qp.y * qp.y).sqrt();
-                    let d_px = if grad > 0.0 { f / grad * self.pinhole.fx } else if f < 0.0 { f64::NEG_INFINITY } else { f64::INFINITY };
-                    ((0.5 - d_px).clamp(0.0, 1.0), self.scene.bat_intensity * self.scene.light_level)
+                    let d_px = if grad > 0.0 { f / grad * self.image.pinhole.fx } else if f < 0.0 { f64::NEG_INFINITY } else { f64::INFINITY };
+                    ((0.5 - d_px).clamp(0.0, 1.0), self.image.scene.bat_intensity * self.image.scene.light_level)
                 }
                 Layer::Link(k) => {
                     let l = &view.links[k];
@@ -1407,7 +1401,7 @@ impl EventCamera {
                     if cx < l.bounds.x0 || cx > l.bounds.x1 || cy < l.bounds.y0 || cy > l.bounds.y1 {
                         continue;
                     }
-                    ((0.5 - l.image.signed_distance(cx, cy)).clamp(0.0, 1.0), self.scene.arm_intensity * self.scene.light_level)
+                    ((0.5 - l.image.signed_distance(cx, cy)).clamp(0.0, 1.0), self.image.scene.arm_intensity * self.image.scene.light_level)
                 }
             };
             if cov > 0.0 {
@@ -1433,7 +1427,7 @@ impl EventCamera {
         } else {
             (d * (bb / a) - b.c_cam).try_normalize(1e-15).unwrap_or(-Vector3::z())
         };
-        let sc = &self.scene;
+        let sc = &self.image.scene;
         let shade = sc.ball_ambient + (1.0 - sc.ball_ambient) * n.dot(&b.light_cam).max(0.0);
         let mut albedo = 1.0;
         if let Some(logo) = &b.logo {
@@ -1449,7 +1443,7 @@ impl EventCamera {
     /// (`noise_rate_hz` per pixel, random polarity), leak events (`leak_rate_hz` per pixel,
     /// ON), hot pixels (`hot_pixel_rate_hz` each, random polarity).
     fn add_noise(&mut self, keys: &EventKeys, raw: &mut Vec<u64>) {
-        let (w, h) = (self.pinhole.width, self.pinhole.height);
+        let (w, h) = (self.image.pinhole.width, self.image.pinhole.height);
         if w == 0 || h == 0 {
             return;
         }
@@ -1491,7 +1485,7 @@ impl EventCamera {
     /// Drops the events of `raw` (sorted) that fall inside their pixel's refractory period,
     /// and records the emitted ones.
     fn apply_refractory(&mut self, keys: &EventKeys, raw: &mut Vec<u64>) {
-        let width = self.pinhole.width as usize;
+        let width = self.image.pinhole.width as usize;
         let refractory = self.config.refractory_us;
         let mut kept = 0;
         for i in 0..raw.len() {
@@ -1848,6 +1842,18 @@ mod tests {
         crate::optics::SensorPreset::Imx636.pinhole_at(Point3::new(0.0, -1.5, 0.0), Point3::origin(), Vector3::z())
     }
 
+    /// The events of 1 ms calls from the second millisecond to `last_ms`: the first call,
+    /// which draws the objects in view afresh, only primes the camera.
+    fn events_after_first_ms(cam: &mut EventCamera, scene: &dyn Fn(f64) -> SceneState, last_ms: i64) -> Vec<Event> {
+        let mut out = Vec::new();
+        cam.advance_scene(1000, scene, &mut out, None);
+        out.clear();
+        for k in 2..=last_ms {
+            cam.advance_scene(k * 1000, scene, &mut out, None);
+        }
+        out
+    }
+
     fn ball_state(center: Point3<f64>, orientation: UnitQuaternion<f64>) -> SceneState {
         SceneState { ball_center: center, ball_orientation: orientation, bat: None, arm: ArmPose::default() }
     }
@@ -1985,21 +1991,11 @@ mod tests {
             arm: ArmPose::default(),
         };
         let mut cam = EventCamera::with_scene(pin.clone(), Distortion::none(), Scene::table_tennis(), noise_free_config(), 1, 0);
-        let still = bat_at(0.0);
-        let mut out = Vec::new();
-        cam.advance_scene(1000, &still, &mut out, None);
-        out.clear();
-        for k in 2..=20 {
-            cam.advance_scene(k * 1000, &still, &mut out, None);
-        }
+        let out = events_after_first_ms(&mut cam, &bat_at(0.0), 20);
         assert!(out.is_empty(), "{} events from a still bat", out.len());
         let moving = bat_at(2.0);
         let mut cam = EventCamera::with_scene(pin.clone(), Distortion::none(), Scene::table_tennis(), noise_free_config(), 1, 0);
-        cam.advance_scene(1000, &moving, &mut out, None);
-        out.clear();
-        for k in 2..=40 {
-            cam.advance_scene(k * 1000, &moving, &mut out, None);
-        }
+        let out = events_after_first_ms(&mut cam, &moving, 40);
         let s = cam.stats();
         let r_px = pin.fx * 0.075 / 1.5;
         let per_segment = s.pixel_evals as f64 / s.segments as f64;
@@ -2032,21 +2028,11 @@ mod tests {
         };
         let config = noise_free_config();
         let mut cam = EventCamera::with_scene(pin.clone(), Distortion::none(), Scene::ball_only(0.02), config.clone(), 1, 0);
-        let mut out = Vec::new();
-        let still = link_at(0.0);
-        cam.advance_scene(1000, &still, &mut out, None);
-        out.clear();
-        for k in 2..=20 {
-            cam.advance_scene(k * 1000, &still, &mut out, None);
-        }
+        let out = events_after_first_ms(&mut cam, &link_at(0.0), 20);
         assert!(out.is_empty(), "{} events from a still link", out.len());
         let moving = link_at(1.0);
         let mut cam = EventCamera::with_scene(pin.clone(), Distortion::none(), Scene::ball_only(0.02), config.clone(), 1, 0);
-        cam.advance_scene(1000, &moving, &mut out, None);
-        out.clear();
-        for k in 2..=21 {
-            cam.advance_scene(k * 1000, &moving, &mut out, None);
-        }
+        let out = events_after_first_ms(&mut cam, &moving, 21);
         let s = cam.stats();
         // The image: 0.2 m x 6 cm at 1.5 m, moving 1 m/s * 20 ms = 20 mm (22 px) sideways.
         let f = pin.fx;
@@ -2340,13 +2326,7 @@ mod tests {
         assert_eq!(plain.render_steps_us(0, 1000, BALL_R_M, &oblique).0, 1000.0);
         let count = |max_step_px: f64| {
             let mut cam = EventCamera::with_scene(imx_close(), Distortion::none(), Scene::table_tennis(), EventCameraConfig { max_step_px, ..config.clone() }, 1, 0);
-            let mut out = Vec::new();
-            cam.advance_scene(1000, &near_axis, &mut out, None);
-            out.clear();
-            for k in 2..=61 {
-                cam.advance_scene(k * 1000, &near_axis, &mut out, None);
-            }
-            out.len()
+            events_after_first_ms(&mut cam, &near_axis, 61).len()
         };
         let (coarse, fine) = (count(0.5), count(0.1));
         println!("logo near the spin axis: {coarse} events at 0.5 px per step, {fine} at 0.1 px");
