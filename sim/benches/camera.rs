@@ -6,7 +6,8 @@
 //! its own thread (same events: cameras are independent). Baselines measured in the same run:
 //! the full-frame reference (every pixel at every render instant, the straightforward
 //! evaluation) over a short window of the rally, and the closed loop's path (flat ball only,
-//! `advance`, ideal sensor) over the whole rally.
+//! `advance`, ideal sensor) over the whole rally, and the ball's interior rendered at every
+//! step (`interior_step_px = max_step_px`) against its stretches.
 //!
 //! `CAMERA_BENCH_MS` shortens the rally, `CAMERA_BENCH_PRESET=imx636` or `davis346` runs one
 //! preset, `CAMERA_BENCH_PROFILE=1` runs each configuration once on one thread and skips the
@@ -128,7 +129,9 @@ fn main() {
             base.n() as f64 / base.wall_s * 1e-6,
             sim_s / base.wall_s
         );
-        for (name, config) in [("realistic", EventCameraConfig::realistic()), ("noise-free ideal", ideal.clone())] {
+        let every_step = EventCameraConfig { interior_step_px: ideal.max_step_px, ..ideal.clone() };
+        let mut walls = Vec::new();
+        for (name, config) in [("realistic", EventCameraConfig::realistic()), ("noise-free ideal", ideal.clone()), ("ideal, every step", every_step)] {
             let table = Scene::table_tennis();
             let one = run(stereo(preset, &table, &config, 0), rally_us, true, false);
             let two = if profile { Run { events: one.events.clone(), wall_s: f64::NAN, camera_s: vec![f64::NAN; 2], evals: one.evals } } else { run(stereo(preset, &table, &config, 0), rally_us, true, true) };
@@ -148,7 +151,14 @@ fn main() {
                 sim_s / two.wall_s,
                 one.wall_s / base.wall_s,
             );
+            walls.push((one.wall_s, one.evals, one.n()));
         }
+        println!(
+            "  the ball's interior in stretches of interior_step_px vs at every step (ideal): {:.2}x faster, {:.2}x fewer pixel evals, {:+.3} % events",
+            walls[2].0 / walls[1].0,
+            walls[2].1 as f64 / walls[1].1 as f64,
+            100.0 * (walls[1].2 as f64 / walls[2].2 as f64 - 1.0)
+        );
         // The full-frame reference over a short window (it costs width x height per render step).
         let (w0, w1) = WINDOW_US;
         if w1 <= rally_us && !profile {

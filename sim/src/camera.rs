@@ -34,10 +34,15 @@
 //! form and left alone until its next crossing (no per-step work). The render step is
 //! adaptive and per object (the projected ball, its logo's surface, and the arm's bat rim and
 //! link ends each move at most `max_step_px` per step; objects whose footprints may overlap
-//! share the finer step) and lies on a global grid (1 ms / n below 1 ms). Noise is drawn as sensor-wide Poisson processes, not per pixel. Events are packed
-//! into `u64` keys in output order and radix-sorted. [`EventCamera::full_frame_reference`]
-//! evaluates every pixel at every render instant instead: the tests check that both give the
-//! same events.
+//! share the finer step) and lies on a global grid (1 ms / n below 1 ms). Within the shaded
+//! ball, only the rim and a band around the logo's edge need that step: the pixels it covers
+//! fully away from the logo's edge see a smooth shading that moves with the ball's
+//! translation alone, so they are rendered over stretches of `interior_step_px` of it (ESIM's
+//! idea of a step bounded by how the input bends, applied per region). Noise is drawn as
+//! sensor-wide Poisson processes, not per pixel. Events are packed into `u64` keys in output
+//! order and radix-sorted. [`EventCamera::full_frame_reference`] evaluates every pixel at
+//! every render instant instead: the tests check that both give the same events (with the
+//! interior at every step) and that the stretches fire the same events within microseconds.
 
 use nalgebra::{Matrix3, Point3, UnitQuaternion, Vector3};
 use std::sync::Arc;
@@ -58,7 +63,7 @@ use capsule::TaperedCapsule;
 use coverage::{pixel_coverage_memo, ChordMemo, Disk};
 #[cfg(test)]
 use coverage::pixel_coverage;
-use footprint::Footprint;
+use footprint::{floor_px, Footprint};
 use pixel::{event_timestamp_us, has_pending_crossing, log_intensity, lowpass_ramp, lowpass_rate_scale, lowpass_tau_us, pixel_crossings, settle, PixelState, Segment, LEVEL_TOL};
 
 /// A ball probe counts as in view if its disk comes within this many px of the image.
@@ -74,6 +79,10 @@ const BAT_MARGIN_PX: f64 = 1.0;
 const LINK_MARGIN_PX: f64 = 1.0;
 /// The longest edge of a link's outline polygon (px): the footprint boxes each edge.
 const LINK_EDGE_PX: f64 = 4.0;
+/// The band around the logo's edge polygon (px) that is rendered at every step: the edge's
+/// 1 px ramp (half of it, about as wide on the image as on the surface near the limb and
+/// less elsewhere), the polygon's 0.1 px, and a quarter of a step's motion between its ends.
+const LOGO_MARGIN_PX: f64 = 1.0;
 /// The render step is chosen from probes of the scene's projection this far apart (at most).
 const PROBE_SPACING_US: i64 = 1000;
 const MIN_PROBES: i64 = 8;
@@ -109,6 +118,13 @@ pub struct EventCameraConfig {
     /// Largest motion (px) of the projected ball centre (plus its radius change, its logo's
     /// surface, the bat's rim, the arm links' ends) per render step. Default 0.5.
     pub max_step_px: f64,
+    /// Largest motion (px) of the projected ball's disk (centre plus radius change) between two
+    /// renders of its smooth interior: the pixels it covers fully, away from its logo's edge,
+    /// whose input changes only with the ball's translation (the shading does not turn with
+    /// the spin) and smoothly, so a longer linear segment times their crossings as well as
+    /// the rim's fine steps do. At most `max_step_px`: the interior is rendered at every step.
+    /// Default 2.0.
+    pub interior_step_px: f64,
     /// Per-pixel threshold mismatch: std (log units) of each pixel's fixed `C_on` and `C_off`
     /// around the nominal values (floor 0.01). Default 0 (REFERENCE: 0.02-0.05).
     pub threshold_sigma: f64,
@@ -133,6 +149,7 @@ impl Default for EventCameraConfig {
             ball_intensity: 1.0,
             noise_rate_hz: 0.05,
             max_step_px: 0.5,
+            interior_step_px: 2.0,
             threshold_sigma: 0.0,
             lowpass_cutoff_hz: 0.0,
             leak_rate_hz: 0.0,
@@ -166,6 +183,7 @@ impl EventCameraConfig {
         check_range("camera.sensor.ball_intensity", self.ball_intensity, 0.0, 1e6)?;
         check_range("camera.sensor.noise_rate_hz", self.noise_rate_hz, 0.0, 1e4)?;
         check_range("camera.sensor.max_step_px", self.max_step_px, 0.01, 5.0)?;
+        check_range("camera.sensor.interior_step_px", self.interior_step_px, 0.01, 20.0)?;
         check_range("camera.sensor.threshold_sigma", self.threshold_sigma, 0.0, 1.0)?;
         check_range("camera.sensor.lowpass_cutoff_hz", self.lowpass_cutoff_hz, 0.0, 1e6)?;
         check_range("camera.sensor.leak_rate_hz", self.leak_rate_hz, 0.0, 1e4)?;
@@ -490,6 +508,10 @@ struct BallView {
     c_sq_minus_r_sq: f64,
     inv_radius: f64,
     white: f64,
+    /// The logo's edge, a closed polygon (px) within 0.1 px of its image, for the deferred
+    /// interior's band: both halves of the cap's rim (the hidden one projects inside the disk,
+    /// which only widens the band). Empty without a logo; `None` when not drawn (no deferral).
+    logo_edge: Option<Vec<(f64, f64)>>,
 }
 
 /// The bat as seen at one instant.
@@ -630,6 +652,88 @@ fn render_instants_us(t0_us: i64, t1_us: i64, step_us: f64, instants: &mut Vec<f
     instants.push(t1_us as f64);
 }
 
+/// The photoreceptor's parameters for [`render_pixel`]: cutoff (Hz, 0 = none), rate scale, and
+/// the longest piece (us) of a segment over which its output is interpolated linearly.
+struct Lowpass {
+    cutoff: f64,
+    rate_scale: f64,
+    piece_us: f64,
+}
+
+/// Renders pixel `i` over `[ta_us, tb_us]`, its input ramping from `a` to `b` (each linear and
+/// log intensity): the low-pass first (its tail up to `ta` if the pixel was left since), then
+/// the threshold crossings, each passed to `emit` with its exact time.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn render_pixel(px: &mut PixelState, i: usize, ta_us: f64, tb_us: f64, (ia, la): (f64, f64), (ib, lb): (f64, f64), lp: &Lowpass, active: &mut Vec<Tail>, emit: &mut impl FnMut(f64, bool)) {
+    let seg = if lp.cutoff > 0.0 {
+        if px.tf_us < ta_us {
+            settle(px, ta_us, lowpass_tau_us(lp.cutoff, px.i_in), &mut *emit);
+        }
+        // A deferred stretch's output bends (it lags its ramping input): solved in closed form
+        // at render-step pieces, each crossing interpolated within its piece.
+        let n = ((tb_us - ta_us) / lp.piece_us).ceil().max(1.0) as usize;
+        let at = |k: usize| if k == n { (tb_us, ib, lb) } else { let f = k as f64 / n as f64; (ta_us + f * (tb_us - ta_us), ia + f * (ib - ia), la + f * (lb - la)) };
+        let mut lf_a = px.lf;
+        for k in 1..n {
+            let ((t0, i0, l0), (t1, i1, l1)) = (at(k - 1), at(k));
+            let lf = lowpass_ramp(lf_a, l0, l1, t1 - t0, lp.rate_scale, 0.5 * (i0 + i1));
+            pixel_crossings(&mut px.l_ref, Segment { ta_us: t0, la: lf_a, tb_us: t1, lb: lf }, px.c_on, px.c_off, &mut *emit);
+            lf_a = lf;
+        }
+        let (t0, i0, l0) = at(n - 1);
+        let lf_b = lowpass_ramp(lf_a, l0, lb, tb_us - t0, lp.rate_scale, 0.5 * (i0 + ib));
+        px.lf = lf_b;
+        if !px.in_active && (lf_b - lb).abs() > LEVEL_TOL {
+            px.in_active = true;
+            active.push(Tail { i: i as u32, anchor_us: f64::NAN, next_us: f64::NAN });
+        }
+        Segment { ta_us: t0, la: lf_a, tb_us, lb: lf_b }
+    } else {
+        px.lf = lb;
+        Segment { ta_us, la, tb_us, lb }
+    };
+    (px.tf_us, px.l_in, px.i_in) = (tb_us, lb, ib);
+    pixel_crossings(&mut px.l_ref, seg, px.c_on, px.c_off, emit);
+}
+
+/// A call's render steps (us): the ball's and the arm's (each moves at most `max_step_px` per
+/// step), and the longest allowed stretch between renders of the ball's smooth interior.
+struct Steps {
+    ball_us: f64,
+    arm_us: f64,
+    interior_max_us: f64,
+}
+
+/// Which of a pass's render `instants` (on the grid of `step_us`) end a stretch of the ball's
+/// deferred interior: the first instant at or after each tick of a coarse grid of 1 ms / m,
+/// m the smallest whole number for which a tick interval plus one step fits in
+/// `interior_max_us`, and the call's last instant. Whole milliseconds are ticks, so a call
+/// split there keeps its stretches. All instants when no stretch of two steps fits.
+fn interior_flushes(instants: &[f64], step_us: f64, interior_max_us: f64, out: &mut Vec<bool>) {
+    out.clear();
+    out.resize(instants.len(), true);
+    if step_us >= 1000.0 || !(interior_max_us >= 2.0 * step_us) || instants.len() < 2 {
+        return;
+    }
+    let m = (1000.0 / (interior_max_us - step_us)).ceil().clamp(1.0, 1e6) as i64;
+    let n = (1000.0 / step_us).round() as i64;
+    // floor(t m / 1 ms): exact for t0 (whole us) and for the grid instants (q ms + r / n ms)
+    let tick_t0 = (instants[0] as i64 * m).div_euclid(1000);
+    let tick = |t: f64| {
+        let q = (t / 1000.0).floor();
+        let r = ((t - q * 1000.0) * n as f64 / 1000.0).round() as i64;
+        ((q as i64 * n + r) * m).div_euclid(n)
+    };
+    let last = instants.len() - 1;
+    let mut previous = tick_t0;
+    for k in 1..last {
+        let c = tick(instants[k]);
+        out[k] = c > previous;
+        previous = c;
+    }
+}
+
 /// The events of one call as sortable `u64` keys: `(t - t0 - 1, y, x, on, signal)` from the
 /// most to the least significant bits, so that the keys' order is the output order
 /// `(t, y, x, on)` (on a full tie noise first, as `false < true`) and a key is decoded
@@ -751,12 +855,17 @@ pub struct EventCamera {
     t_last_us: i64,
     rng: ChaCha8Rng,
     stats: CameraStats,
-    /// Scratch: this call's events as keys, the radix sort's buffer, a segment's footprint,
-    /// render instants.
+    /// Scratch: this call's events as keys, the radix sort's buffer, a segment's footprint.
     raw: Vec<u64>,
     sort_buf: Vec<u64>,
     footprint: Footprint,
-    instants: Vec<f64>,
+    /// Per pixel, the number of the last render instant whose logo band held it (`stamp` counts
+    /// the instants stamped); `band_continues`: the last segment stamped its end's band.
+    band_stamp: Vec<u32>,
+    stamp: u32,
+    band_continues: bool,
+    /// Pixels whose smooth interior render is deferred (see `interior_step_px`).
+    n_deferred: usize,
     /// Whether a segment has been rendered: the first one draws the objects in full.
     primed: bool,
     /// The ball's disk at the end of the last call, if it was drawn: a call whose first view
@@ -802,7 +911,7 @@ impl EventCamera {
         for (&l, &i_in) in l_static.iter().zip(i_static.iter()) {
             let c_on = draw(config.threshold_on);
             let c_off = draw(config.threshold_off);
-            px.push(PixelState { l_ref: l, lf: l, tf_us: t0_us as f64, l_in: l, i_in, c_on, c_off, in_active: false });
+            px.push(PixelState { l_ref: l, lf: l, tf_us: t0_us as f64, l_in: l, i_in, c_on, c_off, in_active: false, deferred: false });
         }
         let n_hot = (config.hot_pixel_fraction * n_pixels as f64).round() as usize;
         let hot = if n_hot > 0 { rand::seq::index::sample(&mut fixed, n_pixels, n_hot.min(n_pixels)).into_iter().map(|i| i as u32).collect() } else { Vec::new() };
@@ -819,7 +928,10 @@ impl EventCamera {
             stats: CameraStats::default(),
             raw: Vec::new(),
             sort_buf: Vec::new(),
-            instants: Vec::new(),
+            band_stamp: vec![0; n_pixels],
+            stamp: 0,
+            band_continues: false,
+            n_deferred: 0,
             primed: false,
             last_disk: None,
             full_frame: false,
@@ -896,47 +1008,50 @@ impl EventCamera {
         let keys = EventKeys::new(t0_us, t1_us, self.image.pinhole.width, self.image.pinhole.height);
         let mut raw = std::mem::take(&mut self.raw);
         raw.clear();
-        let (h_ball, h_arm) = self.render_steps_us(t0_us, t1_us, ball_radius, scene);
+        let steps = self.render_steps_us(t0_us, t1_us, ball_radius, scene);
         // One pass per object, each at its own step, while their footprints over the call are
         // apart (no pixel sees both); else one pass drawing both at the finer step.
-        let mut passes: Vec<(Vec<f64>, Vec<View>)> = Vec::with_capacity(2);
-        if !self.full_frame && h_ball != h_arm {
-            for (objects, h) in [(Objects::Ball, h_ball), (Objects::Arm, h_arm)] {
-                let mut instants = Vec::new();
-                render_instants_us(t0_us, t1_us, h, &mut instants);
-                let views: Vec<View> = instants.iter().map(|&t| self.view_at(&scene(t), ball_radius, objects)).collect();
-                passes.push((instants, views));
-            }
-            let (ball, arm) = (View::ball_bounds(&passes[0].1), View::arm_bounds(&passes[1].1));
+        let pass = |objects: Objects, h: f64| {
+            let mut instants = Vec::new();
+            render_instants_us(t0_us, t1_us, h, &mut instants);
+            let views: Vec<View> = instants.iter().map(|&t| self.view_at(&scene(t), ball_radius, objects)).collect();
+            (objects, h, instants, views)
+        };
+        let mut passes = Vec::with_capacity(2);
+        if !self.full_frame {
+            passes.push(pass(Objects::Ball, steps.ball_us));
+            passes.push(pass(Objects::Arm, steps.arm_us));
+            let (ball, arm) = (View::ball_bounds(&passes[0].3), View::arm_bounds(&passes[1].3));
             if ball.zip(arm).is_some_and(|(a, b)| a.intersects(&b)) {
                 passes.clear();
             }
         }
         if passes.is_empty() {
-            let mut instants = std::mem::take(&mut self.instants);
-            render_instants_us(t0_us, t1_us, h_ball.min(h_arm), &mut instants);
-            let views: Vec<View> = instants.iter().map(|&t| self.view_at(&scene(t), ball_radius, Objects::Both)).collect();
-            passes.push((instants, views));
+            passes.push(pass(Objects::Both, steps.ball_us.min(steps.arm_us)));
         }
         let first_call = !self.primed;
         let mut last_disk = None;
-        for (instants, views) in &passes {
+        let mut flushes = Vec::new();
+        for (objects, h, instants, views) in &passes {
             // The flat ball's interior may be skipped from the first segment on only if this
             // call continues the last one's motion.
             let continues = views[0].ball.as_ref().map(|b| b.disk) == self.last_disk;
+            // The shaded ball's smooth interior is deferred in its own pass only.
+            let defers = *objects == Objects::Ball && self.defers_interior();
+            self.band_continues = false;
+            interior_flushes(instants, *h, if defers { steps.interior_max_us } else { 0.0 }, &mut flushes);
             for k in 1..instants.len() {
                 let first = first_call && k == 1;
-                self.render_segment(instants[k - 1], instants[k], &views[k - 1], &views[k], first, k > 1 || continues, &keys, &mut raw);
+                let defer = (defers && !first).then_some(flushes[k]);
+                self.render_segment(instants[k - 1], instants[k], &views[k - 1], &views[k], first, k > 1 || continues, defer, &keys, &mut raw);
             }
             if let Some(b) = &views[views.len() - 1].ball {
                 last_disk = Some(b.disk);
             }
         }
+        debug_assert_eq!(self.n_deferred, 0, "a deferred interior pixel outlived its pass");
         self.last_disk = last_disk;
         self.primed = true;
-        if let Some((instants, _)) = passes.pop() {
-            self.instants = instants;
-        }
         self.settle_active(t1_us, &keys, &mut raw);
         self.add_noise(&keys, &mut raw);
         sort_keys(&mut raw, &mut self.sort_buf);
@@ -1006,6 +1121,14 @@ impl EventCamera {
                 albedo: l.albedo,
             });
             let c_cam = self.image.pinhole.to_camera(&s.ball_center);
+            let logo_edge = if objects == Objects::Ball && self.defers_interior() {
+                match &logo {
+                    Some(l) => self.logo_edge_px(&c_cam, ball_radius, &l.axis_cam, sc.logo.as_ref().map_or(0.0, |l| l.angular_radius_rad), disk.r_px),
+                    None => Some(Vec::new()),
+                }
+            } else {
+                None
+            };
             BallView {
                 disk,
                 c_cam,
@@ -1016,6 +1139,7 @@ impl EventCamera {
                 c_sq_minus_r_sq: c_cam.norm_squared() - ball_radius * ball_radius,
                 inv_radius: 1.0 / ball_radius,
                 white,
+                logo_edge,
             }
         });
         let (bat, links) = if objects == Objects::Ball { (None, Vec::new()) } else { (s.bat.and_then(|b| self.bat_view(&b)), s.arm.links().filter_map(|c| self.link_view(c)).collect()) };
@@ -1025,6 +1149,34 @@ impl EventCamera {
         layers.extend(links.iter().enumerate().map(|(k, l): (usize, &LinkView)| (l.depth, Layer::Link(k))));
         layers.sort_by(|a, b| b.0.total_cmp(&a.0));
         View { ball, bat, links, layers: layers.into_iter().map(|(_, l)| l).collect() }
+    }
+
+    /// The image of the rim of the logo's cap (axis `axis_cam` in the camera frame, angular
+    /// radius `rho`) on the ball at `c_cam`: a polygon through the lens with chords short
+    /// enough for a 0.1 px sagitta (and at most 4 px); `None` if a point is behind the camera.
+    fn logo_edge_px(&self, c_cam: &Vector3<f64>, radius_m: f64, axis_cam: &Vector3<f64>, rho: f64, r_px: f64) -> Option<Vec<(f64, f64)>> {
+        let a = axis_cam.try_normalize(1e-12)?;
+        let helper = if a.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+        let e1 = a.cross(&helper).normalize();
+        let e2 = a.cross(&e1);
+        let (sin_r, cos_r) = rho.sin_cos();
+        // sagitta L^2 / (8 rho_px) <= 0.1 px for chords L <= sqrt(0.8 rho_px)
+        let rho_px = (r_px * sin_r).max(1e-3);
+        let n = ((2.0 * std::f64::consts::PI * rho_px / (0.8 * rho_px).sqrt().min(4.0)).ceil() as usize).clamp(8, 1024);
+        let (sin_d, cos_d) = (2.0 * std::f64::consts::PI / n as f64).sin_cos();
+        let (mut cos_t, mut sin_t) = (1.0f64, 0.0f64);
+        let (p, d) = (&self.image.pinhole, &self.image.distortion);
+        let mut out = Vec::with_capacity(n);
+        for _ in 0..n {
+            let q = c_cam + (a * cos_r + (e1 * cos_t + e2 * sin_t) * sin_r) * radius_m;
+            if !(q.z > 1e-6) {
+                return None;
+            }
+            let (x, y) = if d.is_none() { (q.x / q.z, q.y / q.z) } else { d.distort(q.x / q.z, q.y / q.z) };
+            out.push((p.fx * x + p.cx, p.fy * y + p.cy));
+            (cos_t, sin_t) = (cos_t * cos_d - sin_t * sin_d, sin_t * cos_d + cos_t * sin_d);
+        }
+        Some(out)
     }
 
     /// A link's image: the hull of its end spheres' disks (straight in the image: the lens's
@@ -1083,17 +1235,17 @@ impl EventCamera {
     #[cfg(test)]
     fn render_step_us(&self, t0_us: i64, t1_us: i64, ball_radius: f64, ball_at: &dyn Fn(f64) -> Point3<f64>) -> f64 {
         let state = |t: f64| SceneState { ball_center: ball_at(t), ball_orientation: UnitQuaternion::identity(), bat: None, arm: ArmPose::default() };
-        self.render_steps_us(t0_us, t1_us, ball_radius, &state).0
+        self.render_steps_us(t0_us, t1_us, ball_radius, &state).ball_us
     }
 
     /// The render steps (us) of the ball and of the bat: the largest allowed steps over which
     /// the projected ball's centre and radius and its logo's surface (spin angle times the
     /// projected radius), resp. the bat's rim, move at most `max_step_px`, judged from probes
     /// of the interval; motion outside the image is ignored (it cannot produce events).
-    fn render_steps_us(&self, t0_us: i64, t1_us: i64, ball_radius: f64, scene: &dyn Fn(f64) -> SceneState) -> (f64, f64) {
+    fn render_steps_us(&self, t0_us: i64, t1_us: i64, ball_radius: f64, scene: &dyn Fn(f64) -> SceneState) -> Steps {
         let span_us = t1_us - t0_us;
         let n_probes = (span_us / PROBE_SPACING_US).clamp(MIN_PROBES, MAX_PROBES);
-        let (mut ball_rate, mut arm_rate): (f64, f64) = (0.0, 0.0); // px per us
+        let (mut ball_rate, mut disk_rate, mut arm_rate): (f64, f64, f64) = (0.0, 0.0, 0.0); // px per us
         let mut previous: Option<(f64, SceneState)> = None;
         for i in 0..=n_probes {
             let t_us = t0_us as f64 + span_us as f64 * i as f64 / n_probes as f64;
@@ -1102,8 +1254,10 @@ impl EventCamera {
                 let dt = t_us - tp_us;
                 if let (Some(dp), Some(d)) = (self.disk_at(&sp.ball_center, ball_radius), self.disk_at(&s.ball_center, ball_radius)) {
                     if self.disks_in_view(&[dp, d]) {
-                        let motion = dp.motion_px(&d) + self.logo_motion_px(&sp.ball_orientation, &s.ball_orientation, d.r_px.max(dp.r_px));
+                        let disk = dp.motion_px(&d);
+                        let motion = disk + self.logo_motion_px(&sp.ball_orientation, &s.ball_orientation, d.r_px.max(dp.r_px));
                         ball_rate = ball_rate.max(motion / dt);
+                        disk_rate = disk_rate.max(disk / dt);
                     }
                 }
                 if let (Some(bp), Some(b)) = (sp.bat, s.bat) {
@@ -1121,11 +1275,9 @@ impl EventCamera {
             }
             previous = Some((t_us, s));
         }
-        let step = |rate: f64| {
-            let h_max_us = if rate > 0.0 { self.config.max_step_px / rate } else { f64::INFINITY };
-            grid_step_us(h_max_us.min(span_us as f64))
-        };
-        (step(ball_rate), step(arm_rate))
+        let h_max = |px: f64, rate: f64| if rate > 0.0 { px / rate } else { f64::INFINITY };
+        let step = |rate: f64| grid_step_us(h_max(self.config.max_step_px, rate).min(span_us as f64));
+        Steps { ball_us: step(ball_rate), arm_us: step(arm_rate), interior_max_us: h_max(self.config.interior_step_px, disk_rate) }
     }
 
 
@@ -1182,6 +1334,33 @@ impl EventCamera {
         !(disks.is_empty() || hi_u < 0.0 || hi_v < 0.0 || lo_u >= w || lo_v >= h)
     }
 
+    /// Whether the ball's smooth interior is rendered over stretches of `interior_step_px`
+    /// (footprint path, a shaded or logo-bearing ball: a flat one's interior is skipped outright).
+    fn defers_interior(&self) -> bool {
+        let sc = &self.image.scene;
+        !self.full_frame && self.config.interior_step_px > self.config.max_step_px && !(sc.ball_ambient >= 1.0 && sc.logo.is_none())
+    }
+
+    /// Stamps the pixels within `LOGO_MARGIN_PX` of the logo's edge at the segment's ends with
+    /// their instants' numbers (the start's only if the last segment did not): those stamped
+    /// `stamp - 1` or `stamp` are not part of the segment's smooth interior.
+    fn stamp_logo_band(&mut self, va: &View, vb: &View) {
+        if self.stamp >= u32::MAX - 2 {
+            self.band_stamp.fill(0);
+            (self.stamp, self.band_continues) = (0, false);
+        }
+        let (w, h) = (self.image.pinhole.width as u32, self.image.pinhole.height as u32);
+        let ends: &[&View] = if self.band_continues { &[vb] } else { &[va, vb] };
+        for v in ends {
+            self.stamp += 1;
+            let (stamps, stamp) = (&mut self.band_stamp, self.stamp);
+            if let Some(edge) = v.ball.as_ref().and_then(|b| b.logo_edge.as_ref()) {
+                footprint::polygon_band(w, h, edge, LOGO_MARGIN_PX, |y, x0, x1| stamps[(y * w + x0) as usize..=(y * w + x1) as usize].fill(stamp));
+            }
+        }
+        self.band_continues = true;
+    }
+
     /// Adds to `fp` the pixels within `DISK_MARGIN_PX` of the ball's disk at either end of a
     /// segment, row by row. With `skip_interior`, the pixels fully covered at both ends are
     /// left out: a flat ball's interior keeps exactly the same input.
@@ -1194,7 +1373,7 @@ impl EventCamera {
         if !(y_hi >= y_lo) {
             return;
         }
-        for y in y_lo.floor() as usize..=y_hi.floor() as usize {
+        for y in floor_px(y_lo) as usize..=floor_px(y_hi) as usize {
             let hole = match (a, b) {
                 (Some(a), Some(b)) if skip_interior => a.row_interior(y).zip(b.row_interior(y)).map(|((a0, a1), (b0, b1))| (a0.max(b0), a1.min(b1))).filter(|(lo, hi)| lo <= hi),
                 _ => None,
@@ -1217,9 +1396,12 @@ impl EventCamera {
     /// near either end's ball disk and bat rim (all others keep a constant input during the
     /// segment), or every pixel for the full-frame reference. `first`: the camera's first
     /// segment, which draws the objects in view at its start afresh. `continues`: the ball's
-    /// disk at `ta` is the one drawn at the end of the previous segment.
+    /// disk at `ta` is the one drawn at the end of the previous segment. `defer`: the ball's
+    /// smooth interior (pixels it covers fully at both ends, outside its logo's edge band) is
+    /// not rendered at this step but over one stretch up to its next flush, `Some(true)` if
+    /// `tb` is one (or when the pixel leaves it); `None` renders every pixel at every step.
     #[allow(clippy::too_many_arguments)]
-    fn render_segment(&mut self, ta_us: f64, tb_us: f64, va: &View, vb: &View, first: bool, continues: bool, keys: &EventKeys, raw: &mut Vec<u64>) {
+    fn render_segment(&mut self, ta_us: f64, tb_us: f64, va: &View, vb: &View, first: bool, continues: bool, defer: Option<bool>, keys: &EventKeys, raw: &mut Vec<u64>) {
         let mut fp = std::mem::take(&mut self.footprint);
         fp.clear();
         let (w, h) = (self.image.pinhole.width as f64, self.image.pinhole.height as f64);
@@ -1227,11 +1409,13 @@ impl EventCamera {
         if self.full_frame {
             fp.push_rect(0.0, 0.0, w - 1.0, h - 1.0);
         } else {
-            let ball_moved = match (&va.ball, &vb.ball) {
-                (Some(a), Some(b)) => first || a.disk != b.disk || a.c_cam != b.c_cam || a.cam_to_body != b.cam_to_body,
-                (None, None) => false,
-                _ => true,
-            };
+            // (A deferred interior is visited at every step until it is flushed.)
+            let ball_moved = self.n_deferred > 0
+                || match (&va.ball, &vb.ball) {
+                    (Some(a), Some(b)) => first || a.disk != b.disk || a.c_cam != b.c_cam || a.cam_to_body != b.cam_to_body,
+                    (None, None) => false,
+                    _ => true,
+                };
             if ball_moved {
                 // A flat ball's fully covered pixels have the same input at both ends (without
                 // low-pass, a pixel with an unchanged input fires nothing): skip them unless
@@ -1275,52 +1459,76 @@ impl EventCamera {
         }
         if fp.is_empty() {
             self.footprint = fp;
+            self.band_continues = false;
             return;
         }
         self.stats.segments += 1;
         let width = self.image.pinhole.width as usize;
-        let h_us = tb_us - ta_us;
+        // The deferred interior needs the ball alone at both ends and its logo's edge drawn.
+        let defer = defer.filter(|_| {
+            let alone = |v: &View| v.layers[..] == [Layer::Ball] && v.ball.as_ref().is_some_and(|b| b.logo_edge.is_some());
+            alone(va) && alone(vb)
+        });
+        if defer.is_some() {
+            self.stamp_logo_band(va, vb);
+        } else {
+            self.band_continues = false;
+        }
+        let lowpass = Lowpass { cutoff, rate_scale: lowpass_rate_scale(cutoff), piece_us: (tb_us - ta_us) * (1.0 + 1e-9) };
         let mut memo = ChordMemo::new();
-        let rate_scale = lowpass_rate_scale(cutoff);
+        let mut evals = 0u64;
         for s in fp.spans() {
             let (y, yu) = (s.y as usize, s.y as u16);
+            // The columns the disk covers fully at both ends (the band's pixels are not smooth).
+            let hole = match (defer, &va.ball, &vb.ball) {
+                (Some(_), Some(a), Some(b)) => a.disk.row_interior(y).zip(b.disk.row_interior(y)).map(|((a0, a1), (b0, b1))| (a0.max(b0), a1.min(b1))),
+                _ => None,
+            };
             for x in s.x0 as usize..=s.x1 as usize {
                 let i = y * width + x;
-                // A pixel's input is constant between its renders (the footprint covers every
-                // pixel whose input changes), so its input at `ta` is the one stored at its last
-                // render; only the camera's first segment draws the objects in view at `t0` afresh.
-                let (ia, la) = if first { self.pixel_intensity(va, x, y, i, &mut memo) } else { (self.px[i].i_in, self.px[i].l_in) };
-                let (ib, lb) = self.pixel_intensity(vb, x, y, i, &mut memo);
                 let xu = x as u16;
                 let mut emit = |t_us: f64, on: bool| raw.push(keys.crossing(t_us, xu, yu, on));
-                let px = &mut self.px[i];
-                let seg = if cutoff > 0.0 {
-                    if px.tf_us < ta_us {
-                        let tau = lowpass_tau_us(cutoff, px.i_in);
-                        settle(px, ta_us, tau, &mut emit);
+                if let Some(flush) = defer {
+                    let smooth = hole.is_some_and(|(h0, h1)| h0 <= x && x <= h1) && self.band_stamp[i] + 1 < self.stamp;
+                    let px = &mut self.px[i];
+                    if smooth && !flush {
+                        if !px.deferred {
+                            // Bring the pixel to `ta` (its input was constant up to there).
+                            if cutoff > 0.0 && px.tf_us < ta_us {
+                                settle(px, ta_us, lowpass_tau_us(cutoff, px.i_in), &mut emit);
+                            }
+                            px.tf_us = ta_us;
+                            px.deferred = true;
+                            self.n_deferred += 1;
+                        }
+                        continue;
                     }
-                    let lf_a = px.lf;
-                    let lf_b = lowpass_ramp(lf_a, la, lb, h_us, rate_scale, 0.5 * (ia + ib));
-                    px.lf = lf_b;
-                    px.tf_us = tb_us;
-                    px.l_in = lb;
-                    px.i_in = ib;
-                    if !px.in_active && (lf_b - lb).abs() > LEVEL_TOL {
-                        px.in_active = true;
-                        self.active.push(Tail { i: i as u32, anchor_us: f64::NAN, next_us: f64::NAN });
+                    if px.deferred {
+                        px.deferred = false;
+                        self.n_deferred -= 1;
+                        let (t_from, stored) = (px.tf_us, (px.i_in, px.l_in));
+                        // The stretch ends at `tb` (a flush) or at `ta`, where the pixel leaves
+                        // the smooth interior and the step's fine render takes over.
+                        let (t_to, view) = if smooth { (tb_us, vb) } else { (ta_us, va) };
+                        let end = self.pixel_intensity(view, x, y, i, &mut memo);
+                        evals += 1;
+                        render_pixel(&mut self.px[i], i, t_from, t_to, stored, end, &lowpass, &mut self.active, &mut emit);
+                        if smooth {
+                            continue;
+                        }
                     }
-                    Segment { ta_us, la: lf_a, tb_us, lb: lf_b }
-                } else {
-                    px.lf = lb;
-                    px.l_in = lb;
-                    px.i_in = ib;
-                    px.tf_us = tb_us;
-                    Segment { ta_us, la, tb_us, lb }
-                };
-                pixel_crossings(&mut px.l_ref, seg, px.c_on, px.c_off, &mut emit);
+                }
+                // A pixel's input is constant between its renders (the footprint covers every
+                // pixel whose input changes) or ramps over a deferred stretch just rendered, so
+                // its input at `ta` is the one stored at its last render; only the camera's
+                // first segment draws the objects in view at `t0` afresh.
+                let a = if first { self.pixel_intensity(va, x, y, i, &mut memo) } else { (self.px[i].i_in, self.px[i].l_in) };
+                let b = self.pixel_intensity(vb, x, y, i, &mut memo);
+                evals += 1 + first as u64;
+                render_pixel(&mut self.px[i], i, ta_us, tb_us, a, b, &lowpass, &mut self.active, &mut emit);
             }
-            self.stats.pixel_evals += (s.x1 - s.x0 + 1) as u64;
         }
+        self.stats.pixel_evals += evals;
         self.footprint = fp;
     }
 
@@ -1550,6 +1758,44 @@ mod tests {
         assert!(msg.contains("threshold_off") && msg.contains("0.01"), "{msg}");
         let bad = EventCameraConfig { max_step_px: f64::NAN, ..Default::default() };
         assert!(bad.validate().unwrap_err().contains("max_step_px"));
+        let bad = EventCameraConfig { interior_step_px: 0.0, ..Default::default() };
+        assert!(bad.validate().unwrap_err().contains("camera.sensor.interior_step_px"));
+    }
+
+    /// The deferred interior's flushes: on a grid of 1 ms / 12, stretches of at most one step
+    /// plus 250 us end at each 1 ms / 4 tick (on the grid here, whole ms included) and a call
+    /// split at a whole ms keeps them; off the grid (1 ms / 7), at the first instant after each
+    /// tick, no stretch longer than allowed; the call's last instant
+    /// (here off the grid) always flushes; no stretch fits below two steps.
+    #[test]
+    fn interior_flushes_fall_on_a_global_grid() {
+        let step = 1000.0 / 12.0;
+        let (mut instants, mut flushes) = (Vec::new(), Vec::new());
+        render_instants_us(1000, 3000, step, &mut instants);
+        interior_flushes(&instants, step, 250.0 + step + 1e-6, &mut flushes);
+        let at: Vec<f64> = instants.iter().zip(&flushes).skip(1).filter(|&(_, &f)| f).map(|(&t, _)| t).collect();
+        assert_eq!(at, [1250.0, 1500.0, 1750.0, 2000.0, 2250.0, 2500.0, 2750.0, 3000.0]);
+        let (mut b, mut fb) = (Vec::new(), Vec::new());
+        render_instants_us(2000, 3000, step, &mut b);
+        interior_flushes(&b, step, 250.0 + step + 1e-6, &mut fb);
+        assert_eq!(fb[1..], flushes[13..]);
+        // 1 ms / 7 with stretches <= 400 us: ticks every 1 ms / 4 (250 + 143 <= 400)
+        let step = 1000.0 / 7.0;
+        render_instants_us(0, 1100, step, &mut instants);
+        interior_flushes(&instants, step, 400.0, &mut flushes);
+        let at: Vec<f64> = instants.iter().zip(&flushes).skip(1).filter(|&(_, &f)| f).map(|(&t, _)| t).collect();
+        assert_eq!(at.len(), 5);
+        for (t, tick) in at.iter().zip([250.0, 500.0, 750.0, 1000.0]) {
+            assert!(*t >= tick - 1e-9 && *t < tick + step, "{t} for the tick at {tick}");
+        }
+        assert_eq!(at[4], 1100.0);
+        let mut last = 0.0;
+        for &t in &at {
+            assert!(t - last <= 400.0 + 1e-9);
+            last = t;
+        }
+        interior_flushes(&instants, step, 1.9 * step, &mut flushes);
+        assert!(flushes.iter().all(|&f| f));
     }
 
     /// The exact pixel areas of a disk sum to pi r^2 (up to rounding) wherever it sits, and a
@@ -2065,7 +2311,7 @@ mod tests {
         let tau = lowpass_tau_us(300.0, 1.0);
         assert!((tau - 1e6 / (2.0 * std::f64::consts::PI * 300.0)).abs() < 1e-9);
         assert!(lowpass_tau_us(300.0, 0.1) > 4.0 * tau);
-        let mut px = PixelState { l_ref: l0, lf: l0, tf_us: 0.0, l_in: l1, i_in: 1.0, c_on: c, c_off: c, in_active: false };
+        let mut px = PixelState { l_ref: l0, lf: l0, tf_us: 0.0, l_in: l1, i_in: 1.0, c_on: c, c_off: c, in_active: false, deferred: false };
         let mut times = Vec::new();
         // In two pieces, to check that the tail resumes exactly.
         settle(&mut px, 700.0, tau, |t, on| times.push((t, on)));
@@ -2197,7 +2443,8 @@ mod tests {
             bat: None,
         };
         let bat = |x: f64| move |t_us: f64| BatPose { center: Point3::new(x, 0.0, -0.05 + 1.5 * t_us * 1e-6 - 0.12), normal: Vector3::new(0.0, -1.0, 0.3), radius_m: 0.075 };
-        let noisy = EventCameraConfig { noise_rate_hz: 2.0, threshold_sigma: 0.03, hot_pixel_fraction: 1e-3, leak_rate_hz: 0.5, ..Default::default() };
+        // Every pixel at every step (the deferred interior is checked against it below).
+        let noisy = EventCameraConfig { noise_rate_hz: 2.0, threshold_sigma: 0.03, hot_pixel_fraction: 1e-3, leak_rate_hz: 0.5, interior_step_px: 0.5, ..Default::default() };
         let t0 = 80_000;
 
         // The flat ball through the ball-only API.
@@ -2256,7 +2503,8 @@ mod tests {
             ball_orientation: UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 2.0 * std::f64::consts::PI * 30.0 * t_us * 1e-6),
             bat: Some(BatPose { center: Point3::new(-0.3, 0.0, -0.17 + 1.5 * t_us * 1e-6), normal: Vector3::new(0.0, -1.0, 0.3), radius_m: 0.075 }),
         };
-        let make = || EventCamera::with_scene(davis_near(), Distortion::none(), table.clone(), noise_free_config(), 5, t0);
+        let fine = EventCameraConfig { interior_step_px: 0.5, ..noise_free_config() };
+        let make = || EventCamera::with_scene(davis_near(), Distortion::none(), table.clone(), fine.clone(), 5, t0);
         let ((a, _), (b, _), _) = fast_and_reference(&make, &apart, 120_000);
         let split = |ev: &[Event]| -> (Vec<Event>, usize) { (ev.iter().filter(|e| e.x >= 135).copied().collect(), ev.iter().filter(|e| e.x < 135).count()) };
         let ((ball_a, bat_a), (ball_b, bat_b)) = (split(&a), split(&b));
@@ -2276,6 +2524,51 @@ mod tests {
         assert!(a.len() > 1000);
         assert!((a.len() as f64 - b.len() as f64).abs() < 0.01 * b.len() as f64);
         assert!((differing as f64) < 0.05 * pb.len() as f64);
+    }
+
+    /// The ball's smooth interior rendered over stretches of `interior_step_px` (default 2 px)
+    /// fires the events of rendering it at every 0.5 px step: a 40 mm ball ~34 px across on an
+    /// IMX636, spinning at 50 rev/s with its logo, crossing at 4 m/s in front of the table, lens
+    /// distorted, with and without the photoreceptor low-pass (whose bending output is solved
+    /// at step-long pieces of a stretch). Measured: counts within 0.02 %, 15 and 47 of ~37,000
+    /// pixels with another count, a pixel's k-th events 2 us apart at the 95th percentile,
+    /// 3.4x fewer pixel evaluations. Asserted: counts within 0.2 %, >= 99.5 % of the pixels
+    /// with the same count, p95 <= 5 us, at most a third of the evaluations.
+    #[test]
+    fn camera_deferred_interior_matches_every_step() {
+        let preset = crate::optics::SensorPreset::Imx636;
+        let pin = preset.pinhole_at(Point3::new(0.0, -1.2, 0.3), Point3::new(0.0, 0.0, 0.1), Vector3::z());
+        let scene = |t_us: f64| {
+            let t = t_us * 1e-6;
+            ball_state(Point3::new(-0.25 + 4.0 * t, 0.0, 0.12 + 0.3 * t), UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(Vector3::new(0.3, 1.0, 0.2)), 2.0 * std::f64::consts::PI * 50.0 * t))
+        };
+        for cutoff in [0.0, 300.0] {
+            let run_with = |interior_step_px: f64| {
+                let config = EventCameraConfig { interior_step_px, lowpass_cutoff_hz: cutoff, ..noise_free_config() };
+                let mut cam = EventCamera::with_scene(pin.clone(), preset.lens_distortion(), Scene::table_tennis(), config, 3, 0);
+                let mut out = Vec::new();
+                while cam.t_last_us() < 120_000 {
+                    cam.advance_scene(cam.t_last_us() + 1000, &scene, &mut out, None);
+                }
+                (out, cam.stats())
+            };
+            let ((a, sa), (b, sb)) = (run_with(2.0), run_with(0.5));
+            let (pa, pb) = (per_pixel(&a), per_pixel(&b));
+            let pixels: std::collections::HashSet<_> = pa.keys().chain(pb.keys()).copied().collect();
+            let differing = pixels.iter().filter(|k| pa.get(k).map_or(0, Vec::len) != pb.get(k).map_or(0, Vec::len)).count();
+            let mut dt: Vec<i64> = pixels.iter().filter_map(|k| Some(pa.get(k)?.iter().zip(pb.get(k)?).map(|(x, y)| (x.t_us - y.t_us).abs()))).flatten().collect();
+            dt.sort_unstable();
+            let p95 = dt[dt.len() * 95 / 100];
+            println!(
+                "cutoff {cutoff}: deferred {} events, {} evals; every step {} events, {} evals; {differing} of {} pixels differ; |dt| median {} us, p95 {p95} us",
+                a.len(), sa.pixel_evals, b.len(), sb.pixel_evals, pixels.len(), dt[dt.len() / 2]
+            );
+            assert!(b.len() > 20_000);
+            assert!((a.len() as f64 - b.len() as f64).abs() < 0.002 * b.len() as f64);
+            assert!((differing as f64) < 0.005 * pixels.len() as f64);
+            assert!(p95 <= 5, "p95 {p95} us");
+            assert!(3 * sa.pixel_evals <= sb.pixel_evals);
+        }
     }
 
     /// Event keys sort in output order `(t, y, x, on, signal)` and decode to what was packed;
@@ -2318,12 +2611,12 @@ mod tests {
         let (near_axis, oblique) = (spinning(Vector3::new(0.2f64.cos(), 0.2f64.sin(), 0.0)), spinning(Vector3::new(0.0, 1.0, 1.0)));
         let config = EventCameraConfig { refractory_us: 0, ..noise_free_config() };
         let cam = EventCamera::with_scene(imx_close(), Distortion::none(), Scene::table_tennis(), config.clone(), 1, 0);
-        let (h_near, h_oblique) = (cam.render_steps_us(0, 1000, BALL_R_M, &near_axis).0, cam.render_steps_us(0, 1000, BALL_R_M, &oblique).0);
+        let (h_near, h_oblique) = (cam.render_steps_us(0, 1000, BALL_R_M, &near_axis).ball_us, cam.render_steps_us(0, 1000, BALL_R_M, &oblique).ball_us);
         println!("spin step: {h_near} us near the logo's axis, {h_oblique} us oblique");
         assert!(h_near as f64 >= 1.5 * h_oblique as f64);
         let shaded = Scene { logo: None, ..Scene::table_tennis() };
         let plain = EventCamera::with_scene(imx_close(), Distortion::none(), shaded, config.clone(), 1, 0);
-        assert_eq!(plain.render_steps_us(0, 1000, BALL_R_M, &oblique).0, 1000.0);
+        assert_eq!(plain.render_steps_us(0, 1000, BALL_R_M, &oblique).ball_us, 1000.0);
         let count = |max_step_px: f64| {
             let mut cam = EventCamera::with_scene(imx_close(), Distortion::none(), Scene::table_tennis(), EventCameraConfig { max_step_px, ..config.clone() }, 1, 0);
             events_after_first_ms(&mut cam, &near_axis, 61).len()

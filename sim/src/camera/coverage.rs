@@ -1,5 +1,7 @@
 //! The projected ball as a disk in pixels and the exact area it covers of each pixel square.
 
+use super::footprint::{ceil_px, floor_px};
+
 /// A projected ball: centre `(u, v)` and radius in pixels.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) struct Disk {
@@ -25,7 +27,7 @@ impl Disk {
             return None;
         }
         let hw = (r * r - dy * dy).sqrt();
-        Some(((self.u - hw).floor(), (self.u + hw).floor()))
+        Some((floor_px(self.u - hw), floor_px(self.u + hw)))
     }
 
     /// The columns `x0..=x1` of the pixels of row `y` that [`pixel_coverage`] reports as
@@ -42,8 +44,8 @@ impl Disk {
             return None;
         }
         let hw = (r * r - fy * fy).sqrt();
-        let lo = (self.u - hw).ceil().max(0.0);
-        let hi = (self.u + hw).floor() - 1.0;
+        let lo = ceil_px(self.u - hw).max(0.0);
+        let hi = floor_px(self.u + hw) - 1.0;
         if !(hi >= lo) {
             return None;
         }

@@ -3,6 +3,44 @@
 //! counting sort, linear in the number of spans) and merged, so that every pixel is visited
 //! once, row by row, left to right.
 
+/// `x.floor()` for pixel coordinates, without the library call the baseline x86-64 target
+/// makes for it (no SSE4.1 rounding instruction): the hot loops floor several coordinates per
+/// span. Exact for every finite `|x| < 2^52`; anything else goes to `f64::floor`.
+#[inline]
+pub(super) fn floor_px(x: f64) -> f64 {
+    if x.abs() < 4_503_599_627_370_496.0 {
+        let t = x as i64 as f64; // truncation toward zero
+        if t > x { t - 1.0 } else { t }
+    } else {
+        x.floor()
+    }
+}
+
+/// `x.ceil()` likewise.
+#[inline]
+pub(super) fn ceil_px(x: f64) -> f64 {
+    -floor_px(-x)
+}
+
+/// Calls `f(y, x0, x1)` for row spans (clipped to a `width x height` image, overlapping
+/// freely) that together hold the pixels within `margin` px of the closed polygon's edges:
+/// each edge's bounding box grown by `margin`.
+pub(super) fn polygon_band(width: u32, height: u32, poly: &[(f64, f64)], margin: f64, mut f: impl FnMut(u32, u32, u32)) {
+    let (w, h) = (width as f64, height as f64);
+    for k in 0..poly.len() {
+        let (p, q) = (poly[k], poly[(k + 1) % poly.len()]);
+        let (xl, xh) = (floor_px(p.0.min(q.0) - margin), floor_px(p.0.max(q.0) + margin));
+        let (yl, yh) = (p.1.min(q.1) - margin, p.1.max(q.1) + margin);
+        if !(yh >= 0.0 && yl < h && xh >= 0.0 && xl < w && xh >= xl) {
+            continue;
+        }
+        let (x0, x1) = (xl.max(0.0) as u32, xh.min(w - 1.0) as u32);
+        for y in floor_px(yl.max(0.0)) as u32..=floor_px(yh.min(h - 1.0)) as u32 {
+            f(y, x0, x1);
+        }
+    }
+}
+
 /// A span of row `y`, columns `x0..=x1`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub(super) struct Span {
@@ -47,18 +85,8 @@ impl Footprint {
 
     /// Adds the pixels within `margin` px of the polygon's edges (closed polygon, pixels).
     pub fn push_polygon_band(&mut self, poly: &[(f64, f64)], margin: f64) {
-        for k in 0..poly.len() {
-            let (p, q) = (poly[k], poly[(k + 1) % poly.len()]);
-            let (xl, xh) = (p.0.min(q.0) - margin, p.0.max(q.0) + margin);
-            let (yl, yh) = (p.1.min(q.1) - margin, p.1.max(q.1) + margin);
-            if !(yh >= 0.0 && yl < self.height as f64) {
-                continue;
-            }
-            let (xl, xh) = (xl.floor(), xh.floor());
-            for y in yl.max(0.0).floor() as i64..=yh.min(self.height as f64 - 1.0).floor() as i64 {
-                self.push(y, xl, xh);
-            }
-        }
+        let (w, h) = (self.width, self.height);
+        polygon_band(w, h, poly, margin, |y, x0, x1| self.pushed.push(Span { y, x0, x1 }));
     }
 
     /// Adds the rectangle of pixels `[x0, x1] x [y0, y1]` (pixel coordinates, unclipped).
@@ -66,8 +94,8 @@ impl Footprint {
         if !(y1 >= 0.0 && y0 < self.height as f64) {
             return;
         }
-        let (x0, x1) = (x0.floor(), x1.floor());
-        for y in y0.max(0.0).floor() as i64..=y1.min(self.height as f64 - 1.0).floor() as i64 {
+        let (x0, x1) = (floor_px(x0), floor_px(x1));
+        for y in floor_px(y0.max(0.0)) as i64..=floor_px(y1.min(self.height as f64 - 1.0)) as i64 {
             self.push(y, x0, x1);
         }
     }
@@ -124,5 +152,28 @@ impl Footprint {
             }
         }
         &self.merged
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The fast floor and ceil agree with the library's on integers, their neighbours, halves
+    /// and large magnitudes, and pass non-finite values through.
+    #[test]
+    fn floor_px_is_the_library_floor() {
+        let mut xs = vec![0.0, 0.5, -0.5, 1e-300, -1e-300, 4.5e15, -4.5e15, 9.1e15, -9.1e18, 1e300];
+        for k in -2000..=2000 {
+            let x = k as f64 * 0.25;
+            xs.extend([x, x.next_up(), x.next_down()]);
+        }
+        for &x in &xs {
+            assert_eq!(floor_px(x), x.floor(), "floor {x:e}");
+            assert_eq!(ceil_px(x), x.ceil(), "ceil {x:e}");
+        }
+        assert!(floor_px(f64::NAN).is_nan());
+        assert_eq!(floor_px(f64::NEG_INFINITY), f64::NEG_INFINITY);
+        assert_eq!(ceil_px(f64::INFINITY), f64::INFINITY);
     }
 }

@@ -72,6 +72,9 @@ pub(super) struct PixelState {
     pub c_on: f64,
     pub c_off: f64,
     pub in_active: bool,
+    /// Its render is deferred: the ball's smooth interior covers it, its input ramps from
+    /// `l_in` at `tf_us` to whatever it is at its next render (see `interior_step_px`).
+    pub deferred: bool,
 }
 
 /// Whether a pixel with constant input still has a crossing ahead.
