@@ -705,32 +705,22 @@ struct Steps {
     interior_max_us: f64,
 }
 
-/// Which of a pass's render `instants` (on the grid of `step_us`) end a stretch of the ball's
-/// deferred interior: the first instant at or after each tick of a coarse grid of 1 ms / m,
-/// m the smallest whole number for which a tick interval plus one step fits in
-/// `interior_max_us`, and the call's last instant. Whole milliseconds are ticks, so a call
+/// Which of a pass's render `instants` (on the grid of `step_us`) end a stretch of at most
+/// `max_us`: every k-th instant of the grid counted from each whole millisecond, k the most
+/// steps that fit, and the call's last instant. Whole milliseconds always end one, so a call
 /// split there keeps its stretches. All instants when no stretch of two steps fits.
-fn interior_flushes(instants: &[f64], step_us: f64, interior_max_us: f64, out: &mut Vec<bool>) {
+fn stretch_ends(instants: &[f64], step_us: f64, max_us: f64, out: &mut Vec<bool>) {
     out.clear();
     out.resize(instants.len(), true);
-    if step_us >= 1000.0 || !(interior_max_us >= 2.0 * step_us) || instants.len() < 2 {
+    let k = (max_us / step_us * (1.0 + 1e-9)).floor();
+    if step_us >= 1000.0 || !(k >= 2.0) || instants.len() < 3 {
         return;
     }
-    let m = (1000.0 / (interior_max_us - step_us)).ceil().clamp(1.0, 1e6) as i64;
-    let n = (1000.0 / step_us).round() as i64;
-    // floor(t m / 1 ms): exact for t0 (whole us) and for the grid instants (q ms + r / n ms)
-    let tick_t0 = (instants[0] as i64 * m).div_euclid(1000);
-    let tick = |t: f64| {
-        let q = (t / 1000.0).floor();
-        let r = ((t - q * 1000.0) * n as f64 / 1000.0).round() as i64;
-        ((q as i64 * n + r) * m).div_euclid(n)
-    };
-    let last = instants.len() - 1;
-    let mut previous = tick_t0;
-    for k in 1..last {
-        let c = tick(instants[k]);
-        out[k] = c > previous;
-        previous = c;
+    let (k, n) = (k.min(1e6) as i64, (1000.0 / step_us).round() as i64);
+    for (t, end) in instants[1..instants.len() - 1].iter().zip(&mut out[1..]) {
+        // the instant's index within its millisecond
+        let r = ((t - (t / 1000.0).floor() * 1000.0) * n as f64 / 1000.0).round() as i64;
+        *end = r.rem_euclid(n) % k == 0;
     }
 }
 
@@ -1039,7 +1029,7 @@ impl EventCamera {
             // The shaded ball's smooth interior is deferred in its own pass only.
             let defers = *objects == Objects::Ball && self.defers_interior();
             self.band_continues = false;
-            interior_flushes(instants, *h, if defers { steps.interior_max_us } else { 0.0 }, &mut flushes);
+            stretch_ends(instants, *h, if defers { steps.interior_max_us } else { 0.0 }, &mut flushes);
             for k in 1..instants.len() {
                 let first = first_call && k == 1;
                 let defer = (defers && !first).then_some(flushes[k]);
@@ -1477,13 +1467,18 @@ impl EventCamera {
         let lowpass = Lowpass { cutoff, rate_scale: lowpass_rate_scale(cutoff), piece_us: (tb_us - ta_us) * (1.0 + 1e-9) };
         let mut memo = ChordMemo::new();
         let mut evals = 0u64;
+        let (mut hole, mut hole_row) = (None, usize::MAX);
         for s in fp.spans() {
             let (y, yu) = (s.y as usize, s.y as u16);
-            // The columns the disk covers fully at both ends (the band's pixels are not smooth).
-            let hole = match (defer, &va.ball, &vb.ball) {
-                (Some(_), Some(a), Some(b)) => a.disk.row_interior(y).zip(b.disk.row_interior(y)).map(|((a0, a1), (b0, b1))| (a0.max(b0), a1.min(b1))),
-                _ => None,
-            };
+            // The columns the disk covers fully at both ends (the band's pixels are not smooth),
+            // once per row.
+            if hole_row != y {
+                hole_row = y;
+                hole = match (defer, &va.ball, &vb.ball) {
+                    (Some(_), Some(a), Some(b)) => a.disk.row_interior(y).zip(b.disk.row_interior(y)).map(|((a0, a1), (b0, b1))| (a0.max(b0), a1.min(b1))),
+                    _ => None,
+                };
+            }
             for x in s.x0 as usize..=s.x1 as usize {
                 let i = y * width + x;
                 let xu = x as u16;
@@ -1762,40 +1757,37 @@ mod tests {
         assert!(bad.validate().unwrap_err().contains("camera.sensor.interior_step_px"));
     }
 
-    /// The deferred interior's flushes: on a grid of 1 ms / 12, stretches of at most one step
-    /// plus 250 us end at each 1 ms / 4 tick (on the grid here, whole ms included) and a call
-    /// split at a whole ms keeps them; off the grid (1 ms / 7), at the first instant after each
-    /// tick, no stretch longer than allowed; the call's last instant
-    /// (here off the grid) always flushes; no stretch fits below two steps.
+    /// The ball's stretches end on every k-th instant of the grid from each whole millisecond:
+    /// on 1 ms / 12 with stretches of at most 300 us, every third (250 us) and a call split at
+    /// a whole ms keeps them; on 1 ms / 7 with at most 400 us, every second, the millisecond
+    /// ending a shorter one and the call's last instant (off the grid) one more; none below
+    /// two steps.
     #[test]
-    fn interior_flushes_fall_on_a_global_grid() {
+    fn stretch_ends_fall_on_a_global_grid() {
+        let ends_at = |instants: &[f64], ends: &[bool]| -> Vec<f64> { instants.iter().zip(ends).skip(1).filter(|&(_, &e)| e).map(|(&t, _)| t).collect() };
         let step = 1000.0 / 12.0;
-        let (mut instants, mut flushes) = (Vec::new(), Vec::new());
+        let (mut instants, mut ends) = (Vec::new(), Vec::new());
         render_instants_us(1000, 3000, step, &mut instants);
-        interior_flushes(&instants, step, 250.0 + step + 1e-6, &mut flushes);
-        let at: Vec<f64> = instants.iter().zip(&flushes).skip(1).filter(|&(_, &f)| f).map(|(&t, _)| t).collect();
-        assert_eq!(at, [1250.0, 1500.0, 1750.0, 2000.0, 2250.0, 2500.0, 2750.0, 3000.0]);
-        let (mut b, mut fb) = (Vec::new(), Vec::new());
+        stretch_ends(&instants, step, 300.0, &mut ends);
+        let at = ends_at(&instants, &ends);
+        assert_eq!(at.len(), 8);
+        for (t, want) in at.iter().zip([1250.0, 1500.0, 1750.0, 2000.0, 2250.0, 2500.0, 2750.0, 3000.0]) {
+            assert!((t - want).abs() < 1e-9, "{t} vs {want}");
+        }
+        let (mut b, mut eb) = (Vec::new(), Vec::new());
         render_instants_us(2000, 3000, step, &mut b);
-        interior_flushes(&b, step, 250.0 + step + 1e-6, &mut fb);
-        assert_eq!(fb[1..], flushes[13..]);
-        // 1 ms / 7 with stretches <= 400 us: ticks every 1 ms / 4 (250 + 143 <= 400)
+        stretch_ends(&b, step, 300.0, &mut eb);
+        assert_eq!(eb[1..], ends[13..]);
         let step = 1000.0 / 7.0;
         render_instants_us(0, 1100, step, &mut instants);
-        interior_flushes(&instants, step, 400.0, &mut flushes);
-        let at: Vec<f64> = instants.iter().zip(&flushes).skip(1).filter(|&(_, &f)| f).map(|(&t, _)| t).collect();
+        stretch_ends(&instants, step, 400.0, &mut ends);
+        let at = ends_at(&instants, &ends);
         assert_eq!(at.len(), 5);
-        for (t, tick) in at.iter().zip([250.0, 500.0, 750.0, 1000.0]) {
-            assert!(*t >= tick - 1e-9 && *t < tick + step, "{t} for the tick at {tick}");
+        for (t, want) in at.iter().zip([2.0 * step, 4.0 * step, 6.0 * step, 1000.0, 1100.0]) {
+            assert!((t - want).abs() < 1e-9, "{t} vs {want}");
         }
-        assert_eq!(at[4], 1100.0);
-        let mut last = 0.0;
-        for &t in &at {
-            assert!(t - last <= 400.0 + 1e-9);
-            last = t;
-        }
-        interior_flushes(&instants, step, 1.9 * step, &mut flushes);
-        assert!(flushes.iter().all(|&f| f));
+        stretch_ends(&instants, step, 1.9 * step, &mut ends);
+        assert!(ends.iter().all(|&e| e));
     }
 
     /// The exact pixel areas of a disk sum to pi r^2 (up to rounding) wherever it sits, and a
@@ -2530,9 +2522,9 @@ mod tests {
     /// fires the events of rendering it at every 0.5 px step: a 40 mm ball ~34 px across on an
     /// IMX636, spinning at 50 rev/s with its logo, crossing at 4 m/s in front of the table, lens
     /// distorted, with and without the photoreceptor low-pass (whose bending output is solved
-    /// at step-long pieces of a stretch). Measured: counts within 0.02 %, 15 and 47 of ~37,000
-    /// pixels with another count, a pixel's k-th events 2 us apart at the 95th percentile,
-    /// 3.4x fewer pixel evaluations. Asserted: counts within 0.2 %, >= 99.5 % of the pixels
+    /// at step-long pieces of a stretch). Measured: counts within 0.02 %, 20 and 56 of ~37,000
+    /// pixels with another count, a pixel's k-th events 4 us apart at the 95th percentile,
+    /// 3.7x fewer pixel evaluations. Asserted: counts within 0.2 %, >= 99.5 % of the pixels
     /// with the same count, p95 <= 5 us, at most a third of the evaluations.
     #[test]
     fn camera_deferred_interior_matches_every_step() {
