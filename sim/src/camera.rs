@@ -71,18 +71,21 @@ const REGION_MARGIN_PX: f64 = 2.0;
 /// Pixels within this many px of the ball's disk at either end of a segment are evaluated:
 /// the coverage is exactly zero beyond the disk, the margin only absorbs rounding.
 const DISK_MARGIN_PX: f64 = 0.5;
-/// Pixels within this many px of the bat's rim polygon are evaluated: the coverage ramp
-/// reaches 0.5 px (in ideal coordinates; a few % more through the lens) beyond the conic, the
-/// polygon is within 0.1 px of it, and a pixel square lies within its centre's distance.
+/// Pixels whose centres lie within this many px of the bat's rim polygon are evaluated: the
+/// coverage ramp, read at the centre, reaches 0.5 px (in ideal coordinates; a few % more
+/// through the lens) beyond the conic, the polygon is within 0.1 px of it, and a centre the
+/// rim crosses mid-step lies within a quarter of the step's 0.5 px of one end's rim.
 const BAT_MARGIN_PX: f64 = 1.0;
 /// Pixels within this many px of an arm link's outline polygon are evaluated (as the bat's).
 const LINK_MARGIN_PX: f64 = 1.0;
 /// The longest edge of a link's outline polygon (px): the footprint boxes each edge.
 const LINK_EDGE_PX: f64 = 4.0;
-/// The band around the logo's edge polygon (px) that is rendered at every step: the edge's
-/// 1 px ramp (half of it, about as wide on the image as on the surface near the limb and
-/// less elsewhere), the polygon's 0.1 px, and a quarter of a step's motion between its ends.
-const LOGO_MARGIN_PX: f64 = 1.0;
+/// The band around the logo's edge polygon (px, from pixel centres, where the radiance is
+/// read) that is rendered at every step: half the edge's 1 px ramp (measured on the surface
+/// at the disk's scale: no wider on the image, but for the near side's perspective and the
+/// lens, a few %), the polygon's 0.1 px, and some room. A pixel it misses at every instant
+/// of a stretch sees no ramp at them, and every step would sample the same smooth values.
+const LOGO_MARGIN_PX: f64 = 0.75;
 /// The render step is chosen from probes of the scene's projection this far apart (at most).
 const PROBE_SPACING_US: i64 = 1000;
 const MIN_PROBES: i64 = 8;
@@ -1331,7 +1334,7 @@ impl EventCamera {
         !self.full_frame && self.config.interior_step_px > self.config.max_step_px && !(sc.ball_ambient >= 1.0 && sc.logo.is_none())
     }
 
-    /// Stamps the pixels within `LOGO_MARGIN_PX` of the logo's edge at the segment's ends with
+    /// Stamps the pixels whose centres lie within `LOGO_MARGIN_PX` of the logo's edge at the segment's ends with
     /// their instants' numbers (the start's only if the last segment did not): those stamped
     /// `stamp - 1` or `stamp` are not part of the segment's smooth interior.
     fn stamp_logo_band(&mut self, va: &View, vb: &View) {
@@ -1345,7 +1348,7 @@ impl EventCamera {
             self.stamp += 1;
             let (stamps, stamp) = (&mut self.band_stamp, self.stamp);
             if let Some(edge) = v.ball.as_ref().and_then(|b| b.logo_edge.as_ref()) {
-                footprint::polygon_band(w, h, edge, LOGO_MARGIN_PX, |y, x0, x1| stamps[(y * w + x0) as usize..=(y * w + x1) as usize].fill(stamp));
+                footprint::polygon_band_centres(w, h, edge, LOGO_MARGIN_PX, |y, x| stamps[(y * w + x) as usize] = stamp);
             }
         }
         self.band_continues = true;

@@ -23,22 +23,42 @@ pub(super) fn ceil_px(x: f64) -> f64 {
 }
 
 /// Calls `f(y, x0, x1)` for row spans (clipped to a `width x height` image, overlapping
-/// freely) that together hold the pixels within `margin` px of the closed polygon's edges:
-/// each edge's bounding box grown by `margin`.
+/// freely) that together hold exactly the pixels whose centre `(x + 0.5, y + 0.5)` lies within
+/// `margin` px of the closed polygon's edges: per edge and row, the run of such centres (the
+/// band around an edge is convex, so a row meets it in one run).
 pub(super) fn polygon_band(width: u32, height: u32, poly: &[(f64, f64)], margin: f64, mut f: impl FnMut(u32, u32, u32)) {
-    let (w, h) = (width as f64, height as f64);
+    let (w, h, m2) = (width as f64, height as f64, margin * margin);
     for k in 0..poly.len() {
         let (p, q) = (poly[k], poly[(k + 1) % poly.len()]);
-        let (xl, xh) = (floor_px(p.0.min(q.0) - margin), floor_px(p.0.max(q.0) + margin));
-        let (yl, yh) = (p.1.min(q.1) - margin, p.1.max(q.1) + margin);
-        if !(yh >= 0.0 && yl < h && xh >= 0.0 && xl < w && xh >= xl) {
+        let (dx, dy) = (q.0 - p.0, q.1 - p.1);
+        let len2 = dx * dx + dy * dy;
+        let near = |x: u32, cy: f64| {
+            let cx = x as f64 + 0.5 - p.0;
+            let s = if len2 > 0.0 { ((cx * dx + cy * dy) / len2).clamp(0.0, 1.0) } else { 0.0 };
+            let (ex, ey) = (cx - s * dx, cy - s * dy);
+            ex * ex + ey * ey <= m2
+        };
+        // the pixel centres in the edge's box grown by `margin`
+        let x0 = ceil_px(p.0.min(q.0) - margin - 0.5).max(0.0);
+        let x1 = floor_px(p.0.max(q.0) + margin - 0.5).min(w - 1.0);
+        let y0 = ceil_px(p.1.min(q.1) - margin - 0.5).max(0.0);
+        let y1 = floor_px(p.1.max(q.1) + margin - 0.5).min(h - 1.0);
+        if !(x1 >= x0 && y1 >= y0) {
             continue;
         }
-        let (x0, x1) = (xl.max(0.0) as u32, xh.min(w - 1.0) as u32);
-        for y in floor_px(yl.max(0.0)) as u32..=floor_px(yh.min(h - 1.0)) as u32 {
-            f(y, x0, x1);
+        let (x0, x1) = (x0 as u32, x1 as u32);
+        for y in y0 as u32..=y1 as u32 {
+            let cy = y as f64 + 0.5 - p.1;
+            let Some(lo) = (x0..=x1).find(|&x| near(x, cy)) else { continue };
+            let hi = (lo..=x1).rev().find(|&x| near(x, cy)).unwrap_or(lo);
+            f(y, lo, hi);
         }
     }
+}
+
+/// Calls `f(y, x)` for every pixel of [`polygon_band`] (a pixel near two edges comes twice).
+pub(super) fn polygon_band_centres(width: u32, height: u32, poly: &[(f64, f64)], margin: f64, mut f: impl FnMut(u32, u32)) {
+    polygon_band(width, height, poly, margin, |y, x0, x1| (x0..=x1).for_each(|x| f(y, x)));
 }
 
 /// A span of row `y`, columns `x0..=x1`.
@@ -83,7 +103,8 @@ impl Footprint {
         self.pushed.push(Span { y: y as u32, x0: x0.max(0.0) as u32, x1: x1.min(w - 1.0) as u32 });
     }
 
-    /// Adds the pixels within `margin` px of the polygon's edges (closed polygon, pixels).
+    /// Adds the pixels whose centres lie within `margin` px of the polygon's edges (closed
+    /// polygon, pixels).
     pub fn push_polygon_band(&mut self, poly: &[(f64, f64)], margin: f64) {
         let (w, h) = (self.width, self.height);
         polygon_band(w, h, poly, margin, |y, x0, x1| self.pushed.push(Span { y, x0, x1 }));
@@ -175,5 +196,42 @@ mod tests {
         assert!(floor_px(f64::NAN).is_nan());
         assert_eq!(floor_px(f64::NEG_INFINITY), f64::NEG_INFINITY);
         assert_eq!(ceil_px(f64::INFINITY), f64::INFINITY);
+    }
+
+    /// The band holds the pixels whose centres a brute-force distance to the polygon puts
+    /// within the margin, no more and no fewer.
+    #[test]
+    fn polygon_band_centres_is_the_exact_band() {
+        let (w, h) = (60u32, 40u32);
+        // an irregular closed polygon, partly off the image, with a zero-length edge
+        let poly = [(5.3, 4.1), (21.7, 9.9), (21.7, 9.9), (57.2, 2.5), (66.0, 31.4), (30.1, 38.7), (2.2, 25.0)];
+        let dist = |x: f64, y: f64| {
+            (0..poly.len())
+                .map(|k| {
+                    let (p, q) = (poly[k], poly[(k + 1) % poly.len()]);
+                    let (dx, dy) = (q.0 - p.0, q.1 - p.1);
+                    let len2 = dx * dx + dy * dy;
+                    let s = if len2 > 0.0 { (((x - p.0) * dx + (y - p.1) * dy) / len2).clamp(0.0, 1.0) } else { 0.0 };
+                    (x - p.0 - s * dx).hypot(y - p.1 - s * dy)
+                })
+                .fold(f64::INFINITY, f64::min)
+        };
+        for margin in [0.3, 0.75, 1.6] {
+            let mut exact = vec![false; (w * h) as usize];
+            polygon_band_centres(w, h, &poly, margin, |y, x| exact[(y * w + x) as usize] = true);
+            let mut n = 0;
+            for y in 0..h {
+                for x in 0..w {
+                    let i = (y * w + x) as usize;
+                    let d = dist(x as f64 + 0.5, y as f64 + 0.5);
+                    if (d - margin).abs() > 1e-9 {
+                        assert_eq!(exact[i], d < margin, "pixel ({x}, {y}) at {d} px, margin {margin}");
+                    }
+                    n += exact[i] as usize;
+                }
+            }
+            // ~2 margin px per px of outline (~150 px in view)
+            assert!(n as f64 > 1.5 * margin * 150.0 && (n as f64) < 3.0 * margin * 150.0 + 60.0, "margin {margin}: {n} pixels");
+        }
     }
 }
