@@ -63,7 +63,7 @@ use capsule::TaperedCapsule;
 use coverage::{pixel_coverage_memo, ChordMemo, Disk};
 #[cfg(test)]
 use coverage::pixel_coverage;
-use footprint::{floor_px, Footprint};
+use footprint::{fast_ceil, fast_floor, Footprint};
 use pixel::{event_timestamp_us, has_pending_crossing, log_intensity, lowpass_ramp, lowpass_rate_scale, lowpass_tau_us, pixel_crossings, settle, PixelState, Segment, LEVEL_TOL};
 
 /// A ball probe counts as in view if its disk comes within this many px of the image.
@@ -675,7 +675,7 @@ fn render_pixel(px: &mut PixelState, i: usize, ta_us: f64, tb_us: f64, (ia, la):
         }
         // A deferred stretch's output bends (it lags its ramping input): solved in closed form
         // at render-step pieces, each crossing interpolated within its piece.
-        let n = ((tb_us - ta_us) / lp.piece_us).ceil().max(1.0) as usize;
+        let n = fast_ceil((tb_us - ta_us) / lp.piece_us).max(1.0) as usize;
         let at = |k: usize| if k == n { (tb_us, ib, lb) } else { let f = k as f64 / n as f64; (ta_us + f * (tb_us - ta_us), ia + f * (ib - ia), la + f * (lb - la)) };
         let mut lf_a = px.lf;
         for k in 1..n {
@@ -1366,7 +1366,7 @@ impl EventCamera {
         if !(y_hi >= y_lo) {
             return;
         }
-        for y in floor_px(y_lo) as usize..=floor_px(y_hi) as usize {
+        for y in fast_floor(y_lo) as usize..=fast_floor(y_hi) as usize {
             let hole = match (a, b) {
                 (Some(a), Some(b)) if skip_interior => a.row_interior(y).zip(b.row_interior(y)).map(|((a0, a1), (b0, b1))| (a0.max(b0), a1.min(b1))).filter(|(lo, hi)| lo <= hi),
                 _ => None,

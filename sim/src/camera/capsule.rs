@@ -54,38 +54,39 @@ impl TaperedCapsule {
     }
 
     /// A closed polygon on the outline whose edges stay within 0.1 px of it and are at most
-    /// `max_edge_px` long (the footprint's band boxes each edge).
+    /// `max_edge_px` long (each edge's band is scanned over its box).
     pub fn outline(&self, max_edge_px: f64) -> Vec<(f64, f64)> {
         use std::f64::consts::PI;
+        // The points `r (cos th, sin th)` of an arc from `from` towards `to` (its end excluded),
+        // the angles by rotation: one sincos per arc, not per vertex.
         let arc = |c: &Disk, from: f64, to: f64, out: &mut Vec<(f64, f64)>| {
             // chord sagitta r (1 - cos(step / 2)) <= 0.1 px, chord <= max_edge_px
             let r = c.r_px.max(1e-9);
             let step = (2.0 * (1.0 - 0.1 / r).max(-1.0).acos()).min(max_edge_px / r).max(1e-3);
             let n = ((to - from).abs() / step).ceil().max(1.0) as usize;
-            for k in 0..n {
-                let th = from + (to - from) * k as f64 / n as f64;
-                out.push((th, r));
+            let ((sin_d, cos_d), (mut sin_t, mut cos_t)) = (((to - from) / n as f64).sin_cos(), from.sin_cos());
+            for _ in 0..n {
+                out.push((r * cos_t, r * sin_t));
+                (cos_t, sin_t) = (cos_t * cos_d - sin_t * sin_d, sin_t * cos_d + cos_t * sin_d);
             }
         };
         let mut out = Vec::new();
         if let Some(c) = self.containing {
             let mut pts = Vec::new();
             arc(&c, 0.0, 2.0 * PI, &mut pts);
-            out.extend(pts.iter().map(|&(th, r)| (c.u + r * th.cos(), c.v + r * th.sin())));
+            out.extend(pts.iter().map(|&(s, t)| (c.u + s, c.v + t)));
             return out;
         }
         let (ex, ey) = self.axis;
         let d = self.d;
-        let to_image = |c: &Disk, th: f64, r: f64| {
-            let (s, t) = (r * th.cos(), r * th.sin());
-            (c.u + s * ex - t * ey, c.v + s * ey + t * ex)
-        };
+        let local = |c: &Disk, (s, t): (f64, f64)| (c.u + s * ex - t * ey, c.v + s * ey + t * ex);
+        let to_image = |c: &Disk, th: f64, r: f64| local(c, (r * th.cos(), r * th.sin()));
         let th0 = ((self.a.r_px - self.b.r_px) / d).clamp(-1.0, 1.0).acos();
         // circle 2 from the upper tangent (th0) down through its far side to the lower (-th0),
         // the lower straight edge back to circle 1, its far side, the upper straight edge
         let mut pts = Vec::new();
         arc(&self.b, th0, -th0, &mut pts);
-        out.extend(pts.iter().map(|&(th, r)| to_image(&self.b, th, r)));
+        out.extend(pts.iter().map(|&p| local(&self.b, p)));
         let straight = |p: (f64, f64), q: (f64, f64), out: &mut Vec<(f64, f64)>| {
             let n = ((q.0 - p.0).hypot(q.1 - p.1) / max_edge_px).ceil().max(1.0) as usize;
             for k in 0..n {
@@ -96,7 +97,7 @@ impl TaperedCapsule {
         straight(to_image(&self.b, -th0, self.b.r_px), to_image(&self.a, -th0, self.a.r_px), &mut out);
         pts.clear();
         arc(&self.a, -th0, th0 - 2.0 * PI, &mut pts);
-        out.extend(pts.iter().map(|&(th, r)| to_image(&self.a, th, r)));
+        out.extend(pts.iter().map(|&p| local(&self.a, p)));
         straight(to_image(&self.a, th0, self.a.r_px), to_image(&self.b, th0, self.b.r_px), &mut out);
         out
     }

@@ -1,6 +1,6 @@
 //! The projected ball as a disk in pixels and the exact area it covers of each pixel square.
 
-use super::footprint::{ceil_px, floor_px};
+use super::footprint::{fast_ceil, fast_floor};
 
 /// A projected ball: centre `(u, v)` and radius in pixels.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -27,7 +27,7 @@ impl Disk {
             return None;
         }
         let hw = (r * r - dy * dy).sqrt();
-        Some((floor_px(self.u - hw), floor_px(self.u + hw)))
+        Some((fast_floor(self.u - hw), fast_floor(self.u + hw)))
     }
 
     /// The columns `x0..=x1` of the pixels of row `y` that [`pixel_coverage`] reports as
@@ -44,8 +44,8 @@ impl Disk {
             return None;
         }
         let hw = (r * r - fy * fy).sqrt();
-        let lo = ceil_px(self.u - hw).max(0.0);
-        let hi = floor_px(self.u + hw) - 1.0;
+        let lo = fast_ceil(self.u - hw).max(0.0);
+        let hi = fast_floor(self.u + hw) - 1.0;
         if !(hi >= lo) {
             return None;
         }

@@ -3,11 +3,11 @@
 //! counting sort, linear in the number of spans) and merged, so that every pixel is visited
 //! once, row by row, left to right.
 
-/// `x.floor()` for pixel coordinates, without the library call the baseline x86-64 target
-/// makes for it (no SSE4.1 rounding instruction): the hot loops floor several coordinates per
-/// span. Exact for every finite `|x| < 2^52`; anything else goes to `f64::floor`.
+/// `x.floor()` without the library call the baseline x86-64 target makes for it (no SSE4.1
+/// rounding instruction): the hot loops floor pixel coordinates per span and ceil crossing
+/// times per event. Exact for every finite `|x| < 2^52`; anything else goes to `f64::floor`.
 #[inline]
-pub(super) fn floor_px(x: f64) -> f64 {
+pub(super) fn fast_floor(x: f64) -> f64 {
     if x.abs() < 4_503_599_627_370_496.0 {
         let t = x as i64 as f64; // truncation toward zero
         if t > x { t - 1.0 } else { t }
@@ -18,8 +18,8 @@ pub(super) fn floor_px(x: f64) -> f64 {
 
 /// `x.ceil()` likewise.
 #[inline]
-pub(super) fn ceil_px(x: f64) -> f64 {
-    -floor_px(-x)
+pub(super) fn fast_ceil(x: f64) -> f64 {
+    -fast_floor(-x)
 }
 
 /// Calls `f(y, x0, x1)` for row spans (clipped to a `width x height` image, overlapping
@@ -32,17 +32,18 @@ pub(super) fn polygon_band(width: u32, height: u32, poly: &[(f64, f64)], margin:
         let (p, q) = (poly[k], poly[(k + 1) % poly.len()]);
         let (dx, dy) = (q.0 - p.0, q.1 - p.1);
         let len2 = dx * dx + dy * dy;
+        let inv_len2 = if len2 > 0.0 { 1.0 / len2 } else { 0.0 };
         let near = |x: u32, cy: f64| {
             let cx = x as f64 + 0.5 - p.0;
-            let s = if len2 > 0.0 { ((cx * dx + cy * dy) / len2).clamp(0.0, 1.0) } else { 0.0 };
+            let s = ((cx * dx + cy * dy) * inv_len2).clamp(0.0, 1.0);
             let (ex, ey) = (cx - s * dx, cy - s * dy);
             ex * ex + ey * ey <= m2
         };
         // the pixel centres in the edge's box grown by `margin`
-        let x0 = ceil_px(p.0.min(q.0) - margin - 0.5).max(0.0);
-        let x1 = floor_px(p.0.max(q.0) + margin - 0.5).min(w - 1.0);
-        let y0 = ceil_px(p.1.min(q.1) - margin - 0.5).max(0.0);
-        let y1 = floor_px(p.1.max(q.1) + margin - 0.5).min(h - 1.0);
+        let x0 = fast_ceil(p.0.min(q.0) - margin - 0.5).max(0.0);
+        let x1 = fast_floor(p.0.max(q.0) + margin - 0.5).min(w - 1.0);
+        let y0 = fast_ceil(p.1.min(q.1) - margin - 0.5).max(0.0);
+        let y1 = fast_floor(p.1.max(q.1) + margin - 0.5).min(h - 1.0);
         if !(x1 >= x0 && y1 >= y0) {
             continue;
         }
@@ -115,8 +116,8 @@ impl Footprint {
         if !(y1 >= 0.0 && y0 < self.height as f64) {
             return;
         }
-        let (x0, x1) = (floor_px(x0), floor_px(x1));
-        for y in floor_px(y0.max(0.0)) as i64..=floor_px(y1.min(self.height as f64 - 1.0)) as i64 {
+        let (x0, x1) = (fast_floor(x0), fast_floor(x1));
+        for y in fast_floor(y0.max(0.0)) as i64..=fast_floor(y1.min(self.height as f64 - 1.0)) as i64 {
             self.push(y, x0, x1);
         }
     }
@@ -183,19 +184,19 @@ mod tests {
     /// The fast floor and ceil agree with the library's on integers, their neighbours, halves
     /// and large magnitudes, and pass non-finite values through.
     #[test]
-    fn floor_px_is_the_library_floor() {
+    fn fast_floor_is_the_library_floor() {
         let mut xs = vec![0.0, 0.5, -0.5, 1e-300, -1e-300, 4.5e15, -4.5e15, 9.1e15, -9.1e18, 1e300];
         for k in -2000..=2000 {
             let x = k as f64 * 0.25;
             xs.extend([x, x.next_up(), x.next_down()]);
         }
         for &x in &xs {
-            assert_eq!(floor_px(x), x.floor(), "floor {x:e}");
-            assert_eq!(ceil_px(x), x.ceil(), "ceil {x:e}");
+            assert_eq!(fast_floor(x), x.floor(), "floor {x:e}");
+            assert_eq!(fast_ceil(x), x.ceil(), "ceil {x:e}");
         }
-        assert!(floor_px(f64::NAN).is_nan());
-        assert_eq!(floor_px(f64::NEG_INFINITY), f64::NEG_INFINITY);
-        assert_eq!(ceil_px(f64::INFINITY), f64::INFINITY);
+        assert!(fast_floor(f64::NAN).is_nan());
+        assert_eq!(fast_floor(f64::NEG_INFINITY), f64::NEG_INFINITY);
+        assert_eq!(fast_ceil(f64::INFINITY), f64::INFINITY);
     }
 
     /// The band holds the pixels whose centres a brute-force distance to the polygon puts

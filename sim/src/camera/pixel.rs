@@ -2,6 +2,8 @@
 //! and ON/OFF thresholds, the photoreceptor low-pass. Everything here is per pixel and
 //! independent of how the scene is rendered.
 
+use super::footprint::fast_ceil;
+
 /// `eps` of `L = ln(eps + I)`: keeps the log finite for a black pixel.
 pub(super) const LOG_EPS: f64 = 1e-3;
 /// A threshold counts as reached within this many log units. A pixel the ball leaves returns
@@ -147,5 +149,5 @@ pub(super) fn lowpass_ramp(lf_a: f64, la: f64, lb: f64, h_us: f64, rate_scale: f
 /// interval `(t0, t1]`.
 #[inline]
 pub(super) fn event_timestamp_us(t_us: f64, (t0_us, t1_us): (i64, i64)) -> i64 {
-    (t_us.ceil() as i64).clamp(t0_us + 1, t1_us)
+    (fast_ceil(t_us) as i64).clamp(t0_us + 1, t1_us)
 }
