@@ -1486,34 +1486,37 @@ impl EventCamera {
                 let i = y * width + x;
                 let xu = x as u16;
                 let mut emit = |t_us: f64, on: bool| raw.push(keys.crossing(t_us, xu, yu, on));
-                if let Some(flush) = defer {
-                    let smooth = hole.is_some_and(|(h0, h1)| h0 <= x && x <= h1) && self.band_stamp[i] + 1 < self.stamp;
-                    let px = &mut self.px[i];
-                    if smooth && !flush {
-                        if !px.deferred {
-                            // Bring the pixel to `ta` (its input was constant up to there).
-                            if cutoff > 0.0 && px.tf_us < ta_us {
-                                settle(px, ta_us, lowpass_tau_us(cutoff, px.i_in), &mut emit);
-                            }
-                            px.tf_us = ta_us;
-                            px.deferred = true;
-                            self.n_deferred += 1;
+                // Without deferral this segment (the ball left the view, say) no pixel is
+                // smooth: a deferred one is rendered up to `ta` and then at this step.
+                let (smooth, flush) = match defer {
+                    Some(flush) => (hole.is_some_and(|(h0, h1)| h0 <= x && x <= h1) && self.band_stamp[i] + 1 < self.stamp, flush),
+                    None => (false, true),
+                };
+                let px = &mut self.px[i];
+                if smooth && !flush {
+                    if !px.deferred {
+                        // Bring the pixel to `ta` (its input was constant up to there).
+                        if cutoff > 0.0 && px.tf_us < ta_us {
+                            settle(px, ta_us, lowpass_tau_us(cutoff, px.i_in), &mut emit);
                         }
-                        continue;
+                        px.tf_us = ta_us;
+                        px.deferred = true;
+                        self.n_deferred += 1;
                     }
-                    if px.deferred {
-                        px.deferred = false;
-                        self.n_deferred -= 1;
-                        let (t_from, stored) = (px.tf_us, (px.i_in, px.l_in));
-                        // The stretch ends at `tb` (a flush) or at `ta`, where the pixel leaves
-                        // the smooth interior and the step's fine render takes over.
-                        let (t_to, view) = if smooth { (tb_us, vb) } else { (ta_us, va) };
-                        let end = self.pixel_intensity(view, x, y, i, &mut memo);
-                        evals += 1;
-                        render_pixel(&mut self.px[i], i, t_from, t_to, stored, end, &lowpass, &mut self.active, &mut emit);
-                        if smooth {
-                            continue;
-                        }
+                    continue;
+                }
+                if px.deferred {
+                    px.deferred = false;
+                    self.n_deferred -= 1;
+                    let (t_from, stored) = (px.tf_us, (px.i_in, px.l_in));
+                    // The stretch ends at `tb` (a flush) or at `ta`, where the pixel leaves
+                    // the smooth interior and the step's fine render takes over.
+                    let (t_to, view) = if smooth { (tb_us, vb) } else { (ta_us, va) };
+                    let end = self.pixel_intensity(view, x, y, i, &mut memo);
+                    evals += 1;
+                    render_pixel(&mut self.px[i], i, t_from, t_to, stored, end, &lowpass, &mut self.active, &mut emit);
+                    if smooth {
+                        continue;
                     }
                 }
                 // A pixel's input is constant between its renders (the footprint covers every
@@ -2564,6 +2567,39 @@ mod tests {
             assert!(p95 <= 5, "p95 {p95} us");
             assert!(3 * sa.pixel_evals <= sb.pixel_evals);
         }
+    }
+
+    /// A shaded ball that vanishes mid-call (it jumps behind the camera at 50.5 ms) leaves no
+    /// pixel deferred: the stretches it had started are rendered up to the segment where it
+    /// went, and its pixels fire the OFF events of every step's render (counts within 0.2 %),
+    /// so that their references return to the static scene's `L`.
+    #[test]
+    fn camera_deferred_interior_ends_when_the_ball_leaves() {
+        let preset = crate::optics::SensorPreset::Imx636;
+        let pin = preset.pinhole_at(Point3::new(0.0, -1.2, 0.3), Point3::new(0.0, 0.0, 0.1), Vector3::z());
+        let scene = |t_us: f64| {
+            let t = t_us * 1e-6;
+            let c = if t_us < 50_500.0 { Point3::new(-0.1 + 2.0 * t, 0.0, 0.12) } else { Point3::new(0.0, -3.0, 0.3) };
+            ball_state(c, UnitQuaternion::from_axis_angle(&Vector3::y_axis(), 2.0 * std::f64::consts::PI * 40.0 * t))
+        };
+        let run_with = |interior_step_px: f64| {
+            let config = EventCameraConfig { interior_step_px, ..noise_free_config() };
+            let mut cam = EventCamera::with_scene(pin.clone(), Distortion::none(), Scene::table_tennis(), config, 3, 0);
+            let mut out = Vec::new();
+            while cam.t_last_us() < 60_000 {
+                cam.advance_scene(cam.t_last_us() + 1000, &scene, &mut out, None);
+                assert_eq!(cam.n_deferred, 0, "at {} us", cam.t_last_us());
+            }
+            let settled = cam.px.iter().zip(&cam.image.l_static).filter(|&(p, &l)| (p.l_ref - l).abs() < p.c_off.max(p.c_on)).count();
+            (out, settled, cam.px.len(), cam.stats().pixel_evals)
+        };
+        let ((a, settled_a, n, evals_a), (b, settled_b, _, evals_b)) = (run_with(2.0), run_with(0.5));
+        let off_after = |ev: &[Event]| ev.iter().filter(|e| e.t_us > 50_000 && !e.on).count();
+        println!("vanishing ball: {} vs {} events, OFF after 50 ms {} vs {}, evals {evals_a} vs {evals_b}", a.len(), b.len(), off_after(&a), off_after(&b));
+        assert!(evals_a < evals_b && b.len() > 10_000);
+        assert!((a.len() as f64 - b.len() as f64).abs() < 0.002 * b.len() as f64);
+        assert!((off_after(&a) as f64 - off_after(&b) as f64).abs() < 0.002 * off_after(&b) as f64);
+        assert_eq!((settled_a, settled_b), (n, n));
     }
 
     /// Event keys sort in output order `(t, y, x, on, signal)` and decode to what was packed;
