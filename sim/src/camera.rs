@@ -78,7 +78,7 @@ const DISK_MARGIN_PX: f64 = 0.5;
 const BAT_MARGIN_PX: f64 = 1.0;
 /// Pixels within this many px of an arm link's outline polygon are evaluated (as the bat's).
 const LINK_MARGIN_PX: f64 = 1.0;
-/// The longest edge of a link's outline polygon (px): the footprint boxes each edge.
+/// The longest edge of a link's outline polygon (px): each edge's band is scanned over its box.
 const LINK_EDGE_PX: f64 = 4.0;
 /// The band around the logo's edge polygon (px, from pixel centres, where the radiance is
 /// read) that is rendered at every step: half the edge's 1 px ramp (measured on the surface
