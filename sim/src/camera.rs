@@ -1115,9 +1115,9 @@ impl EventCamera {
             });
             let c_cam = self.image.pinhole.to_camera(&s.ball_center);
             let logo_edge = if objects == Objects::Ball && self.defers_interior() {
-                match &logo {
-                    Some(l) => self.logo_edge_px(&c_cam, ball_radius, &l.axis_cam, sc.logo.as_ref().map_or(0.0, |l| l.angular_radius_rad), disk.r_px),
-                    None => Some(Vec::new()),
+                match (&logo, &sc.logo) {
+                    (Some(view), Some(l)) => self.logo_edge_px(&c_cam, ball_radius, &view.axis_cam, l.angular_radius_rad, disk.r_px),
+                    _ => Some(Vec::new()),
                 }
             } else {
                 None
@@ -2524,33 +2524,40 @@ mod tests {
         assert!((differing as f64) < 0.05 * pb.len() as f64);
     }
 
+    /// An IMX636 camera 1.2 m from the ball's path over the table with `interior_step_px`
+    /// (the rest of `config` as given), advanced in 1 ms calls to `t1_us`: its events and the
+    /// camera. No pixel may stay deferred past a call.
+    fn run_interior(interior_step_px: f64, config: &EventCameraConfig, lens: Distortion, scene: &dyn Fn(f64) -> SceneState, t1_us: i64) -> (Vec<Event>, EventCamera) {
+        let pin = crate::optics::SensorPreset::Imx636.pinhole_at(Point3::new(0.0, -1.2, 0.3), Point3::new(0.0, 0.0, 0.1), Vector3::z());
+        let config = EventCameraConfig { interior_step_px, ..config.clone() };
+        let mut cam = EventCamera::with_scene(pin, lens, Scene::table_tennis(), config, 3, 0);
+        let mut out = Vec::new();
+        while cam.t_last_us() < t1_us {
+            cam.advance_scene(cam.t_last_us() + 1000, scene, &mut out, None);
+            assert_eq!(cam.n_deferred, 0, "at {} us", cam.t_last_us());
+        }
+        (out, cam)
+    }
+
     /// The ball's smooth interior rendered over stretches of `interior_step_px` (default 2 px)
-    /// fires the events of rendering it at every 0.5 px step: a 40 mm ball ~34 px across on an
+    /// fires the events of rendering it at every 0.5 px step: a 40 mm ball 1.2 m from an
     /// IMX636, spinning at 50 rev/s with its logo, crossing at 4 m/s in front of the table, lens
     /// distorted, with and without the photoreceptor low-pass (whose bending output is solved
-    /// at step-long pieces of a stretch). Measured: counts within 0.02 %, 20 and 56 of ~37,000
+    /// at step-long pieces of a stretch). Measured: counts within 0.02 %, 20 and 62 of ~37,000
     /// pixels with another count, a pixel's k-th events 4 us apart at the 95th percentile,
-    /// 3.7x fewer pixel evaluations. Asserted: counts within 0.2 %, >= 99.5 % of the pixels
+    /// 4.1x fewer pixel evaluations. Asserted: counts within 0.2 %, >= 99.5 % of the pixels
     /// with the same count, p95 <= 5 us, at most a third of the evaluations.
     #[test]
     fn camera_deferred_interior_matches_every_step() {
-        let preset = crate::optics::SensorPreset::Imx636;
-        let pin = preset.pinhole_at(Point3::new(0.0, -1.2, 0.3), Point3::new(0.0, 0.0, 0.1), Vector3::z());
         let scene = |t_us: f64| {
             let t = t_us * 1e-6;
             ball_state(Point3::new(-0.25 + 4.0 * t, 0.0, 0.12 + 0.3 * t), UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(Vector3::new(0.3, 1.0, 0.2)), 2.0 * std::f64::consts::PI * 50.0 * t))
         };
         for cutoff in [0.0, 300.0] {
-            let run_with = |interior_step_px: f64| {
-                let config = EventCameraConfig { interior_step_px, lowpass_cutoff_hz: cutoff, ..noise_free_config() };
-                let mut cam = EventCamera::with_scene(pin.clone(), preset.lens_distortion(), Scene::table_tennis(), config, 3, 0);
-                let mut out = Vec::new();
-                while cam.t_last_us() < 120_000 {
-                    cam.advance_scene(cam.t_last_us() + 1000, &scene, &mut out, None);
-                }
-                (out, cam.stats())
-            };
-            let ((a, sa), (b, sb)) = (run_with(2.0), run_with(0.5));
+            let config = EventCameraConfig { lowpass_cutoff_hz: cutoff, ..noise_free_config() };
+            let lens = crate::optics::SensorPreset::Imx636.lens_distortion();
+            let ((a, cam_a), (b, cam_b)) = (run_interior(2.0, &config, lens, &scene, 120_000), run_interior(0.5, &config, lens, &scene, 120_000));
+            let (sa, sb) = (cam_a.stats(), cam_b.stats());
             let (pa, pb) = (per_pixel(&a), per_pixel(&b));
             let pixels: std::collections::HashSet<_> = pa.keys().chain(pb.keys()).copied().collect();
             let differing = pixels.iter().filter(|k| pa.get(k).map_or(0, Vec::len) != pb.get(k).map_or(0, Vec::len)).count();
@@ -2575,21 +2582,13 @@ mod tests {
     /// so that their references return to the static scene's `L`.
     #[test]
     fn camera_deferred_interior_ends_when_the_ball_leaves() {
-        let preset = crate::optics::SensorPreset::Imx636;
-        let pin = preset.pinhole_at(Point3::new(0.0, -1.2, 0.3), Point3::new(0.0, 0.0, 0.1), Vector3::z());
         let scene = |t_us: f64| {
             let t = t_us * 1e-6;
             let c = if t_us < 50_500.0 { Point3::new(-0.1 + 2.0 * t, 0.0, 0.12) } else { Point3::new(0.0, -3.0, 0.3) };
             ball_state(c, UnitQuaternion::from_axis_angle(&Vector3::y_axis(), 2.0 * std::f64::consts::PI * 40.0 * t))
         };
         let run_with = |interior_step_px: f64| {
-            let config = EventCameraConfig { interior_step_px, ..noise_free_config() };
-            let mut cam = EventCamera::with_scene(pin.clone(), Distortion::none(), Scene::table_tennis(), config, 3, 0);
-            let mut out = Vec::new();
-            while cam.t_last_us() < 60_000 {
-                cam.advance_scene(cam.t_last_us() + 1000, &scene, &mut out, None);
-                assert_eq!(cam.n_deferred, 0, "at {} us", cam.t_last_us());
-            }
+            let (out, cam) = run_interior(interior_step_px, &noise_free_config(), Distortion::none(), &scene, 60_000);
             let settled = cam.px.iter().zip(&cam.image.l_static).filter(|&(p, &l)| (p.l_ref - l).abs() < p.c_off.max(p.c_on)).count();
             (out, settled, cam.px.len(), cam.stats().pixel_evals)
         };
