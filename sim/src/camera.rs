@@ -531,7 +531,8 @@ struct BatView {
 #[derive(Clone, Debug)]
 struct LinkView {
     image: TaperedCapsule,
-    /// Its outline (a polygon within 0.1 px of it, edges <= `LINK_EDGE_PX`).
+    /// Its outline (a polygon within 0.1 px of it, edges <= `LINK_EDGE_PX`; empty when the
+    /// link and its band lie outside the image).
     outline: Vec<(f64, f64)>,
     /// The pixels its coverage can reach (the ramp's half pixel included).
     bounds: BoxPx,
@@ -675,22 +676,22 @@ fn render_pixel(px: &mut PixelState, i: usize, ta_us: f64, tb_us: f64, (ia, la):
         }
         // A deferred stretch's output bends (it lags its ramping input): solved in closed form
         // at render-step pieces, each crossing interpolated within its piece.
-        let n = fast_ceil((tb_us - ta_us) / lp.piece_us).max(1.0) as usize;
-        let at = |k: usize| if k == n { (tb_us, ib, lb) } else { let f = k as f64 / n as f64; (ta_us + f * (tb_us - ta_us), ia + f * (ib - ia), la + f * (lb - la)) };
-        let mut lf_a = px.lf;
-        for k in 1..n {
-            let ((t0, i0, l0), (t1, i1, l1)) = (at(k - 1), at(k));
-            let lf = lowpass_ramp(lf_a, l0, l1, t1 - t0, lp.rate_scale, 0.5 * (i0 + i1));
-            pixel_crossings(&mut px.l_ref, Segment { ta_us: t0, la: lf_a, tb_us: t1, lb: lf }, px.c_on, px.c_off, &mut *emit);
-            lf_a = lf;
+        // (A render step is one piece.)
+        let (mut lf_a, mut last) = (px.lf, (ta_us, ia, la));
+        if tb_us - ta_us > lp.piece_us {
+            let n = fast_ceil((tb_us - ta_us) / lp.piece_us) as usize;
+            let at = |k: usize| if k == n { (tb_us, ib, lb) } else { let f = k as f64 / n as f64; (ta_us + f * (tb_us - ta_us), ia + f * (ib - ia), la + f * (lb - la)) };
+            for k in 1..n {
+                let ((t0, i0, l0), (t1, i1, l1)) = (at(k - 1), at(k));
+                let lf = lowpass_ramp(lf_a, l0, l1, t1 - t0, lp.rate_scale, 0.5 * (i0 + i1));
+                pixel_crossings(&mut px.l_ref, Segment { ta_us: t0, la: lf_a, tb_us: t1, lb: lf }, px.c_on, px.c_off, &mut *emit);
+                lf_a = lf;
+            }
+            last = at(n - 1);
         }
-        let (t0, i0, l0) = at(n - 1);
+        let (t0, i0, l0) = last;
         let lf_b = lowpass_ramp(lf_a, l0, lb, tb_us - t0, lp.rate_scale, 0.5 * (i0 + ib));
         px.lf = lf_b;
-        if !px.in_active && (lf_b - lb).abs() > LEVEL_TOL {
-            px.in_active = true;
-            active.push(Tail { i: i as u32, anchor_us: f64::NAN, next_us: f64::NAN });
-        }
         Segment { ta_us: t0, la: lf_a, tb_us, lb: lf_b }
     } else {
         px.lf = lb;
@@ -698,6 +699,13 @@ fn render_pixel(px: &mut PixelState, i: usize, ta_us: f64, tb_us: f64, (ia, la):
     };
     (px.tf_us, px.l_in, px.i_in) = (tb_us, lb, ib);
     pixel_crossings(&mut px.l_ref, seg, px.c_on, px.c_off, emit);
+    // A lagging output whose input sits within the thresholds of the reference fires nothing
+    // as it settles (it moves monotonically inside that band): only a pending crossing makes
+    // the tail active.
+    if lp.cutoff > 0.0 && !px.in_active && (px.lf - lb).abs() > LEVEL_TOL && has_pending_crossing(px) {
+        px.in_active = true;
+        active.push(Tail { i: i as u32, anchor_us: f64::NAN, next_us: f64::NAN });
+    }
 }
 
 /// A call's render steps (us): the ball's and the arm's (each moves at most `max_step_px` per
@@ -1178,7 +1186,12 @@ impl EventCamera {
         let image = self.link_image(c)?;
         let (x0, y0, x1, y1) = image.bounds();
         let depth = 0.5 * (self.image.pinhole.to_camera(&c.a).z + self.image.pinhole.to_camera(&c.b).z);
-        Some(LinkView { outline: image.outline(LINK_EDGE_PX), image, bounds: BoxPx { x0: x0 - 0.5, y0: y0 - 0.5, x1: x1 + 0.5, y1: y1 + 0.5 }, depth })
+        let bounds = BoxPx { x0: x0 - 0.5, y0: y0 - 0.5, x1: x1 + 0.5, y1: y1 + 0.5 };
+        // A link entirely outside the image (its band included) changes no pixel: no outline.
+        let (w, h) = (self.image.pinhole.width as f64, self.image.pinhole.height as f64);
+        let image_px = BoxPx { x0: -LINK_MARGIN_PX, y0: -LINK_MARGIN_PX, x1: w + LINK_MARGIN_PX, y1: h + LINK_MARGIN_PX };
+        let outline = if bounds.intersects(&image_px) { image.outline(LINK_EDGE_PX) } else { Vec::new() };
+        Some(LinkView { outline, image, bounds, depth })
     }
 
     /// A link's end disks, if both ends are in front of the camera.

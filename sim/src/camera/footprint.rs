@@ -25,16 +25,20 @@ pub(super) fn fast_ceil(x: f64) -> f64 {
 /// Calls `f(y, x0, x1)` for row spans (clipped to a `width x height` image, overlapping
 /// freely) that together hold exactly the pixels whose centre `(x + 0.5, y + 0.5)` lies within
 /// `margin` px of the closed polygon's edges: per edge and row, the run of such centres (the
-/// band around an edge is convex, so a row meets it in one run).
+/// band around an edge is convex, so a row meets it in one run), in closed form.
 pub(super) fn polygon_band(width: u32, height: u32, poly: &[(f64, f64)], margin: f64, mut f: impl FnMut(u32, u32, u32)) {
     let (w, h, m2) = (width as f64, height as f64, margin * margin);
     for k in 0..poly.len() {
         let (p, q) = (poly[k], poly[(k + 1) % poly.len()]);
+        // Most edges of a link partly in view lie outside the image.
+        if p.0.max(q.0) + margin < 0.5 || p.0.min(q.0) - margin > w - 0.5 || p.1.max(q.1) + margin < 0.5 || p.1.min(q.1) - margin > h - 0.5 {
+            continue;
+        }
         let (dx, dy) = (q.0 - p.0, q.1 - p.1);
         let len2 = dx * dx + dy * dy;
         let inv_len2 = if len2 > 0.0 { 1.0 / len2 } else { 0.0 };
-        let near = |x: u32, cy: f64| {
-            let cx = x as f64 + 0.5 - p.0;
+        let near = |x: f64, cy: f64| {
+            let cx = x + 0.5 - p.0;
             let s = ((cx * dx + cy * dy) * inv_len2).clamp(0.0, 1.0);
             let (ex, ey) = (cx - s * dx, cy - s * dy);
             ex * ex + ey * ey <= m2
@@ -47,12 +51,84 @@ pub(super) fn polygon_band(width: u32, height: u32, poly: &[(f64, f64)], margin:
         if !(x1 >= x0 && y1 >= y0) {
             continue;
         }
-        let (x0, x1) = (x0 as u32, x1 as u32);
+        // The band is the union of the rectangle along the edge and the disks around its ends;
+        // a row `cy` (relative to `p`) meets each in an interval of `X = x + 0.5 - p.0` and the
+        // band in their hull. The rectangle: `0 <= (X dx + cy dy) / len2 <= 1` (along) and
+        // `|X dy - cy dx| <= margin |pq|` (across), each `X` in `[c0 + cy g, c1 + cy g]`.
+        let m_len = margin * len2.sqrt();
+        let along = slab(dx, dy, 0.0, len2);
+        let across = slab(dy, -dx, -m_len, m_len);
         for y in y0 as u32..=y1 as u32 {
             let cy = y as f64 + 0.5 - p.1;
-            let Some(lo) = (x0..=x1).find(|&x| near(x, cy)) else { continue };
-            let hi = (lo..=x1).rev().find(|&x| near(x, cy)).unwrap_or(lo);
-            f(y, lo, hi);
+            let (mut xa, mut xb) = (f64::INFINITY, f64::NEG_INFINITY);
+            if len2 > 0.0 {
+                let (a, b) = (along.at(cy), across.at(cy));
+                (xa, xb) = (a.0.max(b.0), a.1.min(b.1));
+            }
+            for (ex, ey) in [(0.0, 0.0), (dx, dy)] {
+                let r2 = m2 - (cy - ey) * (cy - ey);
+                if r2 >= 0.0 {
+                    let r = r2.sqrt();
+                    if xa <= xb {
+                        (xa, xb) = (xa.min(ex - r), xb.max(ex + r));
+                    } else {
+                        (xa, xb) = (ex - r, ex + r);
+                    }
+                }
+            }
+            if !(xa <= xb) {
+                continue;
+            }
+            // The run's pixels: centres `x + 0.5 - p.0` in `[xa, xb]`. An end within rounding of
+            // a centre is settled by the distance itself.
+            let (ua, ub) = (xa + p.0 - 0.5, xb + p.0 - 0.5);
+            let (mut lo, mut hi) = (fast_ceil(ua), fast_floor(ub));
+            if lo - ua < 1e-9 && !near(lo, cy) {
+                lo += 1.0;
+            } else if lo - ua > 1.0 - 1e-9 && near(lo - 1.0, cy) {
+                lo -= 1.0;
+            }
+            if ub - hi < 1e-9 && !near(hi, cy) {
+                hi -= 1.0;
+            } else if ub - hi > 1.0 - 1e-9 && near(hi + 1.0, cy) {
+                hi += 1.0;
+            }
+            let (lo, hi) = (lo.max(x0), hi.min(x1));
+            if lo <= hi {
+                f(y, lo as u32, hi as u32);
+            }
+        }
+    }
+}
+
+/// The solutions `X` of `lo <= a X + b cy <= hi` for each row `cy`: an interval
+/// `[c0 + g cy, c1 + g cy]`, all reals or none (`a = 0`).
+#[derive(Clone, Copy)]
+struct Slab {
+    c: (f64, f64),
+    g: f64,
+    /// `a = 0`: the `cy` range of all reals.
+    flat: Option<(f64, f64)>,
+}
+
+fn slab(a: f64, b: f64, lo: f64, hi: f64) -> Slab {
+    if a != 0.0 {
+        let (c0, c1) = if a > 0.0 { (lo / a, hi / a) } else { (hi / a, lo / a) };
+        Slab { c: (c0, c1), g: -b / a, flat: None }
+    } else {
+        // `lo <= b cy <= hi`
+        let r = if b > 0.0 { (lo / b, hi / b) } else if b < 0.0 { (hi / b, lo / b) } else if lo <= 0.0 && 0.0 <= hi { (f64::NEG_INFINITY, f64::INFINITY) } else { (f64::INFINITY, f64::NEG_INFINITY) };
+        Slab { c: (0.0, 0.0), g: 0.0, flat: Some(r) }
+    }
+}
+
+impl Slab {
+    #[inline]
+    fn at(&self, cy: f64) -> (f64, f64) {
+        match self.flat {
+            None => (self.c.0 + self.g * cy, self.c.1 + self.g * cy),
+            Some((y0, y1)) if y0 <= cy && cy <= y1 => (f64::NEG_INFINITY, f64::INFINITY),
+            Some(_) => (f64::INFINITY, f64::NEG_INFINITY),
         }
     }
 }
@@ -204,35 +280,45 @@ mod tests {
     #[test]
     fn polygon_band_centres_is_the_exact_band() {
         let (w, h) = (60u32, 40u32);
-        // an irregular closed polygon, partly off the image, with a zero-length edge
-        let poly = [(5.3, 4.1), (21.7, 9.9), (21.7, 9.9), (57.2, 2.5), (66.0, 31.4), (30.1, 38.7), (2.2, 25.0)];
-        let dist = |x: f64, y: f64| {
-            (0..poly.len())
-                .map(|k| {
-                    let (p, q) = (poly[k], poly[(k + 1) % poly.len()]);
-                    let (dx, dy) = (q.0 - p.0, q.1 - p.1);
-                    let len2 = dx * dx + dy * dy;
-                    let s = if len2 > 0.0 { (((x - p.0) * dx + (y - p.1) * dy) / len2).clamp(0.0, 1.0) } else { 0.0 };
-                    (x - p.0 - s * dx).hypot(y - p.1 - s * dy)
-                })
-                .fold(f64::INFINITY, f64::min)
-        };
-        for margin in [0.3, 0.75, 1.6] {
-            let mut exact = vec![false; (w * h) as usize];
-            polygon_band_centres(w, h, &poly, margin, |y, x| exact[(y * w + x) as usize] = true);
-            let mut n = 0;
-            for y in 0..h {
-                for x in 0..w {
-                    let i = (y * w + x) as usize;
-                    let d = dist(x as f64 + 0.5, y as f64 + 0.5);
-                    if (d - margin).abs() > 1e-9 {
-                        assert_eq!(exact[i], d < margin, "pixel ({x}, {y}) at {d} px, margin {margin}");
+        // an irregular closed polygon, partly off the image, with a zero-length edge; an
+        // axis-aligned one with edges on pixel centres and corners off the image; one smaller
+        // than a pixel
+        let polys: [&[(f64, f64)]; 3] = [
+            &[(5.3, 4.1), (21.7, 9.9), (21.7, 9.9), (57.2, 2.5), (66.0, 31.4), (30.1, 38.7), (2.2, 25.0)],
+            &[(10.5, -3.0), (40.5, -3.0), (40.5, 20.5), (70.0, 20.5), (70.0, 30.5), (10.5, 30.5)],
+            &[(30.2, 15.1), (30.6, 15.3), (30.4, 15.8)],
+        ];
+        for (j, poly) in polys.iter().enumerate() {
+            let dist = |x: f64, y: f64| {
+                (0..poly.len())
+                    .map(|k| {
+                        let (p, q) = (poly[k], poly[(k + 1) % poly.len()]);
+                        let (dx, dy) = (q.0 - p.0, q.1 - p.1);
+                        let len2 = dx * dx + dy * dy;
+                        let s = if len2 > 0.0 { (((x - p.0) * dx + (y - p.1) * dy) / len2).clamp(0.0, 1.0) } else { 0.0 };
+                        (x - p.0 - s * dx).hypot(y - p.1 - s * dy)
+                    })
+                    .fold(f64::INFINITY, f64::min)
+            };
+            for margin in [0.3, 0.5, 0.75, 1.6] {
+                let mut exact = vec![false; (w * h) as usize];
+                polygon_band_centres(w, h, poly, margin, |y, x| exact[(y * w + x) as usize] = true);
+                let mut n = 0;
+                for y in 0..h {
+                    for x in 0..w {
+                        let i = (y * w + x) as usize;
+                        let d = dist(x as f64 + 0.5, y as f64 + 0.5);
+                        if (d - margin).abs() > 1e-9 {
+                            assert_eq!(exact[i], d < margin, "polygon {j}: pixel ({x}, {y}) at {d} px, margin {margin}");
+                        }
+                        n += exact[i] as usize;
                     }
-                    n += exact[i] as usize;
+                }
+                if j == 0 {
+                    // ~2 margin px per px of outline (~150 px in view)
+                    assert!(n as f64 > 1.5 * margin * 150.0 && (n as f64) < 3.0 * margin * 150.0 + 60.0, "margin {margin}: {n} pixels");
                 }
             }
-            // ~2 margin px per px of outline (~150 px in view)
-            assert!(n as f64 > 1.5 * margin * 150.0 && (n as f64) < 3.0 * margin * 150.0 + 60.0, "margin {margin}: {n} pixels");
         }
     }
 }
