@@ -64,13 +64,13 @@ use coverage::{pixel_coverage_memo, ChordMemo, Disk};
 #[cfg(test)]
 use coverage::pixel_coverage;
 use footprint::{fast_ceil, fast_floor, Footprint};
-use pixel::{event_timestamp_us, has_pending_crossing, log_intensity, lowpass_ramp, lowpass_rate_scale, lowpass_tau_us, pixel_crossings, settle, PixelState, Segment, LEVEL_TOL};
+use pixel::{event_timestamp_us, LOWPASS_DARK_OFFSET, has_pending_crossing, log_intensity, lowpass_ramp, lowpass_ramp_decay, lowpass_rate_scale, lowpass_tau_us, pixel_crossings, settle, PixelState, Segment, LEVEL_TOL};
 
 /// A ball probe counts as in view if its disk comes within this many px of the image.
 const REGION_MARGIN_PX: f64 = 2.0;
 /// Pixels within this many px of the ball's disk at either end of a segment are evaluated:
 /// the coverage is exactly zero beyond the disk, the margin only absorbs rounding.
-const DISK_MARGIN_PX: f64 = 0.5;
+const DISK_MARGIN_PX: f64 = 1e-3;
 /// Pixels whose centres lie within this many px of the bat's rim polygon are evaluated: the
 /// coverage ramp, read at the centre, reaches 0.5 px (in ideal coordinates; a few % more
 /// through the lens) beyond the conic, the polygon is within 0.1 px of it, and a centre the
@@ -676,23 +676,32 @@ fn render_pixel(px: &mut PixelState, i: usize, ta_us: f64, tb_us: f64, (ia, la):
         }
         // A deferred stretch's output bends (it lags its ramping input): solved in closed form
         // at render-step pieces, each crossing interpolated within its piece.
-        // (A render step is one piece.)
-        let (mut lf_a, mut last) = (px.lf, (ta_us, ia, la));
-        if tb_us - ta_us > lp.piece_us {
+        let (lf_a, t0) = if tb_us - ta_us > lp.piece_us {
+            // n equal pieces; the intensity ramps linearly, so the pieces' rates `h / tau`
+            // rise in equal steps and their decays are a geometric sequence (two exps).
+            debug_assert!(ia >= 0.0 && ib >= 0.0, "intensities are never negative");
             let n = fast_ceil((tb_us - ta_us) / lp.piece_us) as usize;
-            let at = |k: usize| if k == n { (tb_us, ib, lb) } else { let f = k as f64 / n as f64; (ta_us + f * (tb_us - ta_us), ia + f * (ib - ia), la + f * (lb - la)) };
+            let at = |k: usize| if k == n { (tb_us, lb) } else { let f = k as f64 / n as f64; (ta_us + f * (tb_us - ta_us), la + f * (lb - la)) };
+            let h_scale = (tb_us - ta_us) / n as f64 * lp.rate_scale;
+            let (rate0, d_rate) = (h_scale * (ia + 0.5 * (ib - ia) / n as f64 + LOWPASS_DARK_OFFSET), h_scale * (ib - ia) / n as f64);
+            let (mut decay, ratio) = ((-rate0).exp(), (-d_rate).exp());
+            let mut lf_a = px.lf;
             for k in 1..n {
-                let ((t0, i0, l0), (t1, i1, l1)) = (at(k - 1), at(k));
-                let lf = lowpass_ramp(lf_a, l0, l1, t1 - t0, lp.rate_scale, 0.5 * (i0 + i1));
+                let ((t0, l0), (t1, l1)) = (at(k - 1), at(k));
+                let lf = lowpass_ramp_decay(lf_a, l0, l1, rate0 + (k - 1) as f64 * d_rate, decay);
                 pixel_crossings(&mut px.l_ref, Segment { ta_us: t0, la: lf_a, tb_us: t1, lb: lf }, px.c_on, px.c_off, &mut *emit);
-                lf_a = lf;
+                (lf_a, decay) = (lf, decay * ratio);
             }
-            last = at(n - 1);
-        }
-        let (t0, i0, l0) = last;
-        let lf_b = lowpass_ramp(lf_a, l0, lb, tb_us - t0, lp.rate_scale, 0.5 * (i0 + ib));
-        px.lf = lf_b;
-        Segment { ta_us: t0, la: lf_a, tb_us, lb: lf_b }
+            let (t0, l0) = at(n - 1);
+            px.lf = lowpass_ramp_decay(lf_a, l0, lb, rate0 + (n - 1) as f64 * d_rate, decay);
+            (lf_a, t0)
+        } else {
+            // a render step: one piece
+            let lf_a = px.lf;
+            px.lf = lowpass_ramp(lf_a, la, lb, tb_us - ta_us, lp.rate_scale, 0.5 * (ia + ib));
+            (lf_a, ta_us)
+        };
+        Segment { ta_us: t0, la: lf_a, tb_us, lb: px.lf }
     } else {
         px.lf = lb;
         Segment { ta_us, la, tb_us, lb }
@@ -1539,6 +1548,11 @@ impl EventCamera {
                 let a = if first { self.pixel_intensity(va, x, y, i, &mut memo) } else { (self.px[i].i_in, self.px[i].l_in) };
                 let b = self.pixel_intensity(vb, x, y, i, &mut memo);
                 evals += 1 + first as u64;
+                if !first && a == b {
+                    // An input constant since the last render: nothing to draw (a lagging
+                    // output settles in closed form when next rendered, or on the active list).
+                    continue;
+                }
                 render_pixel(&mut self.px[i], i, ta_us, tb_us, a, b, &lowpass, &mut self.active, &mut emit);
             }
         }
@@ -2334,6 +2348,54 @@ mod tests {
             assert!(on && (t - expected).abs() < 1e-6, "crossing {k}: {t} vs {expected}");
         }
         assert!((px.lf - l1).abs() < 1e-12 && !has_pending_crossing(&px));
+    }
+
+    /// A stretch's low-pass in pieces (the decays a geometric sequence) against a fine RK4
+    /// integration of `dLf/dt = (L(t) - Lf) / tau(I(t))`, the input and its intensity ramping
+    /// linearly: the output within 2e-3 log units (1 % of C: each piece takes `tau` at its mean
+    /// intensity, measured ~7e-4 for a 0.15 -> 1 ramp in 50 us pieces) and every crossing
+    /// within 1.5 us (linear within a piece; measured <= 0.8 us, under the 1 us clock).
+    #[test]
+    fn camera_lowpass_stretch_matches_integration() {
+        let (cutoff, c) = (300.0, 0.2);
+        for (ia, ib, lag) in [(0.15, 1.0, 0.0), (1.0, 0.15, 0.0), (0.4, 0.9, -0.3)] {
+            let (la, lb) = (log_intensity(ia), log_intensity(ib));
+            let (ta, tb, piece) = (0.0, 600.0, 50.0);
+            let l_ref0 = la + lag;
+            let mut px = PixelState { l_ref: l_ref0, lf: la + lag, tf_us: ta, l_in: la, i_in: ia, c_on: c, c_off: c, in_active: false, deferred: false };
+            let lp = Lowpass { cutoff, rate_scale: lowpass_rate_scale(cutoff), piece_us: piece };
+            let (mut got, mut active) = (Vec::new(), Vec::new());
+            render_pixel(&mut px, 0, ta, tb, (ia, la), (ib, lb), &lp, &mut active, &mut |t, on| got.push((t, on)));
+            // RK4 at 0.01 us; crossings by linear interpolation within a step
+            let f = |t: f64, lf: f64| {
+                let u = (t - ta) / (tb - ta);
+                (la + u * (lb - la) - lf) / lowpass_tau_us(cutoff, ia + u * (ib - ia))
+            };
+            let (mut lf, mut l_ref, dt) = (la + lag, l_ref0, 0.01);
+            let mut want = Vec::new();
+            for k in 0..((tb - ta) / dt) as usize {
+                let t = ta + k as f64 * dt;
+                let k1 = f(t, lf);
+                let k2 = f(t + 0.5 * dt, lf + 0.5 * dt * k1);
+                let k3 = f(t + 0.5 * dt, lf + 0.5 * dt * k2);
+                let k4 = f(t + dt, lf + dt * k3);
+                let next = lf + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+                while next >= l_ref + c || next <= l_ref - c {
+                    let (level, on) = if next >= l_ref + c { (l_ref + c, true) } else { (l_ref - c, false) };
+                    want.push((t + dt * (level - lf) / (next - lf), on));
+                    l_ref = level;
+                }
+                lf = next;
+            }
+            assert!((px.lf - lf).abs() < 2e-3, "{ia} -> {ib}: output {} vs {lf}", px.lf);
+            assert_eq!(got.len(), want.len(), "{ia} -> {ib}: {got:?} vs {want:?}");
+            assert!(got.len() >= 2, "{ia} -> {ib}: {} crossings", got.len());
+            let worst = got.iter().zip(&want).map(|(g, w)| (g.0 - w.0).abs()).fold(0.0, f64::max);
+            println!("{ia} -> {ib}: output {:.6} vs {lf:.6}, {} crossings, worst {worst:.3} us apart", px.lf, got.len());
+            for (g, w) in got.iter().zip(&want) {
+                assert!(g.1 == w.1 && (g.0 - w.0).abs() < 1.5, "{ia} -> {ib}: crossing at {:.2} us vs {:.2} us", g.0, w.0);
+            }
+        }
     }
 
     /// With low-pass and noise on, the whole camera still emits sorted events in the call's

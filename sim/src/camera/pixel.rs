@@ -13,7 +13,7 @@ pub(super) const LOG_EPS: f64 = 1e-3;
 pub(super) const LEVEL_TOL: f64 = 1e-9;
 /// v2e's photoreceptor cutoff scaling: `f_cut(I) = f_max (I + 20/255) / (1 + 20/255)`, with
 /// `I = 1` the full-white intensity (v2e: `(DN + 20) / 275`).
-const LOWPASS_DARK_OFFSET: f64 = 20.0 / 255.0;
+pub(super) const LOWPASS_DARK_OFFSET: f64 = 20.0 / 255.0;
 
 /// `L = ln(eps + I)`.
 #[inline]
@@ -141,8 +141,14 @@ pub(super) fn lowpass_rate_scale(cutoff_hz: f64) -> f64 {
 #[inline]
 pub(super) fn lowpass_ramp(lf_a: f64, la: f64, lb: f64, h_us: f64, rate_scale: f64, i_mean: f64) -> f64 {
     let h_rate = h_us * rate_scale * (i_mean.max(0.0) + LOWPASS_DARK_OFFSET);
+    lowpass_ramp_decay(lf_a, la, lb, h_rate, (-h_rate).exp())
+}
+
+/// [`lowpass_ramp`] given `h / tau` and its decay `exp(-h / tau)`.
+#[inline]
+pub(super) fn lowpass_ramp_decay(lf_a: f64, la: f64, lb: f64, h_rate: f64, decay: f64) -> f64 {
     let g_tau = (lb - la) / h_rate; // g tau = (lb - la) / (h / tau)
-    lb - g_tau + (lf_a - la + g_tau) * (-h_rate).exp()
+    lb - g_tau + (lf_a - la + g_tau) * decay
 }
 
 /// The timestamp of a crossing at `t_us`: the next whole microsecond, kept inside the call's
