@@ -681,18 +681,18 @@ fn render_pixel(px: &mut PixelState, i: usize, ta_us: f64, tb_us: f64, (ia, la):
             // rise in equal steps and their decays are a geometric sequence (two exps).
             debug_assert!(ia >= 0.0 && ib >= 0.0, "intensities are never negative");
             let n = fast_ceil((tb_us - ta_us) / lp.piece_us) as usize;
-            let at = |k: usize| if k == n { (tb_us, lb) } else { let f = k as f64 / n as f64; (ta_us + f * (tb_us - ta_us), la + f * (lb - la)) };
-            let h_scale = (tb_us - ta_us) / n as f64 * lp.rate_scale;
-            let (rate0, d_rate) = (h_scale * (ia + 0.5 * (ib - ia) / n as f64 + LOWPASS_DARK_OFFSET), h_scale * (ib - ia) / n as f64);
+            let inv_n = 1.0 / n as f64;
+            let (dt, dl, di) = ((tb_us - ta_us) * inv_n, (lb - la) * inv_n, (ib - ia) * inv_n);
+            let h_scale = dt * lp.rate_scale;
+            let (rate0, d_rate) = (h_scale * (ia + 0.5 * di + LOWPASS_DARK_OFFSET), h_scale * di);
             let (mut decay, ratio) = ((-rate0).exp(), (-d_rate).exp());
-            let mut lf_a = px.lf;
+            let (mut lf_a, mut t0, mut l0) = (px.lf, ta_us, la);
             for k in 1..n {
-                let ((t0, l0), (t1, l1)) = (at(k - 1), at(k));
+                let (t1, l1) = (ta_us + k as f64 * dt, la + k as f64 * dl);
                 let lf = lowpass_ramp_decay(lf_a, l0, l1, rate0 + (k - 1) as f64 * d_rate, decay);
                 pixel_crossings(&mut px.l_ref, Segment { ta_us: t0, la: lf_a, tb_us: t1, lb: lf }, px.c_on, px.c_off, &mut *emit);
-                (lf_a, decay) = (lf, decay * ratio);
+                (lf_a, decay, t0, l0) = (lf, decay * ratio, t1, l1);
             }
-            let (t0, l0) = at(n - 1);
             px.lf = lowpass_ramp_decay(lf_a, l0, lb, rate0 + (n - 1) as f64 * d_rate, decay);
             (lf_a, t0)
         } else {
@@ -1823,8 +1823,10 @@ mod tests {
         assert!(ends.iter().all(|&e| e));
     }
 
-    /// The exact pixel areas of a disk sum to pi r^2 (up to rounding) wherever it sits, and a
-    /// pixel deep inside / far outside is 1 / 0.
+    /// The exact pixel areas of a disk sum to pi r^2 (up to rounding) wherever it sits, each
+    /// matches a 20,000-point midpoint integration of the disk's chord within the pixel's row
+    /// (within 1e-6: the midpoint rule's error at the chord's square-root ends), and a pixel
+    /// deep inside / far outside is 1 / 0.
     #[test]
     fn coverage_sums_to_disk_area() {
         for &(u, v, r) in &[(10.3, 12.7, 1.88), (20.0, 20.0, 0.3), (15.5, 9.25, 0.05), (30.1, 30.9, 7.4), (8.0, 8.0, 1.0)] {
@@ -1832,6 +1834,22 @@ mod tests {
             let total: f64 = (0..60).flat_map(|y| (0..60).map(move |x| (x, y))).map(|(x, y)| pixel_coverage(&disk, x, y)).sum();
             let area = std::f64::consts::PI * r * r;
             assert!((total - area).abs() < 1e-9 * area.max(1.0), "r = {r}: {total} vs {area}");
+        }
+        // Each pixel against a midpoint integration of the disk's chord within its row.
+        for disk in [Disk { u: 30.1, v: 30.9, r_px: 7.4 }, Disk { u: 10.3, v: 12.7, r_px: 1.88 }, Disk { u: 20.5, v: 20.0, r_px: 0.7 }] {
+            for (x, y) in (0..45).flat_map(|y| (0..45).map(move |x| (x, y))) {
+                let n = 20_000;
+                let numeric: f64 = (0..n)
+                    .map(|k| {
+                        let dx = x as f64 + (k as f64 + 0.5) / n as f64 - disk.u;
+                        let h = (disk.r_px * disk.r_px - dx * dx).max(0.0).sqrt();
+                        ((disk.v + h).min(y as f64 + 1.0) - (disk.v - h).max(y as f64)).max(0.0)
+                    })
+                    .sum::<f64>()
+                    / n as f64;
+                let exact = pixel_coverage(&disk, x, y);
+                assert!((exact - numeric).abs() < 1e-6, "disk {disk:?}, pixel ({x}, {y}): {exact} vs {numeric}");
+            }
         }
         let big = Disk { u: 30.0, v: 30.0, r_px: 5.0 };
         assert_eq!(pixel_coverage(&big, 30, 30), 1.0);

@@ -108,27 +108,26 @@ impl ChordMemo {
     }
 }
 
-/// Area of the disk of radius `r` at the origin with `X >= x` and `Y >= y`, for `y >= 0`.
-fn upper_cap_area(x: f64, y: f64, r: f64, hci: &mut ChordMemo) -> f64 {
-    if y >= r {
-        return 0.0;
-    }
-    let x_end = (r * r - y * y).sqrt();
-    let x_start = x.max(-x_end);
-    if x_start >= x_end {
-        return 0.0;
-    }
-    hci.get(x_end) - hci.get(x_start) - y * (x_end - x_start)
-}
-
-/// Area of the disk of radius `r` at the origin with `X >= x` and `Y >= y` (any signs).
-fn quadrant_area(x: f64, y: f64, r: f64, hci: &mut ChordMemo) -> f64 {
+/// Area of the disk of radius `r` at the origin with `x0 <= X <= x1` and `Y >= y`:
+/// `integral over [x0, x1] of (sqrt(r^2 - X^2) - y)+ dX` for `y >= 0` (the chord ends at
+/// `+-sqrt(r^2 - y^2)` clamp the interval); for `y < 0`, the whole strip minus its mirror
+/// image `Y > -y`.
+#[inline]
+fn strip_area_above(x0: f64, x1: f64, y: f64, r: f64, hci: &mut ChordMemo) -> f64 {
+    let mut cap = |y: f64| {
+        if y >= r {
+            return 0.0;
+        }
+        let x_end = (r * r - y * y).sqrt();
+        let (c0, c1) = (x0.clamp(-x_end, x_end), x1.clamp(-x_end, x_end));
+        hci.get(c1) - hci.get(c0) - y * (c1 - c0)
+    };
     if y >= 0.0 {
-        upper_cap_area(x, y, r, hci)
+        cap(y)
     } else {
-        // {X >= x} minus {X >= x, Y < y}, the latter mirrored to {X >= x, Y > -y}.
-        let right_of_x = if x >= r { 0.0 } else { 2.0 * (hci.get(r) - hci.get(x)) };
-        right_of_x - upper_cap_area(x, -y, r, hci)
+        let below = cap(-y);
+        let (c0, c1) = (x0.clamp(-r, r), x1.clamp(-r, r));
+        2.0 * (hci.get(c1) - hci.get(c0)) - below
     }
 }
 
@@ -141,7 +140,7 @@ fn fully_covered(disk: &Disk, px: usize, py: usize) -> bool {
 }
 
 /// The fraction of pixel `(px, py)` (the square `[px, px+1) x [py, py+1)`) covered by `disk`:
-/// the exact area, by inclusion-exclusion of four quadrant areas.
+/// the exact area, as the difference of the areas above its two row edges.
 #[cfg(test)]
 pub(super) fn pixel_coverage(disk: &Disk, px: usize, py: usize) -> f64 {
     pixel_coverage_memo(disk, px, py, &mut ChordMemo::new())
@@ -166,6 +165,6 @@ pub(super) fn pixel_coverage_memo(disk: &Disk, px: usize, py: usize, memo: &mut 
         return 1.0;
     }
     let hci = memo.for_radius(r);
-    let area = quadrant_area(x0, y0, r, hci) - quadrant_area(x1, y0, r, hci) - quadrant_area(x0, y1, r, hci) + quadrant_area(x1, y1, r, hci);
+    let area = strip_area_above(x0, x1, y0, r, hci) - strip_area_above(x0, x1, y1, r, hci);
     area.clamp(0.0, 1.0)
 }
