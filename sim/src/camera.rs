@@ -2372,11 +2372,12 @@ mod tests {
     /// integration of `dLf/dt = (L(t) - Lf) / tau(I(t))`, the input and its intensity ramping
     /// linearly: the output within 2e-3 log units (1 % of C: each piece takes `tau` at its mean
     /// intensity, measured ~7e-4 for a 0.15 -> 1 ramp in 50 us pieces) and every crossing
-    /// within 1.5 us (linear within a piece; measured <= 0.8 us, under the 1 us clock).
+    /// within 1.5 us (linear within a piece; measured <= 0.8 us, under the 1 us clock); the
+    /// last case fires nothing.
     #[test]
     fn camera_lowpass_stretch_matches_integration() {
         let (cutoff, c) = (300.0, 0.2);
-        for (ia, ib, lag) in [(0.15, 1.0, 0.0), (1.0, 0.15, 0.0), (0.4, 0.9, -0.3)] {
+        for (ia, ib, lag, fires) in [(0.15, 1.0, 0.0, true), (1.0, 0.15, 0.0, true), (0.4, 0.9, -0.3, true), (0.5, 0.56, 0.05, false)] {
             let (la, lb) = (log_intensity(ia), log_intensity(ib));
             let (ta, tb, piece) = (0.0, 600.0, 50.0);
             let l_ref0 = la + lag;
@@ -2407,7 +2408,7 @@ mod tests {
             }
             assert!((px.lf - lf).abs() < 2e-3, "{ia} -> {ib}: output {} vs {lf}", px.lf);
             assert_eq!(got.len(), want.len(), "{ia} -> {ib}: {got:?} vs {want:?}");
-            assert!(got.len() >= 2, "{ia} -> {ib}: {} crossings", got.len());
+            assert!(got.len() >= 2 || !fires, "{ia} -> {ib}: {} crossings", got.len());
             let worst = got.iter().zip(&want).map(|(g, w)| (g.0 - w.0).abs()).fold(0.0, f64::max);
             println!("{ia} -> {ib}: output {:.6} vs {lf:.6}, {} crossings, worst {worst:.3} us apart", px.lf, got.len());
             for (g, w) in got.iter().zip(&want) {
