@@ -64,7 +64,7 @@ use coverage::{pixel_coverage_memo, ChordMemo, Disk};
 #[cfg(test)]
 use coverage::pixel_coverage;
 use footprint::{fast_ceil, fast_floor, Footprint};
-use pixel::{event_timestamp_us, LOWPASS_DARK_OFFSET, has_pending_crossing, log_intensity, lowpass_ramp, lowpass_ramp_decay, lowpass_rate_scale, lowpass_tau_us, pixel_crossings, settle, PixelState, Segment, LEVEL_TOL};
+use pixel::{event_timestamp_us, LOWPASS_DARK_OFFSET, has_pending_crossing, log_intensity, lowpass_ramp, lowpass_ramp_decay, lowpass_rate_scale, lowpass_tau_us, pixel_crossings, settle, tail_crossings, PixelState, Segment, LEVEL_TOL};
 
 /// A ball probe counts as in view if its disk comes within this many px of the image.
 const REGION_MARGIN_PX: f64 = 2.0;
@@ -1560,10 +1560,10 @@ impl EventCamera {
         self.footprint = fp;
     }
 
-    /// Solves the low-pass tails of the pixels not rendered at the end of the call, up to
-    /// `t1_us`; drops those with no crossing ahead (their state stays exact: the tail is
-    /// re-evaluated in closed form when they are rendered again). A tail whose next crossing
-    /// is known to come after `t1_us` is left anchored where it is: nothing to do this call.
+    /// Fires the crossings of the active low-pass tails up to `t1_us`, each tail a closed form
+    /// from where it is anchored (its last render: the state is not moved); drops those with
+    /// no crossing ahead. A tail whose next crossing is known to come after `t1_us` has
+    /// nothing to do this call.
     fn settle_active(&mut self, t1_us: i64, keys: &EventKeys, raw: &mut Vec<u64>) {
         let cutoff = self.config.lowpass_cutoff_hz;
         if cutoff <= 0.0 {
@@ -1580,14 +1580,11 @@ impl EventCamera {
             }
             let (xu, yu) = ((i % width) as u16, (i / width) as u16);
             let tau = lowpass_tau_us(cutoff, px.i_in);
-            let (anchor_us, lf) = (px.tf_us, px.lf);
-            tail.next_us = settle(px, t_end, tau, |t_us, on| raw.push(keys.crossing(t_us, xu, yu, on)));
+            // The tail stays anchored where it was: its next crossing time is then the one
+            // just computed until the pixel is rendered again.
+            tail.next_us = tail_crossings(px, t_end, tau, |t_us, on| raw.push(keys.crossing(t_us, xu, yu, on)));
+            tail.anchor_us = px.tf_us;
             self.stats.settles += 1;
-            if tail.next_us.is_finite() {
-                // Keep the tail's anchor: the next crossing time stays the one just computed.
-                (px.tf_us, px.lf) = (anchor_us, lf);
-                tail.anchor_us = anchor_us;
-            }
             let keep = has_pending_crossing(px);
             px.in_active = keep;
             keep
@@ -2366,6 +2363,14 @@ mod tests {
             assert!(on && (t - expected).abs() < 1e-6, "crossing {k}: {t} vs {expected}");
         }
         assert!((px.lf - l1).abs() < 1e-12 && !has_pending_crossing(&px));
+        // The crossings alone, the state left anchored: the same instants (to rounding).
+        let mut anchored = PixelState { l_ref: l0, lf: l0, tf_us: 0.0, l_in: l1, i_in: 1.0, c_on: c, c_off: c, in_active: false, deferred: false };
+        let mut again = Vec::new();
+        let next = tail_crossings(&mut anchored, 700.0, tau, |t, on| again.push((t, on)));
+        assert!(next > 700.0 && (next - times[again.len()].0).abs() < 1e-9, "next crossing {next}");
+        tail_crossings(&mut anchored, 1e5, tau, |t, on| again.push((t, on)));
+        assert!(again.len() == times.len() && again.iter().zip(&times).all(|(a, b)| a.1 == b.1 && (a.0 - b.0).abs() < 1e-9));
+        assert!((anchored.tf_us, anchored.lf) == (0.0, l0) && !has_pending_crossing(&anchored));
     }
 
     /// A stretch's low-pass in pieces (the decays a geometric sequence) against a fine RK4
@@ -2639,7 +2644,7 @@ mod tests {
     /// distorted, with and without the photoreceptor low-pass (whose bending output is solved
     /// at step-long pieces of a stretch). Measured: counts within 0.02 %, 20 and 62 of ~37,000
     /// pixels with another count, a pixel's k-th events 4 us apart at the 95th percentile,
-    /// 4.1x fewer pixel evaluations. Asserted: counts within 0.2 %, >= 99.5 % of the pixels
+    /// 4.6x fewer pixel evaluations. Asserted: counts within 0.2 %, >= 99.5 % of the pixels
     /// with the same count, p95 <= 5 us, at most a third of the evaluations.
     #[test]
     fn camera_deferred_interior_matches_every_step() {

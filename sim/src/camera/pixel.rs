@@ -97,9 +97,20 @@ pub(super) fn lowpass_tau_us(cutoff_hz: f64, i: f64) -> f64 {
 /// at their exact instants (a level within `LEVEL_TOL` of `l_in` counts as reached when `Lf`
 /// is within `LEVEL_TOL` of it), then moves the state to `t_end_us`. Returns the instant of
 /// the next crossing after `t_end_us` (infinite if none is pending).
-pub(super) fn settle(px: &mut PixelState, t_end_us: f64, tau_us: f64, mut emit: impl FnMut(f64, bool)) -> f64 {
+pub(super) fn settle(px: &mut PixelState, t_end_us: f64, tau_us: f64, emit: impl FnMut(f64, bool)) -> f64 {
+    let next_us = tail_crossings(px, t_end_us, tau_us, emit);
+    if t_end_us > px.tf_us {
+        px.lf = px.l_in + (px.lf - px.l_in) * (-(t_end_us - px.tf_us) / tau_us).exp();
+        px.tf_us = t_end_us;
+    }
+    next_us
+}
+
+/// [`settle`]'s crossings alone: the state stays anchored at `tf_us` (exact as it is, the tail
+/// being a closed form from there), only the reference moves.
+pub(super) fn tail_crossings(px: &mut PixelState, t_end_us: f64, tau_us: f64, mut emit: impl FnMut(f64, bool)) -> f64 {
     let (t0, d0) = (px.tf_us, px.lf - px.l_in);
-    let next_us = loop {
+    loop {
         let (target, on) = if px.l_in - px.l_ref >= px.c_on - LEVEL_TOL {
             (px.l_ref + px.c_on - px.l_in, true)
         } else if px.l_ref - px.l_in >= px.c_off - LEVEL_TOL {
@@ -120,12 +131,7 @@ pub(super) fn settle(px: &mut PixelState, t_end_us: f64, tau_us: f64, mut emit: 
         }
         emit(t, on);
         px.l_ref += if on { px.c_on } else { -px.c_off };
-    };
-    if t_end_us > t0 {
-        px.lf = px.l_in + d0 * (-(t_end_us - t0) / tau_us).exp();
-        px.tf_us = t_end_us;
     }
-    next_us
 }
 
 /// The photoreceptor's rate `1 / tau` (per us) at linear intensity `i` is `k (I + 20/255)`
