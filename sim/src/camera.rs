@@ -76,8 +76,10 @@ const DISK_MARGIN_PX: f64 = 1e-3;
 /// through the lens) beyond the conic, the polygon is within 0.1 px of it, and a centre the
 /// rim crosses mid-step lies within a quarter of the step's 0.5 px of one end's rim.
 const BAT_MARGIN_PX: f64 = 1.0;
-/// Pixels within this many px of an arm link's outline polygon are evaluated (as the bat's).
-const LINK_MARGIN_PX: f64 = 1.0;
+/// Pixels within this many px of an arm link's outline polygon are evaluated: the coverage
+/// ramp, read at the centre from the exact distance in the image, reaches 0.5 px beyond the
+/// outline, the polygon is within 0.1 px of it, and some room for rounding.
+const LINK_MARGIN_PX: f64 = 0.65;
 /// The longest edge of a link's outline polygon (px): each edge's band is scanned over its box.
 const LINK_EDGE_PX: f64 = 4.0;
 /// The band around the logo's edge polygon (px, from pixel centres, where the radiance is
