@@ -26,23 +26,23 @@
 //! that interpolation (or, for a pixel whose input is constant, from the exact exponential).
 //! Noise processes (labelled as noise): shot noise, leak events, hot pixels.
 //!
-//! Cost scales with the moving objects' footprints, not with the sensor: each render segment
-//! visits only the pixels whose input can change over it (sim/src/camera/footprint.rs), row
-//! by row: those the ball's disk covers at either end (a flat ball's interior, covered at
-//! both, is skipped) and those near the bat's rim and the links' outlines at either end. A
-//! pixel the objects left keeps a constant input, so its low-pass tail is solved in closed
-//! form and left alone until its next crossing (no per-step work). The render step is
-//! adaptive and per object (the projected ball, its logo's surface, and the arm's bat rim and
-//! link ends each move at most `max_step_px` per step; objects whose footprints may overlap
-//! share the finer step) and lies on a global grid (1 ms / n below 1 ms). Within the shaded
-//! ball, only the rim and a band around the logo's edge need that step: the pixels it covers
-//! fully away from the logo's edge see a smooth shading that moves with the ball's
-//! translation alone, so they are rendered over stretches of `interior_step_px` of it (ESIM's
-//! idea of a step bounded by how the input bends, applied per region). Noise is drawn as
-//! sensor-wide Poisson processes, not per pixel. Events are packed into `u64` keys in output
-//! order and radix-sorted. [`EventCamera::full_frame_reference`] evaluates every pixel at
-//! every render instant instead: the tests check that both give the same events (with the
-//! interior at every step) and that the stretches fire the same events within microseconds.
+//! Cost scales with the moving objects' footprints, not with the sensor: each render segment visits
+//! only the pixels whose input can change over it (sim/src/camera/footprint.rs), row by row: those
+//! the ball's disk covers at either end (a flat ball's interior, covered at both, is skipped) and
+//! those near the bat's rim and the links' outlines at either end; one whose input comes out
+//! unchanged is not rendered. A pixel the objects left keeps a constant input, so its low-pass tail
+//! is solved in closed form and left alone until its next crossing (no per-step work). The render
+//! step is adaptive and per object (the projected ball, its logo's surface, and the arm's bat rim
+//! and link ends each move at most `max_step_px` per step; objects whose footprints may overlap
+//! share the finer step) and lies on a global grid (1 ms / n below 1 ms). Within the shaded ball,
+//! only the rim and a band around the logo's edge need that step: the pixels it covers fully away
+//! from the logo's edge see a smooth shading that moves with the ball's translation alone, so they
+//! are rendered over stretches of `interior_step_px` of it (ESIM's idea of a step bounded by how
+//! the input bends, applied per region). Noise is drawn as sensor-wide Poisson processes, not per
+//! pixel. Events are packed into `u64` keys in output order and radix-sorted.
+//! [`EventCamera::full_frame_reference`] evaluates every pixel at every render instant instead: the
+//! tests check that both give the same events (with the interior at every step) and that the
+//! stretches fire the same events within microseconds.
 
 use nalgebra::{Matrix3, Point3, UnitQuaternion, Vector3};
 use std::sync::Arc;
