@@ -80,8 +80,6 @@ const BAT_MARGIN_PX: f64 = 1.0;
 /// ramp, read at the centre from the exact distance in the image, reaches 0.5 px beyond the
 /// outline, the polygon is within 0.1 px of it, and some room for rounding.
 const LINK_MARGIN_PX: f64 = 0.65;
-/// The longest edge of a link's outline polygon (px): each edge's band is scanned over its box.
-const LINK_EDGE_PX: f64 = 4.0;
 /// The band around the logo's edge polygon (px, from pixel centres, where the radiance is
 /// read) that is rendered at every step: half the edge's 1 px ramp (measured on the surface
 /// at the disk's scale: no wider on the image, but for the near side's perspective and the
@@ -533,8 +531,8 @@ struct BatView {
 #[derive(Clone, Debug)]
 struct LinkView {
     image: TaperedCapsule,
-    /// Its outline (a polygon within 0.1 px of it, edges <= `LINK_EDGE_PX`; empty when the
-    /// link and its band lie outside the image).
+    /// Its outline (a polygon within 0.1 px of it; empty when the link and its band lie
+    /// outside the image).
     outline: Vec<(f64, f64)>,
     /// The pixels its coverage can reach (the ramp's half pixel included).
     bounds: BoxPx,
@@ -1201,7 +1199,7 @@ impl EventCamera {
         // A link entirely outside the image (its band included) changes no pixel: no outline.
         let (w, h) = (self.image.pinhole.width as f64, self.image.pinhole.height as f64);
         let image_px = BoxPx { x0: -LINK_MARGIN_PX, y0: -LINK_MARGIN_PX, x1: w + LINK_MARGIN_PX, y1: h + LINK_MARGIN_PX };
-        let outline = if bounds.intersects(&image_px) { image.outline(LINK_EDGE_PX) } else { Vec::new() };
+        let outline = if bounds.intersects(&image_px) { image.outline() } else { Vec::new() };
         Some(LinkView { outline, image, bounds, depth })
     }
 
@@ -1234,8 +1232,10 @@ impl EventCamera {
         let c0 = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, -b.radius_m * b.radius_m));
         let conic = h_inv.transpose() * c0 * h_inv;
         let r_px = self.image.pinhole.fx * b.radius_m / c.z;
-        // Polygon edges of ~4 px: the sagitta is (4 px)^2 / (8 r) <= 0.1 px for r >= 20 px.
-        let n = ((2.0 * std::f64::consts::PI * r_px / 4.0).ceil() as usize).clamp(16, 512);
+        // Equal steps of the rim's own angle: the image ellipse's chords then have a sagitta of
+        // at most a (1 - cos(step / 2)), a ~ r_px its major radius, <= 0.1 px.
+        let step = 2.0 * (1.0 - 0.1 / r_px.max(0.1)).max(-1.0).acos();
+        let n = ((2.0 * std::f64::consts::PI / step.max(1e-3)).ceil() as usize).clamp(16, 1024);
         // The rim's angles by rotation (one sincos per polygon, not per vertex).
         let (sin_d, cos_d) = (2.0 * std::f64::consts::PI / n as f64).sin_cos();
         let (mut cos_a, mut sin_a) = (1.0f64, 0.0f64);
@@ -2296,6 +2296,31 @@ mod tests {
             let (u, v) = (e.x as f64 + 0.5, e.y as f64 + 0.5);
             let d = view.rim_px.iter().map(|p| (p.0 - u).hypot(p.1 - v)).fold(f64::INFINITY, f64::min);
             assert!(d < 2.5 + 4.0, "event {e:?} {d:.2} px from the rim");
+        }
+    }
+
+    /// The bat's rim polygon stays within 0.1 px of the rim's image (its conic) however the
+    /// bat is tilted: every chord's midpoint, the farthest point of a chord, lies inside the
+    /// conic by at most ~0.1 px (first-order distance, the one the coverage ramp reads).
+    #[test]
+    fn camera_bat_rim_polygon_within_a_tenth_of_a_pixel() {
+        let pin = imx_close();
+        let cam = EventCamera::with_scene(pin.clone(), Distortion::none(), Scene::table_tennis(), noise_free_config(), 1, 0);
+        for tilt_deg in [0.0f64, 50.0, 75.0, 85.0] {
+            // the camera looks along +y at the origin: a normal tilted from -y about z
+            let t = tilt_deg.to_radians();
+            let bat = BatPose { center: Point3::new(0.0, 0.0, 0.1), normal: Vector3::new(t.sin(), -t.cos(), 0.0), radius_m: 0.075 };
+            let view = cam.bat_view(&bat).unwrap();
+            let d_px = |(u, v): (f64, f64)| {
+                let p = Vector3::new((u - pin.cx) / pin.fx, (v - pin.cy) / pin.fy, 1.0);
+                let qp = view.conic * p;
+                p.dot(&qp) / (2.0 * (qp.x * qp.x + qp.y * qp.y).sqrt()) * pin.fx
+            };
+            let rim = &view.rim_px;
+            let vertex = rim.iter().map(|&p| d_px(p).abs()).fold(0.0, f64::max);
+            let deepest = (0..rim.len()).map(|k| d_px((0.5 * (rim[k].0 + rim[(k + 1) % rim.len()].0), 0.5 * (rim[k].1 + rim[(k + 1) % rim.len()].1)))).fold(0.0, f64::min);
+            println!("bat tilted {tilt_deg} deg: {} vertices, on the conic within {vertex:.1e} px, chords inside by up to {:.3} px", rim.len(), -deepest);
+            assert!(vertex < 1e-6 && deepest > -0.11 && deepest < 0.0, "tilt {tilt_deg}: {vertex} / {deepest}");
         }
     }
 

@@ -53,16 +53,16 @@ impl TaperedCapsule {
         }
     }
 
-    /// A closed polygon on the outline whose edges stay within 0.1 px of it and are at most
-    /// `max_edge_px` long (each edge's band is scanned over its box).
-    pub fn outline(&self, max_edge_px: f64) -> Vec<(f64, f64)> {
+    /// A closed polygon on the outline whose edges stay within 0.1 px of it: each arc in chords
+    /// of at most that sagitta, each straight side one edge.
+    pub fn outline(&self) -> Vec<(f64, f64)> {
         use std::f64::consts::PI;
         // The points `r (cos th, sin th)` of an arc from `from` towards `to` (its end excluded),
         // the angles by rotation: one sincos per arc, not per vertex.
         let arc = |c: &Disk, from: f64, to: f64, out: &mut Vec<(f64, f64)>| {
-            // chord sagitta r (1 - cos(step / 2)) <= 0.1 px, chord <= max_edge_px
+            // chord sagitta r (1 - cos(step / 2)) <= 0.1 px
             let r = c.r_px.max(1e-9);
-            let step = (2.0 * (1.0 - 0.1 / r).max(-1.0).acos()).min(max_edge_px / r).max(1e-3);
+            let step = (2.0 * (1.0 - 0.1 / r).max(-1.0).acos()).max(1e-3);
             let n = ((to - from).abs() / step).ceil().max(1.0) as usize;
             let ((sin_d, cos_d), (mut sin_t, mut cos_t)) = (((to - from) / n as f64).sin_cos(), from.sin_cos());
             for _ in 0..n {
@@ -87,18 +87,11 @@ impl TaperedCapsule {
         let mut pts = Vec::new();
         arc(&self.b, th0, -th0, &mut pts);
         out.extend(pts.iter().map(|&p| local(&self.b, p)));
-        let straight = |p: (f64, f64), q: (f64, f64), out: &mut Vec<(f64, f64)>| {
-            let n = ((q.0 - p.0).hypot(q.1 - p.1) / max_edge_px).ceil().max(1.0) as usize;
-            for k in 0..n {
-                let f = k as f64 / n as f64;
-                out.push((p.0 + (q.0 - p.0) * f, p.1 + (q.1 - p.1) * f));
-            }
-        };
-        straight(to_image(&self.b, -th0, self.b.r_px), to_image(&self.a, -th0, self.a.r_px), &mut out);
+        out.push(to_image(&self.b, -th0, self.b.r_px));
         pts.clear();
         arc(&self.a, -th0, th0 - 2.0 * PI, &mut pts);
         out.extend(pts.iter().map(|&p| local(&self.a, p)));
-        straight(to_image(&self.a, th0, self.a.r_px), to_image(&self.b, th0, self.b.r_px), &mut out);
+        out.push(to_image(&self.a, th0, self.a.r_px));
         out
     }
 
@@ -120,13 +113,17 @@ mod tests {
     #[test]
     fn distance_is_zero_on_the_outline_and_matches_the_circles_and_tangents() {
         let c = capsule();
-        // The outline's vertices lie on it; every edge is shorter than asked.
-        let poly = c.outline(4.0);
+        // The outline's vertices lie on it, and every edge within 0.1 px of it (its midpoint,
+        // the farthest point of a chord, inside by at most that); the two sides are one edge each.
+        let poly = c.outline();
         for (k, p) in poly.iter().enumerate() {
             assert!(c.signed_distance(p.0, p.1).abs() < 1e-9, "vertex {k} {p:?}: {}", c.signed_distance(p.0, p.1));
             let q = poly[(k + 1) % poly.len()];
-            assert!((q.0 - p.0).hypot(q.1 - p.1) <= 4.0 + 1e-9);
+            let mid = c.signed_distance(0.5 * (p.0 + q.0), 0.5 * (p.1 + q.1));
+            assert!((-0.1..=1e-9).contains(&mid), "edge {k}: midpoint {mid} px from the outline");
         }
+        let long = (0..poly.len()).filter(|&k| (poly[(k + 1) % poly.len()].0 - poly[k].0).hypot(poly[(k + 1) % poly.len()].1 - poly[k].1) > 30.0).count();
+        assert_eq!(long, 2);
         // Behind circle 1 (away from circle 2): distance to that circle.
         assert!((c.signed_distance(10.0 - 8.0 * 0.8, 20.0 - 8.0 * 0.6) - 2.0).abs() < 1e-12);
         // Beyond circle 2, on the axis.
@@ -144,7 +141,7 @@ mod tests {
     fn a_contained_disk_leaves_the_larger_circle() {
         let c = TaperedCapsule::new(Disk { u: 0.0, v: 0.0, r_px: 10.0 }, Disk { u: 3.0, v: 0.0, r_px: 2.0 });
         assert!((c.signed_distance(0.0, 12.0) - 2.0).abs() < 1e-12);
-        assert!(c.outline(4.0).iter().all(|p| (p.0.hypot(p.1) - 10.0).abs() < 1e-9));
+        assert!(c.outline().iter().all(|p| (p.0.hypot(p.1) - 10.0).abs() < 1e-9));
     }
 
     /// The polygon's area (shoelace) approaches the hull's: two half disks' worth of the end
@@ -152,7 +149,7 @@ mod tests {
     #[test]
     fn outline_area_matches_the_hull() {
         let s = TaperedCapsule::new(Disk { u: 0.0, v: 0.0, r_px: 5.0 }, Disk { u: 40.0, v: 0.0, r_px: 5.0 });
-        let poly = s.outline(4.0);
+        let poly = s.outline();
         let area: f64 = (0..poly.len()).map(|k| {
             let (p, q) = (poly[k], poly[(k + 1) % poly.len()]);
             p.0 * q.1 - q.0 * p.1
