@@ -471,7 +471,11 @@ impl BoxPx {
             let p = BoxPx { x0: x, y0: y, x1: x, y1: y };
             Some(acc.map_or(p, |a| a.union(&p)))
         })?;
-        Some(BoxPx { x0: b.x0 - margin, y0: b.y0 - margin, x1: b.x1 + margin, y1: b.y1 + margin })
+        Some(b.grown(margin))
+    }
+
+    fn grown(&self, margin: f64) -> BoxPx {
+        BoxPx { x0: self.x0 - margin, y0: self.y0 - margin, x1: self.x1 + margin, y1: self.y1 + margin }
     }
 
     fn union(&self, o: &BoxPx) -> BoxPx {
@@ -571,8 +575,7 @@ impl View {
     /// The pixels the arm (bat and links) can affect over a pass (whole shapes, bands included).
     fn arm_bounds(views: &[View]) -> Option<BoxPx> {
         let bats = views.iter().filter_map(|v| v.bat.as_ref()).filter_map(|b| BoxPx::around(b.rim_px.iter().copied(), BAT_MARGIN_PX + 1.0));
-        let m = LINK_MARGIN_PX + 1.0;
-        let links = views.iter().flat_map(|v| &v.links).map(|l| BoxPx { x0: l.bounds.x0 - m, y0: l.bounds.y0 - m, x1: l.bounds.x1 + m, y1: l.bounds.y1 + m });
+        let links = views.iter().flat_map(|v| &v.links).map(|l| l.bounds.grown(LINK_MARGIN_PX + 1.0));
         bats.chain(links).reduce(|a, b| a.union(&b))
     }
 }
@@ -1195,10 +1198,9 @@ impl EventCamera {
         let image = self.link_image(c)?;
         let (x0, y0, x1, y1) = image.bounds();
         let depth = 0.5 * (self.image.pinhole.to_camera(&c.a).z + self.image.pinhole.to_camera(&c.b).z);
-        let bounds = BoxPx { x0: x0 - 0.5, y0: y0 - 0.5, x1: x1 + 0.5, y1: y1 + 0.5 };
+        let bounds = BoxPx { x0, y0, x1, y1 }.grown(0.5);
         // A link entirely outside the image (its band included) changes no pixel: no outline.
-        let (w, h) = (self.image.pinhole.width as f64, self.image.pinhole.height as f64);
-        let image_px = BoxPx { x0: -LINK_MARGIN_PX, y0: -LINK_MARGIN_PX, x1: w + LINK_MARGIN_PX, y1: h + LINK_MARGIN_PX };
+        let image_px = BoxPx { x0: 0.0, y0: 0.0, x1: self.image.pinhole.width as f64, y1: self.image.pinhole.height as f64 }.grown(LINK_MARGIN_PX);
         let outline = if bounds.intersects(&image_px) { image.outline() } else { Vec::new() };
         Some(LinkView { outline, image, bounds, depth })
     }

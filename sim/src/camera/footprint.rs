@@ -60,20 +60,17 @@ pub(super) fn polygon_band(width: u32, height: u32, poly: &[(f64, f64)], margin:
         let across = slab(dy, -dx, -m_len, m_len);
         for y in y0 as u32..=y1 as u32 {
             let cy = y as f64 + 0.5 - p.1;
-            let (mut xa, mut xb) = (f64::INFINITY, f64::NEG_INFINITY);
+            let (mut xa, mut xb) = (f64::INFINITY, f64::NEG_INFINITY); // empty
             if len2 > 0.0 {
                 let (a, b) = (along.at(cy), across.at(cy));
-                (xa, xb) = (a.0.max(b.0), a.1.min(b.1));
+                if a.0.max(b.0) <= a.1.min(b.1) {
+                    (xa, xb) = (a.0.max(b.0), a.1.min(b.1));
+                }
             }
             for (ex, ey) in [(0.0, 0.0), (dx, dy)] {
                 let r2 = m2 - (cy - ey) * (cy - ey);
                 if r2 >= 0.0 {
-                    let r = r2.sqrt();
-                    if xa <= xb {
-                        (xa, xb) = (xa.min(ex - r), xb.max(ex + r));
-                    } else {
-                        (xa, xb) = (ex - r, ex + r);
-                    }
+                    (xa, xb) = (xa.min(ex - r2.sqrt()), xb.max(ex + r2.sqrt()));
                 }
             }
             if !(xa <= xb) {
