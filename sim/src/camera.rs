@@ -2308,10 +2308,11 @@ mod tests {
     fn camera_bat_rim_polygon_within_a_tenth_of_a_pixel() {
         let pin = imx_close();
         let cam = EventCamera::with_scene(pin.clone(), Distortion::none(), Scene::table_tennis(), noise_free_config(), 1, 0);
-        for tilt_deg in [0.0f64, 50.0, 75.0, 85.0] {
+        // a full-size bat (~80 px across) and a small one (~10 px: 4 px chords were 0.2 px off)
+        for (radius_m, tilt_deg) in [0.075, 0.009].into_iter().flat_map(|r| [0.0f64, 50.0, 75.0, 85.0].map(|t| (r, t))) {
             // the camera looks along +y at the origin: a normal tilted from -y about z
             let t = tilt_deg.to_radians();
-            let bat = BatPose { center: Point3::new(0.0, 0.0, 0.1), normal: Vector3::new(t.sin(), -t.cos(), 0.0), radius_m: 0.075 };
+            let bat = BatPose { center: Point3::new(0.0, 0.0, 0.1), normal: Vector3::new(t.sin(), -t.cos(), 0.0), radius_m };
             let view = cam.bat_view(&bat).unwrap();
             let d_px = |(u, v): (f64, f64)| {
                 let p = Vector3::new((u - pin.cx) / pin.fx, (v - pin.cy) / pin.fy, 1.0);
@@ -2321,7 +2322,7 @@ mod tests {
             let rim = &view.rim_px;
             let vertex = rim.iter().map(|&p| d_px(p).abs()).fold(0.0, f64::max);
             let deepest = (0..rim.len()).map(|k| d_px((0.5 * (rim[k].0 + rim[(k + 1) % rim.len()].0), 0.5 * (rim[k].1 + rim[(k + 1) % rim.len()].1)))).fold(0.0, f64::min);
-            println!("bat tilted {tilt_deg} deg: {} vertices, on the conic within {vertex:.1e} px, chords inside by up to {:.3} px", rim.len(), -deepest);
+            println!("bat of {radius_m} m tilted {tilt_deg} deg: {} vertices, on the conic within {vertex:.1e} px, chords inside by up to {:.3} px", rim.len(), -deepest);
             assert!(vertex < 1e-6 && deepest > -0.11 && deepest < 0.0, "tilt {tilt_deg}: {vertex} / {deepest}");
         }
     }
