@@ -39,7 +39,9 @@
 //! from the logo's edge see a smooth shading that moves with the ball's translation alone, so they
 //! are rendered over stretches of `interior_step_px` of it (ESIM's idea of a step bounded by how
 //! the input bends, applied per region). Noise is drawn as sensor-wide Poisson processes, not per
-//! pixel. Events are packed into `u64` keys in output order and radix-sorted.
+//! pixel. Events are packed into `u64` keys in output order and radix-sorted. The pixels live in
+//! row tiles (sim/src/camera/tile.rs) that render a call's segments independently, so
+//! [`EventCamera::with_tiles`] spreads one camera over the cores with the same events.
 //! [`EventCamera::full_frame_reference`] evaluates every pixel at every render instant instead: the
 //! tests check that both give the same events (with the interior at every step) and that the
 //! stretches fire the same events within microseconds.
@@ -58,12 +60,14 @@ mod capsule;
 mod coverage;
 mod footprint;
 mod pixel;
+mod tile;
 
 use capsule::TaperedCapsule;
 use coverage::{pixel_coverage_memo, ChordMemo, Disk};
 #[cfg(test)]
 use coverage::pixel_coverage;
-use footprint::{fast_ceil, fast_floor, Footprint};
+use footprint::fast_ceil;
+use tile::{Call, Pass, Tile};
 use pixel::{event_timestamp_us, LOWPASS_DARK_OFFSET, has_pending_crossing, log_intensity, lowpass_ramp, lowpass_ramp_decay, lowpass_rate_scale, lowpass_tau_us, pixel_crossings, settle, tail_crossings, PixelState, Segment, LEVEL_TOL};
 
 /// A ball probe counts as in view if its disk comes within this many px of the image.
@@ -440,6 +444,88 @@ impl StaticImage {
         let l_static: Vec<f64> = i_static.iter().map(|&i| log_intensity(i)).collect();
         Arc::new(Self { pinhole, distortion, scene, background, rays, i_static, l_static })
     }
+}
+
+impl StaticImage {
+    /// The composed linear intensity and log intensity of pixel `(x, y)` (index `i`): the
+    /// static scene, then each object over it, farthest first, by its coverage. A pixel no
+    /// moving object covers returns the static values exactly.
+    #[inline]
+    fn pixel_intensity(&self, view: &View, x: usize, y: usize, i: usize, memo: &mut ChordMemo) -> (f64, f64) {
+        let mut intensity = self.i_static[i];
+        // The ball alone (the ball's own pass): its coverage over the static scene.
+        if let ([Layer::Ball], Some(b)) = (&view.layers[..], &view.ball) {
+            let cov = pixel_coverage_memo(&b.disk, x, y, memo);
+            if cov <= 0.0 {
+                return (intensity, self.l_static[i]);
+            }
+            intensity += cov * (b.flat.unwrap_or_else(|| self.ball_radiance(b, i)) - intensity);
+            return (intensity, log_intensity(intensity));
+        }
+        let mut covered = false;
+        for layer in &view.layers {
+            let (cov, rad) = match *layer {
+                Layer::Ball => {
+                    let Some(b) = &view.ball else { continue };
+                    let cov = pixel_coverage_memo(&b.disk, x, y, memo);
+                    if cov <= 0.0 {
+                        continue;
+                    }
+                    (cov, b.flat.unwrap_or_else(|| self.ball_radiance(b, i)))
+                }
+                Layer::Bat => {
+                    let Some(bat) = &view.bat else { continue };
+                    let r = self.rays[i];
+                    let p = Vector3::new(r[0], r[1], 1.0);
+                    let qp = bat.conic * p;
+                    let f = p.dot(&qp);
+                    let grad = 2.0 * (qp.x * qp.x + qp.y * qp.y).sqrt();
+                    let d_px = if grad > 0.0 { f / grad * self.pinhole.fx } else if f < 0.0 { f64::NEG_INFINITY } else { f64::INFINITY };
+                    ((0.5 - d_px).clamp(0.0, 1.0), self.scene.bat_intensity * self.scene.light_level)
+                }
+                Layer::Link(k) => {
+                    let l = &view.links[k];
+                    let (cx, cy) = (x as f64 + 0.5, y as f64 + 0.5);
+                    if cx < l.bounds.x0 || cx > l.bounds.x1 || cy < l.bounds.y0 || cy > l.bounds.y1 {
+                        continue;
+                    }
+                    ((0.5 - l.image.signed_distance(cx, cy)).clamp(0.0, 1.0), self.scene.arm_intensity * self.scene.light_level)
+                }
+            };
+            if cov > 0.0 {
+                covered = true;
+                intensity += cov * (rad - intensity);
+            }
+        }
+        if covered { (intensity, log_intensity(intensity)) } else { (intensity, self.l_static[i]) }
+    }
+
+    /// The ball's radiance along pixel `i`'s ray: Lambertian shading of the surface point the
+    /// ray hits (or of the silhouette point nearest to it), times the albedo there (the logo's
+    /// edge anti-aliased over one pixel).
+    #[inline]
+    fn ball_radiance(&self, b: &BallView, i: usize) -> f64 {
+        let r = self.rays[i];
+        let d = Vector3::new(r[0], r[1], 1.0);
+        let (a, bb) = (d.norm_squared(), d.dot(&b.c_cam));
+        let disc = bb * bb - a * b.c_sq_minus_r_sq;
+        let n = if disc >= 0.0 {
+            let t = (bb - disc.sqrt()) / a;
+            (d * t - b.c_cam) * b.inv_radius
+        } else {
+            (d * (bb / a) - b.c_cam).try_normalize(1e-15).unwrap_or(-Vector3::z())
+        };
+        let sc = &self.scene;
+        let shade = sc.ball_ambient + (1.0 - sc.ball_ambient) * n.dot(&b.light_cam).max(0.0);
+        let mut albedo = 1.0;
+        if let Some(logo) = &b.logo {
+            let dist_px = (logo.cos_r - n.dot(&logo.axis_cam)) * logo.px_per_cos;
+            let frac = (0.5 - dist_px).clamp(0.0, 1.0);
+            albedo -= frac * (1.0 - logo.albedo);
+        }
+        b.white * albedo * shade
+    }
+
 }
 
 /// Work counters, for benchmarks and cost tests.
@@ -856,29 +942,18 @@ pub struct EventCamera {
     config: EventCameraConfig,
     /// The pixels' rays and the static scene's radiance, shared with cameras that see the same.
     image: Arc<StaticImage>,
-    /// Reference log intensity etc. per pixel. f64 rather than f32: f32 rounding (about 1e-7
-    /// per update) would accumulate over passes beyond `LEVEL_TOL`.
-    px: Vec<PixelState>,
+    /// The pixels' states, in row tiles (one unless [`EventCamera::with_tiles`]).
+    tiles: Vec<Tile>,
     /// Timestamp of each pixel's last emitted event, or `NO_EVENT_US`.
     last_event_us: Vec<i64>,
     /// The hot pixels (indices), fixed at construction.
     hot: Vec<u32>,
-    /// Pixels whose low-pass tail may still cross a threshold while not rendered.
-    active: Vec<Tail>,
     t_last_us: i64,
     rng: ChaCha8Rng,
     stats: CameraStats,
-    /// Scratch: this call's events as keys, the radix sort's buffer, a segment's footprint.
+    /// Scratch: this call's events as keys, the radix sort's buffer.
     raw: Vec<u64>,
     sort_buf: Vec<u64>,
-    footprint: Footprint,
-    /// Per pixel, the number of the last render instant whose logo band held it (`stamp` counts
-    /// the instants stamped); `band_continues`: the last segment stamped its end's band.
-    band_stamp: Vec<u32>,
-    stamp: u32,
-    band_continues: bool,
-    /// Pixels whose smooth interior render is deferred (see `interior_step_px`).
-    n_deferred: usize,
     /// Whether a segment has been rendered: the first one draws the objects in full.
     primed: bool,
     /// The ball's disk at the end of the last call, if it was drawn: a call whose first view
@@ -929,22 +1004,16 @@ impl EventCamera {
         let n_hot = (config.hot_pixel_fraction * n_pixels as f64).round() as usize;
         let hot = if n_hot > 0 { rand::seq::index::sample(&mut fixed, n_pixels, n_hot.min(n_pixels)).into_iter().map(|i| i as u32).collect() } else { Vec::new() };
         Self {
-            footprint: Footprint::new(image.pinhole.width, image.pinhole.height),
+            tiles: Tile::split(&px, &[], image.pinhole.width, image.pinhole.height, 1),
             config,
             image,
-            px,
             last_event_us: vec![NO_EVENT_US; n_pixels],
             hot,
-            active: Vec::new(),
             t_last_us: t0_us,
             rng: ChaCha8Rng::seed_from_u64(seed),
             stats: CameraStats::default(),
             raw: Vec::new(),
             sort_buf: Vec::new(),
-            band_stamp: vec![0; n_pixels],
-            stamp: 0,
-            band_continues: false,
-            n_deferred: 0,
             primed: false,
             last_disk: None,
             full_frame: false,
@@ -979,9 +1048,28 @@ impl EventCamera {
         self.stats
     }
 
+    /// The same camera with its pixels in `n` tiles of interleaved rows (at most one per row),
+    /// each call rendering the tiles in parallel on the rayon pool it runs in: the events are
+    /// the same for every `n` (the tests check it), the wall time falls with the cores that
+    /// are free. Best set at construction; between calls it deals the pixels out afresh.
+    pub fn with_tiles(mut self, n: usize) -> Self {
+        let (w, h) = (self.image.pinhole.width, self.image.pinhole.height);
+        let n = n.clamp(1, (h as usize).max(1));
+        let px: Vec<PixelState> = self.pixel_states().copied().collect();
+        let active: Vec<Tail> = self.tiles.iter().flat_map(|t| t.active.iter().map(move |tail| Tail { i: t.image_index(tail.i as usize) as u32, ..*tail })).collect();
+        self.tiles = Tile::split(&px, &active, w, h, n);
+        self
+    }
+
+    /// The pixels' states, row-major.
+    fn pixel_states(&self) -> impl Iterator<Item = &PixelState> + '_ {
+        let n = self.tiles.len() as u32;
+        (0..self.image.pinhole.height as u32).flat_map(move |y| self.tiles[(y % n) as usize].row(y).iter())
+    }
+
     /// The per-pixel (ON, OFF) thresholds, row-major.
     pub fn thresholds(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
-        self.px.iter().map(|p| (p.c_on, p.c_off))
+        self.pixel_states().map(|p| (p.c_on, p.c_off))
     }
 
     /// The hot pixels as `(x, y)`.
@@ -1042,30 +1130,37 @@ impl EventCamera {
         if passes.is_empty() {
             passes.push(pass(Objects::Both, steps.ball_us.min(steps.arm_us)));
         }
-        let first_call = !self.primed;
-        let mut last_disk = None;
-        let mut flushes = Vec::new();
-        for (objects, h, instants, views) in &passes {
-            // The flat ball's interior may be skipped from the first segment on only if this
-            // call continues the last one's motion.
-            let continues = views[0].ball.as_ref().map(|b| b.disk) == self.last_disk;
-            // The shaded ball's smooth interior is deferred in its own pass only.
-            let defers = *objects == Objects::Ball && self.defers_interior();
-            self.band_continues = false;
-            stretch_ends(instants, *h, if defers { steps.interior_max_us } else { 0.0 }, &mut flushes);
-            for k in 1..instants.len() {
-                let first = first_call && k == 1;
-                let defer = (defers && !first).then_some(flushes[k]);
-                self.render_segment(instants[k - 1], instants[k], &views[k - 1], &views[k], first, k > 1 || continues, defer, &keys, &mut raw);
-            }
-            if let Some(b) = &views[views.len() - 1].ball {
-                last_disk = Some(b.disk);
-            }
+        // The passes' plans, then every tile renders them (in parallel when there are several).
+        let plans: Vec<Pass> = passes
+            .into_iter()
+            .map(|(objects, h, instants, views)| {
+                // The flat ball's interior may be skipped from the first segment on only if
+                // this call continues the last one's motion; the shaded ball's smooth interior
+                // is deferred in its own pass only.
+                let continues = views[0].ball.as_ref().map(|b| b.disk) == self.last_disk;
+                let defers = objects == Objects::Ball && self.defers_interior();
+                let mut flushes = Vec::new();
+                stretch_ends(&instants, h, if defers { steps.interior_max_us } else { 0.0 }, &mut flushes);
+                Pass { instants, views, flushes, defers, continues }
+            })
+            .collect();
+        let call = Call { image: &self.image, cutoff: self.config.lowpass_cutoff_hz, full_frame: self.full_frame, keys, first_call: !self.primed, passes: &plans, t1_us };
+        if self.tiles.len() > 1 {
+            use rayon::prelude::*;
+            self.tiles.par_iter_mut().for_each(|tile| tile.render_call(&call));
+        } else {
+            self.tiles[0].render_call(&call);
         }
-        debug_assert_eq!(self.n_deferred, 0, "a deferred interior pixel outlived its pass");
-        self.last_disk = last_disk;
+        let mut visited = vec![false; self.tiles[0].visited.len()];
+        for tile in &self.tiles {
+            raw.extend_from_slice(&tile.raw);
+            visited.iter_mut().zip(&tile.visited).for_each(|(v, &t)| *v |= t);
+            self.stats.pixel_evals += tile.evals;
+            self.stats.settles += tile.settles;
+        }
+        self.stats.segments += visited.iter().filter(|&&v| v).count() as u64;
+        self.last_disk = plans.iter().rev().find_map(|p| p.views.last()?.ball.as_ref().map(|b| b.disk));
         self.primed = true;
-        self.settle_active(t1_us, &keys, &mut raw);
         self.add_noise(&keys, &mut raw);
         sort_keys(&mut raw, &mut self.sort_buf);
         self.apply_refractory(&keys, &mut raw);
@@ -1358,321 +1453,6 @@ impl EventCamera {
     fn defers_interior(&self) -> bool {
         let sc = &self.image.scene;
         !self.full_frame && self.config.interior_step_px > self.config.max_step_px && !(sc.ball_ambient >= 1.0 && sc.logo.is_none())
-    }
-
-    /// Stamps the pixels whose centres lie within `LOGO_MARGIN_PX` of the logo's edge at the segment's ends with
-    /// their instants' numbers (the start's only if the last segment did not): those stamped
-    /// `stamp - 1` or `stamp` are not part of the segment's smooth interior.
-    fn stamp_logo_band(&mut self, va: &View, vb: &View) {
-        if self.stamp >= u32::MAX - 2 {
-            self.band_stamp.fill(0);
-            (self.stamp, self.band_continues) = (0, false);
-        }
-        let (w, h) = (self.image.pinhole.width as u32, self.image.pinhole.height as u32);
-        let ends: &[&View] = if self.band_continues { &[vb] } else { &[va, vb] };
-        for v in ends {
-            self.stamp += 1;
-            let (stamps, stamp) = (&mut self.band_stamp, self.stamp);
-            if let Some(edge) = v.ball.as_ref().and_then(|b| b.logo_edge.as_ref()) {
-                footprint::polygon_band_centres(w, h, edge, LOGO_MARGIN_PX, |y, x| stamps[(y * w + x) as usize] = stamp);
-            }
-        }
-        self.band_continues = true;
-    }
-
-    /// Adds to `fp` the pixels within `DISK_MARGIN_PX` of the ball's disk at either end of a
-    /// segment, row by row. With `skip_interior`, the pixels fully covered at both ends are
-    /// left out: a flat ball's interior keeps exactly the same input.
-    fn push_ball(&self, fp: &mut Footprint, a: Option<&Disk>, b: Option<&Disk>, skip_interior: bool) {
-        let h = self.image.pinhole.height as f64;
-        let m = DISK_MARGIN_PX;
-        let disks: Vec<&Disk> = [a, b].into_iter().flatten().collect();
-        let y_lo = disks.iter().map(|d| d.v - d.r_px - m).fold(f64::INFINITY, f64::min).max(0.0);
-        let y_hi = disks.iter().map(|d| d.v + d.r_px + m).fold(f64::NEG_INFINITY, f64::max).min(h - 1.0);
-        if !(y_hi >= y_lo) {
-            return;
-        }
-        for y in fast_floor(y_lo) as usize..=fast_floor(y_hi) as usize {
-            let hole = match (a, b) {
-                (Some(a), Some(b)) if skip_interior => a.row_interior(y).zip(b.row_interior(y)).map(|((a0, a1), (b0, b1))| (a0.max(b0), a1.min(b1))).filter(|(lo, hi)| lo <= hi),
-                _ => None,
-            };
-            for d in &disks {
-                if let Some((x0, x1)) = d.row_extent(y, m) {
-                    match hole {
-                        Some((h0, h1)) => {
-                            fp.push(y as i64, x0, h0 as f64 - 1.0);
-                            fp.push(y as i64, h1 as f64 + 1.0, x1);
-                        }
-                        None => fp.push(y as i64, x0, x1),
-                    }
-                }
-            }
-        }
-    }
-
-    /// The crossings of one render segment `[ta_us, tb_us]`, over its footprint: the pixels
-    /// near either end's ball disk and bat rim (all others keep a constant input during the
-    /// segment), or every pixel for the full-frame reference. `first`: the camera's first
-    /// segment, which draws the objects in view at its start afresh. `continues`: the ball's
-    /// disk at `ta` is the one drawn at the end of the previous segment. `defer`: the ball's
-    /// smooth interior (pixels it covers fully at both ends, outside its logo's edge band) is
-    /// not rendered at this step but over one stretch up to its next flush, `Some(true)` if
-    /// `tb` is one (or when the pixel leaves it); `None` renders every pixel at every step.
-    #[allow(clippy::too_many_arguments)]
-    fn render_segment(&mut self, ta_us: f64, tb_us: f64, va: &View, vb: &View, first: bool, continues: bool, defer: Option<bool>, keys: &EventKeys, raw: &mut Vec<u64>) {
-        let mut fp = std::mem::take(&mut self.footprint);
-        fp.clear();
-        let (w, h) = (self.image.pinhole.width as f64, self.image.pinhole.height as f64);
-        let cutoff = self.config.lowpass_cutoff_hz;
-        if self.full_frame {
-            fp.push_rect(0.0, 0.0, w - 1.0, h - 1.0);
-        } else {
-            // (A deferred interior is visited at every step until it is flushed.)
-            let ball_moved = self.n_deferred > 0
-                || match (&va.ball, &vb.ball) {
-                    (Some(a), Some(b)) => first || a.disk != b.disk || a.c_cam != b.c_cam || a.cam_to_body != b.cam_to_body,
-                    (None, None) => false,
-                    _ => true,
-                };
-            if ball_moved {
-                // A flat ball's fully covered pixels have the same input at both ends (without
-                // low-pass, a pixel with an unchanged input fires nothing): skip them unless
-                // the bat may be drawn over them or this segment starts the drawing.
-                let flat = |v: &View| v.ball.as_ref().and_then(|b| b.flat);
-                let skip_interior = continues && !first && cutoff <= 0.0 && va.bat.is_none() && vb.bat.is_none() && va.links.is_empty() && vb.links.is_empty() && flat(va).is_some() && flat(va) == flat(vb);
-                self.push_ball(&mut fp, va.ball.as_ref().map(|b| &b.disk), vb.ball.as_ref().map(|b| &b.disk), skip_interior);
-            }
-            let bat_moved = match (&va.bat, &vb.bat) {
-                (Some(a), Some(b)) => first || a.rim_px != b.rim_px,
-                (None, None) => false,
-                _ => true,
-            };
-            if bat_moved {
-                for bat in [&va.bat, &vb.bat].into_iter().flatten() {
-                    fp.push_polygon_band(&bat.rim_px, BAT_MARGIN_PX);
-                }
-            }
-            if bat_moved && first {
-                // The first segment: draw the whole bat once (its interior differs from the static scene).
-                for bat in [&va.bat, &vb.bat].into_iter().flatten() {
-                    if let Some(b) = BoxPx::around(bat.rim_px.iter().copied(), BAT_MARGIN_PX) {
-                        fp.push_rect(b.x0, b.y0, b.x1, b.y1);
-                    }
-                }
-            }
-            // The links: the band around each outline that moved (a link's image is uniform,
-            // so only its edge changes), the whole link on the first segment.
-            let paired = va.links.len() == vb.links.len();
-            for (side, other) in [(&va.links, &vb.links), (&vb.links, &va.links)] {
-                for (link, o) in side.iter().zip(other.iter().map(Some).chain(std::iter::repeat(None))) {
-                    if first || !paired || o.is_none_or(|o| o.image != link.image) {
-                        fp.push_polygon_band(&link.outline, LINK_MARGIN_PX);
-                    }
-                    if first {
-                        let b = &link.bounds;
-                        fp.push_rect(b.x0 - LINK_MARGIN_PX, b.y0 - LINK_MARGIN_PX, b.x1 + LINK_MARGIN_PX, b.y1 + LINK_MARGIN_PX);
-                    }
-                }
-            }
-        }
-        if fp.is_empty() {
-            self.footprint = fp;
-            self.band_continues = false;
-            return;
-        }
-        self.stats.segments += 1;
-        let width = self.image.pinhole.width as usize;
-        // The deferred interior needs the ball alone at both ends and its logo's edge drawn.
-        let defer = defer.filter(|_| {
-            let alone = |v: &View| v.layers[..] == [Layer::Ball] && v.ball.as_ref().is_some_and(|b| b.logo_edge.is_some());
-            alone(va) && alone(vb)
-        });
-        if defer.is_some() {
-            self.stamp_logo_band(va, vb);
-        } else {
-            self.band_continues = false;
-        }
-        let lowpass = Lowpass { cutoff, rate_scale: lowpass_rate_scale(cutoff), piece_us: (tb_us - ta_us) * (1.0 + 1e-9) };
-        let mut memo = ChordMemo::new();
-        let mut evals = 0u64;
-        let (mut hole, mut hole_row) = (None, usize::MAX);
-        for s in fp.spans() {
-            let (y, yu) = (s.y as usize, s.y as u16);
-            // The columns the disk covers fully at both ends (the band's pixels are not smooth),
-            // once per row.
-            if hole_row != y {
-                hole_row = y;
-                hole = match (defer, &va.ball, &vb.ball) {
-                    (Some(_), Some(a), Some(b)) => a.disk.row_interior(y).zip(b.disk.row_interior(y)).map(|((a0, a1), (b0, b1))| (a0.max(b0), a1.min(b1))),
-                    _ => None,
-                };
-            }
-            for x in s.x0 as usize..=s.x1 as usize {
-                let i = y * width + x;
-                let xu = x as u16;
-                let mut emit = |t_us: f64, on: bool| raw.push(keys.crossing(t_us, xu, yu, on));
-                // Without deferral this segment (the ball left the view, say) no pixel is
-                // smooth: a deferred one is rendered up to `ta` and then at this step.
-                let (smooth, flush) = match defer {
-                    Some(flush) => (hole.is_some_and(|(h0, h1)| h0 <= x && x <= h1) && self.band_stamp[i] + 1 < self.stamp, flush),
-                    None => (false, true),
-                };
-                let px = &mut self.px[i];
-                if smooth && !flush {
-                    if !px.deferred {
-                        // Bring the pixel to `ta` (its input was constant up to there).
-                        if cutoff > 0.0 && px.tf_us < ta_us {
-                            settle(px, ta_us, lowpass_tau_us(cutoff, px.i_in), &mut emit);
-                        }
-                        px.tf_us = ta_us;
-                        px.deferred = true;
-                        self.n_deferred += 1;
-                    }
-                    continue;
-                }
-                if px.deferred {
-                    px.deferred = false;
-                    self.n_deferred -= 1;
-                    let (t_from, stored) = (px.tf_us, (px.i_in, px.l_in));
-                    // The stretch ends at `tb` (a flush) or at `ta`, where the pixel leaves
-                    // the smooth interior and the step's fine render takes over.
-                    let (t_to, view) = if smooth { (tb_us, vb) } else { (ta_us, va) };
-                    let end = self.pixel_intensity(view, x, y, i, &mut memo);
-                    evals += 1;
-                    render_pixel(&mut self.px[i], i, t_from, t_to, stored, end, &lowpass, &mut self.active, &mut emit);
-                    if smooth {
-                        continue;
-                    }
-                }
-                // A pixel's input is constant between its renders (the footprint covers every
-                // pixel whose input changes) or ramps over a deferred stretch just rendered, so
-                // its input at `ta` is the one stored at its last render; only the camera's
-                // first segment draws the objects in view at `t0` afresh.
-                let a = if first { self.pixel_intensity(va, x, y, i, &mut memo) } else { (self.px[i].i_in, self.px[i].l_in) };
-                let b = self.pixel_intensity(vb, x, y, i, &mut memo);
-                evals += 1 + first as u64;
-                if !first && a == b {
-                    // An input constant since the last render: nothing to draw (a lagging
-                    // output settles in closed form when next rendered, or on the active list).
-                    continue;
-                }
-                render_pixel(&mut self.px[i], i, ta_us, tb_us, a, b, &lowpass, &mut self.active, &mut emit);
-            }
-        }
-        self.stats.pixel_evals += evals;
-        self.footprint = fp;
-    }
-
-    /// Fires the crossings of the active low-pass tails up to `t1_us`, each tail a closed form
-    /// from where it is anchored (its last render: the state is not moved); drops those with
-    /// no crossing ahead. A tail whose next crossing is known to come after `t1_us` has
-    /// nothing to do this call.
-    fn settle_active(&mut self, t1_us: i64, keys: &EventKeys, raw: &mut Vec<u64>) {
-        let cutoff = self.config.lowpass_cutoff_hz;
-        if cutoff <= 0.0 {
-            return;
-        }
-        let width = self.image.pinhole.width as usize;
-        let t_end = t1_us as f64;
-        let mut active = std::mem::take(&mut self.active);
-        active.retain_mut(|tail| {
-            let i = tail.i as usize;
-            let px = &mut self.px[i];
-            if px.tf_us == tail.anchor_us && tail.next_us > t_end {
-                return true;
-            }
-            let (xu, yu) = ((i % width) as u16, (i / width) as u16);
-            let tau = lowpass_tau_us(cutoff, px.i_in);
-            // The tail stays anchored where it was: its next crossing time is then the one
-            // just computed until the pixel is rendered again.
-            tail.next_us = tail_crossings(px, t_end, tau, |t_us, on| raw.push(keys.crossing(t_us, xu, yu, on)));
-            tail.anchor_us = px.tf_us;
-            self.stats.settles += 1;
-            let keep = has_pending_crossing(px);
-            px.in_active = keep;
-            keep
-        });
-        self.active = active;
-    }
-
-    /// The composed linear intensity and log intensity of pixel `(x, y)` (index `i`): the
-    /// static scene, then each object over it, farthest first, by its coverage. A pixel no
-    /// moving object covers returns the static values exactly.
-    #[inline]
-    fn pixel_intensity(&self, view: &View, x: usize, y: usize, i: usize, memo: &mut ChordMemo) -> (f64, f64) {
-        let mut intensity = self.image.i_static[i];
-        // The ball alone (the ball's own pass): its coverage over the static scene.
-        if let ([Layer::Ball], Some(b)) = (&view.layers[..], &view.ball) {
-            let cov = pixel_coverage_memo(&b.disk, x, y, memo);
-            if cov <= 0.0 {
-                return (intensity, self.image.l_static[i]);
-            }
-            intensity += cov * (b.flat.unwrap_or_else(|| self.ball_radiance(b, i)) - intensity);
-            return (intensity, log_intensity(intensity));
-        }
-        let mut covered = false;
-        for layer in &view.layers {
-            let (cov, rad) = match *layer {
-                Layer::Ball => {
-                    let Some(b) = &view.ball else { continue };
-                    let cov = pixel_coverage_memo(&b.disk, x, y, memo);
-                    if cov <= 0.0 {
-                        continue;
-                    }
-                    (cov, b.flat.unwrap_or_else(|| self.ball_radiance(b, i)))
-                }
-                Layer::Bat => {
-                    let Some(bat) = &view.bat else { continue };
-                    let r = self.image.rays[i];
-                    let p = Vector3::new(r[0], r[1], 1.0);
-                    let qp = bat.conic * p;
-                    let f = p.dot(&qp);
-                    let grad = 2.0 * (qp.x * qp.x + qp.y * qp.y).sqrt();
-                    let d_px = if grad > 0.0 { f / grad * self.image.pinhole.fx } else if f < 0.0 { f64::NEG_INFINITY } else { f64::INFINITY };
-                    ((0.5 - d_px).clamp(0.0, 1.0), self.image.scene.bat_intensity * self.image.scene.light_level)
-                }
-                Layer::Link(k) => {
-                    let l = &view.links[k];
-                    let (cx, cy) = (x as f64 + 0.5, y as f64 + 0.5);
-                    if cx < l.bounds.x0 || cx > l.bounds.x1 || cy < l.bounds.y0 || cy > l.bounds.y1 {
-                        continue;
-                    }
-                    ((0.5 - l.image.signed_distance(cx, cy)).clamp(0.0, 1.0), self.image.scene.arm_intensity * self.image.scene.light_level)
-                }
-            };
-            if cov > 0.0 {
-                covered = true;
-                intensity += cov * (rad - intensity);
-            }
-        }
-        if covered { (intensity, log_intensity(intensity)) } else { (intensity, self.image.l_static[i]) }
-    }
-
-    /// The ball's radiance along pixel `i`'s ray: Lambertian shading of the surface point the
-    /// ray hits (or of the silhouette point nearest to it), times the albedo there (the logo's
-    /// edge anti-aliased over one pixel).
-    #[inline]
-    fn ball_radiance(&self, b: &BallView, i: usize) -> f64 {
-        let r = self.image.rays[i];
-        let d = Vector3::new(r[0], r[1], 1.0);
-        let (a, bb) = (d.norm_squared(), d.dot(&b.c_cam));
-        let disc = bb * bb - a * b.c_sq_minus_r_sq;
-        let n = if disc >= 0.0 {
-            let t = (bb - disc.sqrt()) / a;
-            (d * t - b.c_cam) * b.inv_radius
-        } else {
-            (d * (bb / a) - b.c_cam).try_normalize(1e-15).unwrap_or(-Vector3::z())
-        };
-        let sc = &self.image.scene;
-        let shade = sc.ball_ambient + (1.0 - sc.ball_ambient) * n.dot(&b.light_cam).max(0.0);
-        let mut albedo = 1.0;
-        if let Some(logo) = &b.logo {
-            let dist_px = (logo.cos_r - n.dot(&logo.axis_cam)) * logo.px_per_cos;
-            let frac = (0.5 - dist_px).clamp(0.0, 1.0);
-            albedo -= frac * (1.0 - logo.albedo);
-        }
-        b.white * albedo * shade
     }
 
     /// The noise processes over the call's `(t0, t1]`, each a sensor-wide Poisson number of
@@ -2470,7 +2250,7 @@ mod tests {
         let lag_px = mean_x(&a, 400_000) - mean_x(&b, 400_000);
         println!("low-pass: {} events vs {} ideal, centroid lag {lag_px:.2} px, {} settles", b.len(), a.len(), slow.stats().settles);
         assert!(lag_px > 0.2, "lag {lag_px}");
-        assert!(slow.active.is_empty());
+        assert!(slow.tiles.iter().all(|t| t.active.is_empty()));
     }
 
     /// Through a distorted lens (the DAVIS preset's barrel), the events' centroid tracks the
@@ -2663,9 +2443,57 @@ mod tests {
         let mut out = Vec::new();
         while cam.t_last_us() < t1_us {
             cam.advance_scene(cam.t_last_us() + 1000, scene, &mut out, None);
-            assert_eq!(cam.n_deferred, 0, "at {} us", cam.t_last_us());
+            assert!(cam.tiles.iter().all(|t| t.n_deferred == 0), "at {} us", cam.t_last_us());
         }
         (out, cam)
+    }
+
+    /// Row tiles change nothing: a realistic IMX636 (mismatch, low-pass, noise, hot pixels)
+    /// watching a spinning ball cross in front of the table (its interior deferred), stand
+    /// still for 12 ms and go on, while the bat swings on its arm: 1, 2, 3 and 7 tiles (run on
+    /// the test's rayon pool), and 1 tile dealt out to 4 mid-run with low-pass tails pending,
+    /// give the same events, labels, pixel evaluations, settled tails and segments.
+    #[test]
+    fn camera_row_tiles_give_the_same_events() {
+        let ball = |t_us: f64| {
+            // moving until 30 ms, still (and not spinning) until 42 ms, then on
+            let t = (t_us.min(30_000.0) + (t_us - 42_000.0).max(0.0)) * 1e-6;
+            let spin = UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(Vector3::new(0.3, 1.0, 0.2)), 2.0 * std::f64::consts::PI * 50.0 * t);
+            (Point3::new(-0.25 + 4.0 * t, 0.0, 0.12 + 0.3 * t), spin)
+        };
+        let scene = move |t_us: f64| {
+            let (c, q) = ball(t_us);
+            let t = t_us * 1e-6;
+            let bat = BatPose { center: Point3::new(0.22, 0.1, 0.05 + 2.0 * t), normal: Vector3::new(-0.2, -1.0, 0.3), radius_m: 0.075 };
+            let elbow = Point3::new(0.35, 0.2, 0.0 + t);
+            let arm = ArmPose::new([Capsule { a: Point3::new(0.4, 0.3, -0.2), b: elbow, radius_m: 0.03 }, Capsule { a: elbow, b: bat.center + Vector3::new(0.05, 0.02, -0.08), radius_m: 0.02 }]);
+            SceneState { ball_center: c, ball_orientation: q, bat: Some(bat), arm }
+        };
+        let pin = crate::optics::SensorPreset::Imx636.pinhole_at(Point3::new(0.0, -1.2, 0.3), Point3::new(0.0, 0.0, 0.1), Vector3::z());
+        let config = EventCameraConfig { hot_pixel_fraction: 1e-3, ..EventCameraConfig::realistic() };
+        let make = || EventCamera::with_scene(pin.clone(), crate::optics::SensorPreset::Imx636.lens_distortion(), Scene::table_tennis(), config.clone(), 11, 0);
+        let run = |tiles: usize, retile_at_us: Option<(i64, usize)>| {
+            let mut cam = make().with_tiles(tiles);
+            let (mut out, mut labels) = (Vec::new(), Vec::new());
+            while cam.t_last_us() < 70_000 {
+                if retile_at_us.is_some_and(|(t, _)| t == cam.t_last_us()) {
+                    assert!(cam.tiles.iter().any(|t| !t.active.is_empty()), "no tail pending at the retile");
+                    cam = cam.with_tiles(retile_at_us.unwrap().1);
+                }
+                cam.advance_scene(cam.t_last_us() + 1000, &scene, &mut out, Some(&mut labels));
+            }
+            let s = cam.stats();
+            (out, labels, (s.pixel_evals, s.settles, s.segments))
+        };
+        let one = run(1, None);
+        let n_signal = one.1.iter().filter(|&&l| l).count();
+        println!("tiles: {} events ({n_signal} signal), evals/settles/segments {:?}", one.0.len(), one.2);
+        assert!(n_signal > 20_000 && one.2 .1 > 1000, "{n_signal} signal events, {} settles", one.2 .1);
+        for (tiles, retile) in [(2, None), (3, None), (7, None), (1, Some((35_000, 4)))] {
+            let other = run(tiles, retile);
+            assert!(other.0 == one.0, "{tiles} tiles (retiled {retile:?}): events differ ({} vs {})", other.0.len(), one.0.len());
+            assert_eq!((&other.1, other.2), (&one.1, one.2), "{tiles} tiles (retiled {retile:?})");
+        }
     }
 
     /// The ball's smooth interior rendered over stretches of `interior_step_px` (default 2 px)
@@ -2718,8 +2546,8 @@ mod tests {
         };
         let run_with = |interior_step_px: f64| {
             let (out, cam) = run_interior(interior_step_px, &noise_free_config(), Distortion::none(), &scene, 60_000);
-            let settled = cam.px.iter().zip(&cam.image.l_static).filter(|&(p, &l)| (p.l_ref - l).abs() < p.c_off.max(p.c_on)).count();
-            (out, settled, cam.px.len(), cam.stats().pixel_evals)
+            let settled = cam.pixel_states().zip(&cam.image.l_static).filter(|&(p, &l)| (p.l_ref - l).abs() < p.c_off.max(p.c_on)).count();
+            (out, settled, cam.image.l_static.len(), cam.stats().pixel_evals)
         };
         let ((a, settled_a, n, evals_a), (b, settled_b, _, evals_b)) = (run_with(2.0), run_with(0.5));
         let off_after = |ev: &[Event]| ev.iter().filter(|e| e.t_us > 50_000 && !e.on).count();

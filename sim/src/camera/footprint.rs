@@ -22,11 +22,57 @@ pub(super) fn fast_ceil(x: f64) -> f64 {
     -fast_floor(-x)
 }
 
-/// Calls `f(y, x0, x1)` for row spans (clipped to a `width x height` image, overlapping
-/// freely) that together hold exactly the pixels whose centre `(x + 0.5, y + 0.5)` lies within
-/// `margin` px of the closed polygon's edges: per edge and row, the run of such centres (the
-/// band around an edge is convex, so a row meets it in one run), in closed form.
-pub(super) fn polygon_band(width: u32, height: u32, poly: &[(f64, f64)], margin: f64, mut f: impl FnMut(u32, u32, u32)) {
+/// A set of image rows: every `stride`-th from `first` (a row tile's; `Rows::ALL` is every row).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) struct Rows {
+    pub first: u32,
+    pub stride: u32,
+}
+
+impl Default for Rows {
+    fn default() -> Self {
+        Rows::ALL
+    }
+}
+
+impl Rows {
+    pub const ALL: Rows = Rows { first: 0, stride: 1 };
+
+    #[inline]
+    pub fn owns(&self, y: u32) -> bool {
+        y % self.stride == self.first
+    }
+
+    /// The set's rows in `[y0, y1]`.
+    #[inline]
+    pub fn within(&self, y0: u32, y1: u32) -> impl Iterator<Item = u32> {
+        let start = y0 + (self.first + self.stride - y0 % self.stride) % self.stride;
+        (start..=y1).step_by(self.stride as usize)
+    }
+
+    /// Row `y`'s index among the set's rows (`y` one of them).
+    #[inline]
+    pub fn local(&self, y: u32) -> u32 {
+        y / self.stride
+    }
+
+    /// The image row of the set's `local`-th row.
+    #[inline]
+    pub fn global(&self, local: u32) -> u32 {
+        local * self.stride + self.first
+    }
+
+    /// How many of an image's `height` rows the set holds.
+    pub fn count(&self, height: u32) -> u32 {
+        (height + self.stride - 1 - self.first) / self.stride
+    }
+}
+
+/// Calls `f(y, x0, x1)` for row spans (clipped to a `width x height` image and to `rows`,
+/// overlapping freely) that together hold exactly the pixels whose centre `(x + 0.5, y + 0.5)`
+/// lies within `margin` px of the closed polygon's edges: per edge and row, the run of such
+/// centres (the band around an edge is convex, so a row meets it in one run), in closed form.
+pub(super) fn polygon_band(width: u32, height: u32, rows: Rows, poly: &[(f64, f64)], margin: f64, mut f: impl FnMut(u32, u32, u32)) {
     let (w, h, m2) = (width as f64, height as f64, margin * margin);
     for k in 0..poly.len() {
         let (p, q) = (poly[k], poly[(k + 1) % poly.len()]);
@@ -58,7 +104,7 @@ pub(super) fn polygon_band(width: u32, height: u32, poly: &[(f64, f64)], margin:
         let m_len = margin * len2.sqrt();
         let along = slab(dx, dy, 0.0, len2);
         let across = slab(dy, -dx, -m_len, m_len);
-        for y in y0 as u32..=y1 as u32 {
+        for y in rows.within(y0 as u32, y1 as u32) {
             let cy = y as f64 + 0.5 - p.1;
             let (mut xa, mut xb) = (f64::INFINITY, f64::NEG_INFINITY); // empty
             if len2 > 0.0 {
@@ -131,8 +177,8 @@ impl Slab {
 }
 
 /// Calls `f(y, x)` for every pixel of [`polygon_band`] (a pixel near two edges comes twice).
-pub(super) fn polygon_band_centres(width: u32, height: u32, poly: &[(f64, f64)], margin: f64, mut f: impl FnMut(u32, u32)) {
-    polygon_band(width, height, poly, margin, |y, x0, x1| (x0..=x1).for_each(|x| f(y, x)));
+pub(super) fn polygon_band_centres(width: u32, height: u32, rows: Rows, poly: &[(f64, f64)], margin: f64, mut f: impl FnMut(u32, u32)) {
+    polygon_band(width, height, rows, poly, margin, |y, x0, x1| (x0..=x1).for_each(|x| f(y, x)));
 }
 
 /// A span of row `y`, columns `x0..=x1`.
@@ -143,10 +189,12 @@ pub(super) struct Span {
     pub x1: u32,
 }
 
+/// The pixels of a segment within one row tile.
 #[derive(Clone, Debug, Default)]
 pub(super) struct Footprint {
     width: u32,
     height: u32,
+    rows: Rows,
     pushed: Vec<Span>,
     bucketed: Vec<Span>,
     merged: Vec<Span>,
@@ -155,8 +203,12 @@ pub(super) struct Footprint {
 }
 
 impl Footprint {
-    pub fn new(width: u16, height: u16) -> Self {
-        Self { width: width as u32, height: height as u32, ..Self::default() }
+    pub fn new(width: u16, height: u16, rows: Rows) -> Self {
+        Self { width: width as u32, height: height as u32, rows, ..Self::default() }
+    }
+
+    pub fn rows(&self) -> Rows {
+        self.rows
     }
 
     pub fn clear(&mut self) {
@@ -167,11 +219,12 @@ impl Footprint {
         self.pushed.is_empty()
     }
 
-    /// Adds columns `x0..=x1` of row `y` (in pixels, unclipped; ignored outside the image).
+    /// Adds columns `x0..=x1` of row `y` (in pixels, unclipped; ignored outside the image or
+    /// the tile's rows).
     #[inline]
     pub fn push(&mut self, y: i64, x0: f64, x1: f64) {
         let w = self.width as f64;
-        if y < 0 || y >= self.height as i64 || x1 < 0.0 || x0 >= w || x1 < x0 {
+        if y < 0 || y >= self.height as i64 || x1 < 0.0 || x0 >= w || x1 < x0 || !self.rows.owns(y as u32) {
             return;
         }
         self.pushed.push(Span { y: y as u32, x0: x0.max(0.0) as u32, x1: x1.min(w - 1.0) as u32 });
@@ -181,7 +234,7 @@ impl Footprint {
     /// polygon, pixels).
     pub fn push_polygon_band(&mut self, poly: &[(f64, f64)], margin: f64) {
         let (w, h) = (self.width, self.height);
-        polygon_band(w, h, poly, margin, |y, x0, x1| self.pushed.push(Span { y, x0, x1 }));
+        polygon_band(w, h, self.rows, poly, margin, |y, x0, x1| self.pushed.push(Span { y, x0, x1 }));
     }
 
     /// Adds the rectangle of pixels `[x0, x1] x [y0, y1]` (pixel coordinates, unclipped).
@@ -190,8 +243,12 @@ impl Footprint {
             return;
         }
         let (x0, x1) = (fast_floor(x0), fast_floor(x1));
-        for y in fast_floor(y0.max(0.0)) as i64..=fast_floor(y1.min(self.height as f64 - 1.0)) as i64 {
-            self.push(y, x0, x1);
+        let (ya, yb) = (fast_floor(y0.max(0.0)), fast_floor(y1.min(self.height as f64 - 1.0)));
+        if ya <= yb {
+            let rows = self.rows;
+            for y in rows.within(ya as u32, yb as u32) {
+                self.push(y as i64, x0, x1);
+            }
         }
     }
 
@@ -272,6 +329,26 @@ mod tests {
         assert_eq!(fast_ceil(f64::INFINITY), f64::INFINITY);
     }
 
+    /// A row set's rows within a range, their local indices and count agree with filtering
+    /// every row.
+    #[test]
+    fn rows_are_every_stride_th_row() {
+        for stride in 1..5 {
+            for first in 0..stride {
+                let rows = Rows { first, stride };
+                for (y0, y1) in [(0, 0), (0, 9), (3, 17), (5, 6), (7, 7)] {
+                    let expected: Vec<u32> = (y0..=y1).filter(|y| y % stride == first).collect();
+                    assert_eq!(rows.within(y0, y1).collect::<Vec<_>>(), expected, "{rows:?} in [{y0}, {y1}]");
+                }
+                let all: Vec<u32> = (0..23).filter(|&y| rows.owns(y)).collect();
+                assert_eq!(rows.count(23) as usize, all.len());
+                for (k, &y) in all.iter().enumerate() {
+                    assert_eq!((rows.local(y), rows.global(k as u32)), (k as u32, y));
+                }
+            }
+        }
+    }
+
     /// The band holds the pixels whose centres a brute-force distance to the polygon puts
     /// within the margin, no more and no fewer.
     #[test]
@@ -299,7 +376,17 @@ mod tests {
             };
             for margin in [0.3, 0.5, 0.75, 1.6] {
                 let mut exact = vec![false; (w * h) as usize];
-                polygon_band_centres(w, h, poly, margin, |y, x| exact[(y * w + x) as usize] = true);
+                polygon_band_centres(w, h, Rows::ALL, poly, margin, |y, x| exact[(y * w + x) as usize] = true);
+                // Three row tiles hold the same pixels between them, each only its rows.
+                let mut tiled = vec![false; (w * h) as usize];
+                for first in 0..3 {
+                    let rows = Rows { first, stride: 3 };
+                    polygon_band_centres(w, h, rows, poly, margin, |y, x| {
+                        assert!(rows.owns(y), "row {y} in tile {first}");
+                        tiled[(y * w + x) as usize] = true;
+                    });
+                }
+                assert!(tiled == exact, "polygon {j}, margin {margin}: the tiles' band differs");
                 let mut n = 0;
                 for y in 0..h {
                     for x in 0..w {
