@@ -77,8 +77,11 @@ pub enum Eyes {
 /// (`pingpong_<index>_left`, `_right`), re-built for `sensor`: with [`SceneKind::Ball`] a
 /// launch from the rig's launcher flown alone for `duration_s`; with [`SceneKind::Full`] a
 /// closed-loop trial of `rig` (which should run oracle perception: the sequence does not
-/// depend on a tracker), up to `duration_s` or the trial's end. Both eyes see the same motion.
-pub fn sequence(rig: &Rig, sensor: Sensor, scene: SceneKind, eyes: Eyes, seed: u64, index: usize, duration_s: f64) -> Vec<ExportedSequence> {
+/// depend on a tracker), up to `duration_s` or the trial's end. Both eyes see the same motion
+/// and are rendered in parallel, each camera in `tiles` row tiles (the events do not depend on
+/// it: see [`EventCamera::with_tiles`]).
+#[allow(clippy::too_many_arguments)]
+pub fn sequence(rig: &Rig, sensor: Sensor, scene: SceneKind, eyes: Eyes, seed: u64, index: usize, duration_s: f64, tiles: usize) -> Vec<ExportedSequence> {
     let s = trial_seed(seed, index as u64);
     let (history, arm, end_us) = match scene {
         SceneKind::Ball => {
@@ -104,8 +107,9 @@ pub fn sequence(rig: &Rig, sensor: Sensor, scene: SceneKind, eyes: Eyes, seed: u
         Eyes::Left => &[("", c.left_eye, 0)],
         Eyes::Stereo => &[("_left", c.left_eye, 0), ("_right", c.right_eye, 1)],
     };
+    use rayon::prelude::*;
     views
-        .iter()
+        .par_iter()
         .map(|&(suffix, eye, k)| {
             let (w, h, f) = sensor.geometry();
             let pin = Pinhole::look_at(w, h, f, eye.into(), c.target.into(), Vector3::z());
@@ -113,12 +117,12 @@ pub fn sequence(rig: &Rig, sensor: Sensor, scene: SceneKind, eyes: Eyes, seed: u
             let mut events = Vec::new();
             let cam = match &arm {
                 None => {
-                    let mut cam = EventCamera::new(pin, c.sensor.clone(), cam_seed, 0);
+                    let mut cam = EventCamera::new(pin, c.sensor.clone(), cam_seed, 0).with_tiles(tiles);
                     cam.advance(end_us, RADIUS, &|t| history.at(t), &mut events);
                     cam
                 }
                 Some(arm) => {
-                    let mut cam = EventCamera::with_scene(pin, sensor.preset().lens_distortion(), Scene::table_tennis(), c.sensor.clone(), cam_seed, 0);
+                    let mut cam = EventCamera::with_scene(pin, sensor.preset().lens_distortion(), Scene::table_tennis(), c.sensor.clone(), cam_seed, 0).with_tiles(tiles);
                     // 1 ms calls: each gets the render step its own motion needs.
                     while cam.t_last_us() < end_us {
                         let t = (cam.t_last_us() + 1000).min(end_us);

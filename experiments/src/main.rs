@@ -707,10 +707,12 @@ fn run(command: Command) -> Result<(), ExitCode> {
             use rayon::prelude::*;
             let bar = batch::progress_bar(sequences, 0, std::io::IsTerminal::is_terminal(&std::io::stderr()));
             let eyes = if stereo { experiments::export::Eyes::Stereo } else { experiments::export::Eyes::Left };
+            // Cores left over by the sequences' cameras go to their row tiles (same events).
+            let tiles = (rayon::current_num_threads() / (sequences * (1 + stereo as usize)).max(1)).max(1);
             let seqs: Vec<_> = (0..sequences)
                 .into_par_iter()
                 .flat_map_iter(|i| {
-                    let s = experiments::export::sequence(&rig, camera, scene, eyes, seed, i, duration);
+                    let s = experiments::export::sequence(&rig, camera, scene, eyes, seed, i, duration, tiles);
                     bar.inc(1);
                     s
                 })
