@@ -2,8 +2,11 @@
 //! rally, the ball crossing the table at 7 m/s with 50 rev/s of topspin, the bat swinging at
 //! ~3 m/s, the static table and net (`Scene::table_tennis`), in 1 ms `advance_scene` calls.
 //! Per sensor preset and pixel configuration it reports events per second of wall time on one
-//! core and the simulated / wall time ratio, both cameras in turn on one thread and each on
-//! its own thread (same events: cameras are independent). Baselines measured in the same run:
+//! core and the simulated / wall time ratio, both cameras in turn on one thread, each on its
+//! own thread, and each on its own thread with its pixels in row tiles shared out over the
+//! rayon pool (same events in all three: cameras are independent, tiles change nothing).
+//! Wall times on a shared VM vary with the time the hypervisor steals (`st` in `top`).
+//! Baselines measured in the same run:
 //! the full-frame reference (every pixel at every render instant, the straightforward
 //! evaluation) over a short window of the rally, and the closed loop's path (flat ball only,
 //! `advance`, ideal sensor) over the whole rally, and the ball's interior rendered at every
@@ -92,7 +95,8 @@ impl Run {
     }
 }
 
-/// Both cameras over `(t0, t1]`, in turn on this thread or each on its own thread.
+/// Both cameras over `(t0, t1]`, in turn on this thread or each on its own thread (their
+/// tiles, if any, on the rayon pool).
 fn run(mut cams: Vec<EventCamera>, t1_us: i64, full_scene: bool, threaded: bool) -> Run {
     let clock = Instant::now();
     let runs: Vec<(Vec<Event>, f64)> = if threaded {
@@ -134,12 +138,16 @@ fn main() {
         for (name, config) in [("realistic", EventCameraConfig::realistic()), ("noise-free ideal", ideal.clone()), ("ideal, every step", every_step)] {
             let table = Scene::table_tennis();
             let one = run(stereo(preset, &table, &config, 0), rally_us, true, false);
-            let two = if profile { Run { events: one.events.clone(), wall_s: f64::NAN, camera_s: vec![f64::NAN; 2], evals: one.evals } } else { run(stereo(preset, &table, &config, 0), rally_us, true, true) };
-            assert!(one.events == two.events, "threads changed the events");
+            let skipped = || Run { events: one.events.clone(), wall_s: f64::NAN, camera_s: vec![f64::NAN; 2], evals: one.evals };
+            let two = if profile { skipped() } else { run(stereo(preset, &table, &config, 0), rally_us, true, true) };
+            // Twice as many tiles as cores: a camera's calls vary in load from tile to tile.
+            let tiled = if profile { skipped() } else { run(stereo(preset, &table, &config, 0).into_iter().map(|c| c.with_tiles(2 * cores)).collect(), rally_us, true, true) };
+            assert!(one.events == two.events && one.events == tiled.events, "threads or tiles changed the events");
             let n = one.n() as f64;
             println!(
                 "  full scene, {name:>16}: {:>9} events, {:.1} pixel evals per event; one thread {:.3} s wall: {:.2} Mev/s per core, {:.2}x real time; \
-                 one thread per camera {:.3} s wall (cameras {:.3} s, {:.3} s): {:.2}x real time; {:.2}x the baseline's wall",
+                 one thread per camera {:.3} s wall (cameras {:.3} s, {:.3} s): {:.2}x real time; \
+                 with {} tiles each on {cores} cores {:.3} s wall: {:.2}x real time; one thread {:.2}x the baseline's wall",
                 one.n(),
                 one.evals as f64 / n.max(1.0),
                 one.wall_s,
@@ -149,6 +157,9 @@ fn main() {
                 two.camera_s[0],
                 two.camera_s[1],
                 sim_s / two.wall_s,
+                2 * cores,
+                tiled.wall_s,
+                sim_s / tiled.wall_s,
                 one.wall_s / base.wall_s,
             );
             walls.push((one.wall_s, one.evals, one.n()));
