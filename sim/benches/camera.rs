@@ -3,14 +3,14 @@
 //! ~3 m/s, the static table and net (`Scene::table_tennis`), in 1 ms `advance_scene` calls.
 //! Per sensor preset and pixel configuration it reports events per second of wall time on one
 //! core and the simulated / wall time ratio, both cameras in turn on one thread, each on its
-//! own thread, and each on its own thread with its pixels in row tiles shared out over the
-//! rayon pool (same events in all three: cameras are independent, tiles change nothing).
-//! Wall times on a shared VM vary with the time the hypervisor steals (`st` in `top`).
-//! Baselines measured in the same run:
-//! the full-frame reference (every pixel at every render instant, the straightforward
-//! evaluation) over a short window of the rally, and the closed loop's path (flat ball only,
-//! `advance`, ideal sensor) over the whole rally, and the ball's interior rendered at every
-//! step (`interior_step_px = max_step_px`) against its stretches.
+//! own thread, and both as tasks of the rayon pool with their pixels in row tiles (twice as
+//! many as cores, or `CAMERA_BENCH_TILES`), tasks too (same events in all three: cameras are
+//! independent, tiles change nothing). Wall times on a shared VM vary with the time the
+//! hypervisor steals (`st` in `top`). Baselines measured in the same run: the full-frame
+//! reference (every pixel at every render instant, the straightforward evaluation) over a short
+//! window of the rally, and the closed loop's path (flat ball only, `advance`, ideal sensor)
+//! over the whole rally, and the ball's interior rendered at every step
+//! (`interior_step_px = max_step_px`) against its stretches.
 //!
 //! `CAMERA_BENCH_MS` shortens the rally, `CAMERA_BENCH_PRESET=imx636` or `davis346` runs one
 //! preset, `CAMERA_BENCH_PROFILE=1` runs each configuration once on one thread and skips the
@@ -95,17 +95,30 @@ impl Run {
     }
 }
 
-/// Both cameras over `(t0, t1]`, in turn on this thread or each on its own thread (their
-/// tiles, if any, on the rayon pool).
-fn run(mut cams: Vec<EventCamera>, t1_us: i64, full_scene: bool, threaded: bool) -> Run {
+/// How `run` spreads the cameras over the cores.
+#[derive(Clone, Copy, PartialEq)]
+enum Threads {
+    /// In turn on this thread.
+    One,
+    /// Each on its own thread.
+    PerCamera,
+    /// Each a task of the rayon pool, its row tiles tasks within it.
+    Pool,
+}
+
+/// Both cameras over `(t0, t1]`.
+fn run(mut cams: Vec<EventCamera>, t1_us: i64, full_scene: bool, threads: Threads) -> Run {
     let clock = Instant::now();
-    let runs: Vec<(Vec<Event>, f64)> = if threaded {
-        std::thread::scope(|s| {
+    let runs: Vec<(Vec<Event>, f64)> = match threads {
+        Threads::One => cams.iter_mut().map(|cam| drive(cam, t1_us, full_scene)).collect(),
+        Threads::PerCamera => std::thread::scope(|s| {
             let handles: Vec<_> = cams.iter_mut().map(|cam| s.spawn(move || drive(cam, t1_us, full_scene))).collect();
             handles.into_iter().map(|h| h.join().expect("camera thread")).collect()
-        })
-    } else {
-        cams.iter_mut().map(|cam| drive(cam, t1_us, full_scene)).collect()
+        }),
+        Threads::Pool => {
+            use rayon::prelude::*;
+            cams.par_iter_mut().map(|cam| drive(cam, t1_us, full_scene)).collect()
+        }
     };
     let wall_s = clock.elapsed().as_secs_f64();
     let (events, camera_s) = runs.into_iter().unzip();
@@ -116,6 +129,7 @@ fn main() {
     let rally_us = std::env::var("CAMERA_BENCH_MS").ok().and_then(|s| s.parse::<i64>().ok()).unwrap_or(1000) * 1000;
     let only = std::env::var("CAMERA_BENCH_PRESET").ok();
     let profile = std::env::var("CAMERA_BENCH_PROFILE").is_ok();
+    let tiles: Option<usize> = std::env::var("CAMERA_BENCH_TILES").ok().and_then(|s| s.parse().ok());
     let sim_s = rally_us as f64 * 1e-6;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     println!("camera benchmark: stereo pair, {sim_s} s of rally, 1 ms advance calls ({cores} cores available)");
@@ -125,7 +139,7 @@ fn main() {
         }
         println!("{preset:?} ({} x {} px):", preset.width(), preset.height());
         let ideal = EventCameraConfig::default().noise_free();
-        let base = run(stereo(preset, &Scene::ball_only(0.02), &ideal, 0), rally_us, false, false);
+        let base = run(stereo(preset, &Scene::ball_only(0.02), &ideal, 0), rally_us, false, Threads::One);
         println!(
             "  baseline, closed-loop path (flat ball only, `advance`, ideal): {:>9} events, {:.3} s wall: {:.2} Mev/s per core, {:.1}x real time",
             base.n(),
@@ -137,11 +151,11 @@ fn main() {
         let mut walls = Vec::new();
         for (name, config) in [("realistic", EventCameraConfig::realistic()), ("noise-free ideal", ideal.clone()), ("ideal, every step", every_step)] {
             let table = Scene::table_tennis();
-            let one = run(stereo(preset, &table, &config, 0), rally_us, true, false);
+            let one = run(stereo(preset, &table, &config, 0), rally_us, true, Threads::One);
             let skipped = || Run { events: one.events.clone(), wall_s: f64::NAN, camera_s: vec![f64::NAN; 2], evals: one.evals };
-            let two = if profile { skipped() } else { run(stereo(preset, &table, &config, 0), rally_us, true, true) };
-            // Twice as many tiles as cores: a camera's calls vary in load from tile to tile.
-            let tiled = if profile { skipped() } else { run(stereo(preset, &table, &config, 0).into_iter().map(|c| c.with_tiles(2 * cores)).collect(), rally_us, true, true) };
+            let two = if profile { skipped() } else { run(stereo(preset, &table, &config, 0), rally_us, true, Threads::PerCamera) };
+            let tiles = tiles.unwrap_or(2 * cores);
+            let tiled = if profile { skipped() } else { run(stereo(preset, &table, &config, 0).into_iter().map(|c| c.with_tiles(tiles)).collect(), rally_us, true, Threads::Pool) };
             assert!(one.events == two.events && one.events == tiled.events, "threads or tiles changed the events");
             let n = one.n() as f64;
             println!(
@@ -157,7 +171,7 @@ fn main() {
                 two.camera_s[0],
                 two.camera_s[1],
                 sim_s / two.wall_s,
-                2 * cores,
+                tiles,
                 tiled.wall_s,
                 sim_s / tiled.wall_s,
                 one.wall_s / base.wall_s,
@@ -175,8 +189,8 @@ fn main() {
         if w1 <= rally_us && !profile {
             for (name, config) in [("realistic", EventCameraConfig::realistic()), ("noise-free ideal", ideal.clone())] {
                 let table = Scene::table_tennis();
-                let fast = run(stereo(preset, &table, &config, w0), w1, true, false);
-                let reference = run(stereo(preset, &table, &config, w0).into_iter().map(EventCamera::full_frame_reference).collect(), w1, true, false);
+                let fast = run(stereo(preset, &table, &config, w0), w1, true, Threads::One);
+                let reference = run(stereo(preset, &table, &config, w0).into_iter().map(EventCamera::full_frame_reference).collect(), w1, true, Threads::One);
                 println!(
                     "  full-frame reference, {name:>16}, {} ms window: {} events in {:.3} s wall ({:.3} Mev/s per core), footprint path {} events in {:.4} s: {:.0}x faster, {:.0}x fewer pixel evals",
                     (w1 - w0) / 1000,
