@@ -444,9 +444,7 @@ impl StaticImage {
         let l_static: Vec<f64> = i_static.iter().map(|&i| log_intensity(i)).collect();
         Arc::new(Self { pinhole, distortion, scene, background, rays, i_static, l_static })
     }
-}
 
-impl StaticImage {
     /// The composed linear intensity and log intensity of pixel `(x, y)` (index `i`): the
     /// static scene, then each object over it, farthest first, by its coverage. A pixel no
     /// moving object covers returns the static values exactly.
@@ -525,7 +523,6 @@ impl StaticImage {
         }
         b.white * albedo * shade
     }
-
 }
 
 /// Work counters, for benchmarks and cost tests.

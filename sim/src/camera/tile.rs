@@ -7,7 +7,7 @@
 use super::footprint::{fast_floor, polygon_band_centres, Footprint, Rows};
 use super::*;
 
-/// One render pass planned for a call: its objects, render instants and views at them, which
+/// One render pass planned for a call: its render instants and the views at them, which
 /// instants end a stretch of the deferred interior, and whether it defers at all.
 pub(super) struct Pass {
     pub instants: Vec<f64>,
