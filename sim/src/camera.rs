@@ -1149,6 +1149,10 @@ impl EventCamera {
             self.tiles[0].render_call(&call);
         }
         let mut visited = vec![false; self.tiles[0].visited.len()];
+        if let [tile] = &mut self.tiles[..] {
+            // (one tile: take its keys rather than copy them)
+            std::mem::swap(&mut raw, &mut tile.raw);
+        }
         for tile in &self.tiles {
             raw.extend_from_slice(&tile.raw);
             visited.iter_mut().zip(&tile.visited).for_each(|(v, &t)| *v |= t);

@@ -38,9 +38,10 @@ impl Default for Rows {
 impl Rows {
     pub const ALL: Rows = Rows { first: 0, stride: 1 };
 
+    /// (A single tile, the common case, skips the hot loops' divisions.)
     #[inline]
     pub fn owns(&self, y: u32) -> bool {
-        y % self.stride == self.first
+        self.stride == 1 || y % self.stride == self.first
     }
 
     /// The set's rows in `[y0, y1]`.
@@ -53,7 +54,7 @@ impl Rows {
     /// Row `y`'s index among the set's rows (`y` one of them).
     #[inline]
     pub fn local(&self, y: u32) -> u32 {
-        y / self.stride
+        if self.stride == 1 { y } else { y / self.stride }
     }
 
     /// The image row of the set's `local`-th row.
