@@ -1084,7 +1084,7 @@ impl EventCamera {
     /// `(t_us, y, x, on)`; `ball_at(t_us as f64)` gives the ball centre (world, m) at any
     /// instant in the interval; `ball_radius` in m. The ball does not spin and there is no
     /// bat. Sets `t_last = t1_us`. `t1_us <= t_last` is a no-op.
-    pub fn advance(&mut self, t1_us: i64, ball_radius: f64, ball_at: &dyn Fn(f64) -> Point3<f64>, out: &mut Vec<Event>) {
+    pub fn advance(&mut self, t1_us: i64, ball_radius: f64, ball_at: &(dyn Fn(f64) -> Point3<f64> + Sync), out: &mut Vec<Event>) {
         let state = |t: f64| SceneState { ball_center: ball_at(t), ball_orientation: UnitQuaternion::identity(), bat: None, arm: ArmPose::default() };
         self.advance_inner(t1_us, ball_radius, &state, out, None);
     }
@@ -1092,13 +1092,14 @@ impl EventCamera {
     /// Like [`EventCamera::advance`], for the full scene: `scene(t_us as f64)` gives the ball's
     /// centre and orientation and the bat's pose at any instant; the ball's radius is the
     /// scene's. If `labels` is given, one entry per appended event is pushed to it: `true` for
-    /// an event of the scene, `false` for shot noise, leak and hot pixels.
-    pub fn advance_scene(&mut self, t1_us: i64, scene: &dyn Fn(f64) -> SceneState, out: &mut Vec<Event>, labels: Option<&mut Vec<bool>>) {
+    /// an event of the scene, `false` for shot noise, leak and hot pixels. With several row
+    /// tiles the instants' views are computed in parallel too (hence `Sync`).
+    pub fn advance_scene(&mut self, t1_us: i64, scene: &(dyn Fn(f64) -> SceneState + Sync), out: &mut Vec<Event>, labels: Option<&mut Vec<bool>>) {
         let r = self.image.scene.ball_radius_m;
         self.advance_inner(t1_us, r, scene, out, labels);
     }
 
-    fn advance_inner(&mut self, t1_us: i64, ball_radius: f64, scene: &dyn Fn(f64) -> SceneState, out: &mut Vec<Event>, labels: Option<&mut Vec<bool>>) {
+    fn advance_inner(&mut self, t1_us: i64, ball_radius: f64, scene: &(dyn Fn(f64) -> SceneState + Sync), out: &mut Vec<Event>, labels: Option<&mut Vec<bool>>) {
         let t0_us = self.t_last_us;
         if t1_us <= t0_us {
             return;
@@ -1112,7 +1113,13 @@ impl EventCamera {
         let pass = |objects: Objects, h: f64| {
             let mut instants = Vec::new();
             render_instants_us(t0_us, t1_us, h, &mut instants);
-            let views: Vec<View> = instants.iter().map(|&t| self.view_at(&scene(t), ball_radius, objects)).collect();
+            let view = |&t: &f64| self.view_at(&scene(t), ball_radius, objects);
+            let views: Vec<View> = if self.tiles.len() > 1 {
+                use rayon::prelude::*;
+                instants.par_iter().map(view).collect()
+            } else {
+                instants.iter().map(view).collect()
+            };
             (objects, h, instants, views)
         };
         let mut passes = Vec::with_capacity(2);
@@ -1348,7 +1355,7 @@ impl EventCamera {
 
     /// The render step (us) of the ball alone.
     #[cfg(test)]
-    fn render_step_us(&self, t0_us: i64, t1_us: i64, ball_radius: f64, ball_at: &dyn Fn(f64) -> Point3<f64>) -> f64 {
+    fn render_step_us(&self, t0_us: i64, t1_us: i64, ball_radius: f64, ball_at: &(dyn Fn(f64) -> Point3<f64> + Sync)) -> f64 {
         let state = |t: f64| SceneState { ball_center: ball_at(t), ball_orientation: UnitQuaternion::identity(), bat: None, arm: ArmPose::default() };
         self.render_steps_us(t0_us, t1_us, ball_radius, &state).ball_us
     }
@@ -1357,7 +1364,7 @@ impl EventCamera {
     /// the projected ball's centre and radius and its logo's surface (spin angle times the
     /// projected radius), resp. the bat's rim, move at most `max_step_px`, judged from probes
     /// of the interval; motion outside the image is ignored (it cannot produce events).
-    fn render_steps_us(&self, t0_us: i64, t1_us: i64, ball_radius: f64, scene: &dyn Fn(f64) -> SceneState) -> Steps {
+    fn render_steps_us(&self, t0_us: i64, t1_us: i64, ball_radius: f64, scene: &(dyn Fn(f64) -> SceneState + Sync)) -> Steps {
         let span_us = t1_us - t0_us;
         let n_probes = (span_us / PROBE_SPACING_US).clamp(MIN_PROBES, MAX_PROBES);
         let (mut ball_rate, mut disk_rate, mut arm_rate): (f64, f64, f64) = (0.0, 0.0, 0.0); // px per us
@@ -1547,7 +1554,7 @@ mod tests {
     }
 
     /// Advances `cam` from its `t_last` to `t_end_us` in calls of `chunk_us`.
-    fn run(cam: &mut EventCamera, t_end_us: i64, chunk_us: i64, ball: &dyn Fn(f64) -> Point3<f64>) -> Vec<Event> {
+    fn run(cam: &mut EventCamera, t_end_us: i64, chunk_us: i64, ball: &(dyn Fn(f64) -> Point3<f64> + Sync)) -> Vec<Event> {
         let mut out = Vec::new();
         while cam.t_last_us() < t_end_us {
             let t1 = (cam.t_last_us() + chunk_us).min(t_end_us);
@@ -1794,7 +1801,7 @@ mod tests {
     fn ball_outside_image_gives_no_signal() {
         let beside = |t_us: f64| Point3::new(3.0, 0.0, -0.5 + 2e-6 * t_us);
         let behind = |t_us: f64| Point3::new(5e-6 * t_us - 0.5, -4.0, 0.0);
-        for ball in [&beside as &dyn Fn(f64) -> Point3<f64>, &behind] {
+        for ball in [&beside as &(dyn Fn(f64) -> Point3<f64> + Sync), &behind] {
             let mut cam = EventCamera::new(davis(), noise_free_config(), 1, 0);
             assert!(run(&mut cam, 300_000, 1000, ball).is_empty());
             assert_eq!(cam.ball_box(&ball(0.0), BALL_R_M), None);
@@ -1915,7 +1922,7 @@ mod tests {
 
     /// The events of 1 ms calls from the second millisecond to `last_ms`: the first call,
     /// which draws the objects in view afresh, only primes the camera.
-    fn events_after_first_ms(cam: &mut EventCamera, scene: &dyn Fn(f64) -> SceneState, last_ms: i64) -> Vec<Event> {
+    fn events_after_first_ms(cam: &mut EventCamera, scene: &(dyn Fn(f64) -> SceneState + Sync), last_ms: i64) -> Vec<Event> {
         let mut out = Vec::new();
         cam.advance_scene(1000, scene, &mut out, None);
         out.clear();
@@ -2314,7 +2321,7 @@ mod tests {
     /// Runs the same camera (same seed) with the footprint logic and as the full-frame
     /// reference over `(t0, t1]` in 1 ms calls; returns both event streams and label lists.
     #[allow(clippy::type_complexity)]
-    fn fast_and_reference(make: &dyn Fn() -> EventCamera, scene: &dyn Fn(f64) -> SceneState, t1_us: i64) -> ((Vec<Event>, Vec<bool>), (Vec<Event>, Vec<bool>), CameraStats) {
+    fn fast_and_reference(make: &dyn Fn() -> EventCamera, scene: &(dyn Fn(f64) -> SceneState + Sync), t1_us: i64) -> ((Vec<Event>, Vec<bool>), (Vec<Event>, Vec<bool>), CameraStats) {
         let mut runs = Vec::new();
         let mut fast_stats = CameraStats::default();
         for reference in [false, true] {
@@ -2378,7 +2385,7 @@ mod tests {
                 Capsule { a: elbow, b: b + Vector3::new(0.0, 0.02, -0.06), radius_m: 0.02 },
             ])
         };
-        let cases: [(&str, Box<dyn Fn(f64) -> SceneState>, Distortion); 4] = [
+        let cases: [(&str, Box<dyn Fn(f64) -> SceneState + Sync>, Distortion); 4] = [
             ("spinning textured ball", Box::new(spinning(0.0)), lens),
             ("bat", Box::new(move |t| SceneState { ball_center: Point3::new(0.0, -5.0, 0.0), ball_orientation: UnitQuaternion::identity(), bat: Some(bat(0.0)(t)), arm: ArmPose::default() }), Distortion::none()),
             ("ball in front of the bat", Box::new(move |t| SceneState { bat: Some(bat(0.0)(t)), ..spinning(-0.2)(t) }), lens),
@@ -2437,7 +2444,7 @@ mod tests {
     /// An IMX636 camera 1.2 m from the ball's path over the table with `interior_step_px`
     /// (the rest of `config` as given), advanced in 1 ms calls to `t1_us`: its events and the
     /// camera. No pixel may stay deferred past a call.
-    fn run_interior(interior_step_px: f64, config: &EventCameraConfig, lens: Distortion, scene: &dyn Fn(f64) -> SceneState, t1_us: i64) -> (Vec<Event>, EventCamera) {
+    fn run_interior(interior_step_px: f64, config: &EventCameraConfig, lens: Distortion, scene: &(dyn Fn(f64) -> SceneState + Sync), t1_us: i64) -> (Vec<Event>, EventCamera) {
         let pin = crate::optics::SensorPreset::Imx636.pinhole_at(Point3::new(0.0, -1.2, 0.3), Point3::new(0.0, 0.0, 0.1), Vector3::z());
         let config = EventCameraConfig { interior_step_px, ..config.clone() };
         let mut cam = EventCamera::with_scene(pin, lens, Scene::table_tennis(), config, 3, 0);
