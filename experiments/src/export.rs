@@ -73,13 +73,16 @@ pub enum Eyes {
     Stereo,
 }
 
+/// Sensors with at least this many pixels take row tiles (an IMX636 has 921,600).
+const TILED_PIXELS: usize = 500_000;
+
 /// Renders sequence `index` seen by the rig's left camera (`pingpong_<index>`) or by both
 /// (`pingpong_<index>_left`, `_right`), re-built for `sensor`: with [`SceneKind::Ball`] a
 /// launch from the rig's launcher flown alone for `duration_s`; with [`SceneKind::Full`] a
 /// closed-loop trial of `rig` (which should run oracle perception: the sequence does not
 /// depend on a tracker), up to `duration_s` or the trial's end. Both eyes see the same motion
-/// and are rendered in parallel, each camera in `tiles` row tiles (the events do not depend on
-/// it: see [`EventCamera::with_tiles`]).
+/// and are rendered in parallel, each camera of a large sensor in `tiles` row tiles (the
+/// events do not depend on it: see [`EventCamera::with_tiles`]).
 #[allow(clippy::too_many_arguments)]
 pub fn sequence(rig: &Rig, sensor: Sensor, scene: SceneKind, eyes: Eyes, seed: u64, index: usize, duration_s: f64, tiles: usize) -> Vec<ExportedSequence> {
     let s = trial_seed(seed, index as u64);
@@ -114,6 +117,8 @@ pub fn sequence(rig: &Rig, sensor: Sensor, scene: SceneKind, eyes: Eyes, seed: u
             let (w, h, f) = sensor.geometry();
             let pin = Pinhole::look_at(w, h, f, eye.into(), c.target.into(), Vector3::z());
             let cam_seed = s ^ 0x5eed ^ k;
+            // A DAVIS346's 1 ms calls are too small to gain from tiles (the camera benchmark).
+            let tiles = if w as usize * h as usize >= TILED_PIXELS { tiles } else { 1 };
             let mut events = Vec::new();
             let cam = match &arm {
                 None => {
