@@ -363,6 +363,34 @@ mod tests {
         assert_eq!(c.trial.dt_us, 1000);
     }
 
+    /// The defaults file is the schema `--set` and config files are checked against: every
+    /// field the structs have must be in it (else it could not be set), and it must hold the
+    /// structs' own defaults where they have them (the camera's sensor section).
+    #[test]
+    fn every_config_field_is_in_the_defaults_file() {
+        fn keys(t: &toml::Table, path: &str, out: &mut Vec<String>) {
+            for (k, v) in t {
+                let key = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
+                match v {
+                    toml::Value::Table(sub) => keys(sub, &key, out),
+                    _ => out.push(key),
+                }
+            }
+        }
+        let file: toml::Table = DEFAULT_TOML.parse().unwrap();
+        let structs = toml::Table::try_from(load_sets(&[]).unwrap()).unwrap();
+        let (mut in_file, mut in_structs) = (Vec::new(), Vec::new());
+        keys(&file, "", &mut in_file);
+        keys(&structs, "", &mut in_structs);
+        let missing: Vec<&String> = in_structs.iter().filter(|k| !in_file.contains(k)).collect();
+        assert!(missing.is_empty(), "not in configs/default.toml (so not settable): {missing:?}");
+        let sensor = toml::Table::try_from(sim::camera::EventCameraConfig::default()).unwrap();
+        assert_eq!(&toml::Value::Table(sensor), &file["camera"]["sensor"], "camera.sensor differs from EventCameraConfig::default()");
+        // and a realistic sensor is one --set away
+        let c = load_sets(&["camera.sensor.threshold_sigma=0.03", "camera.sensor.lowpass_cutoff_hz=300", "camera.sensor.hot_pixel_fraction=1e-4"]).unwrap();
+        assert_eq!((c.camera.sensor.threshold_sigma, c.camera.sensor.lowpass_cutoff_hz, c.camera.sensor.hot_pixel_fraction), (0.03, 300.0, 1e-4));
+    }
+
     #[test]
     fn set_overrides_and_coerces_integers() {
         let c = load_sets(&["perception.latency.mean_ms=25", "policy.target_xy=[0.1, 0.9]"]).unwrap();
