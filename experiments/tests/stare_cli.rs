@@ -258,3 +258,25 @@ fn a_full_scene_export_shows_the_arm_and_keeps_the_ball_on_its_ground_truth() {
         }
     }
 }
+
+#[test]
+fn an_imx636_export_is_the_same_whatever_its_cameras_row_tiles() {
+    // One sequence on 1 thread renders its camera in 1 row tile, on 4 threads in 4: the
+    // dataset is the same, byte for byte (full scene, with the photoreceptor low-pass and noise).
+    let dirs = [tmp("export-tiles-1"), tmp("export-tiles-4")];
+    for (ds, threads) in dirs.iter().zip(["1", "4"]) {
+        let o = pingpong()
+            .env("RAYON_NUM_THREADS", threads)
+            .args(["export", "--sequences", "1", "--seed", "4", "--camera", "imx636", "--scene", "full", "--duration", "0.3", "--set", "camera.sensor.lowpass_cutoff_hz=300", "--out"])
+            .arg(ds)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    // (0.3 s of an IMX636: over a megabyte of events; up to 150 boxes)
+    for (dir, ext, min_bytes) in [("aedat4", "aedat4", 100_000), ("anno_t", "txt", 1000)] {
+        let [a, b] = dirs.each_ref().map(|d| std::fs::read(d.join(dir).join(format!("pingpong_0000.{ext}"))).unwrap());
+        assert!(a.len() > min_bytes, "{dir}: only {} bytes", a.len());
+        assert!(a == b, "{dir} differs between 1 and 4 tiles");
+    }
+}
