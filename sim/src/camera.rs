@@ -1368,40 +1368,43 @@ impl EventCamera {
         let span_us = t1_us - t0_us;
         let n_probes = (span_us / PROBE_SPACING_US).clamp(MIN_PROBES, MAX_PROBES);
         let (mut ball_rate, mut disk_rate, mut arm_rate): (f64, f64, f64) = (0.0, 0.0, 0.0); // px per us
-        let mut previous: Option<(f64, SceneState)> = None;
-        for i in 0..=n_probes {
-            let t_us = t0_us as f64 + span_us as f64 * i as f64 / n_probes as f64;
+        // Each probe's projections, compared with the previous probe's.
+        let probe = |t_us: f64| {
             let s = scene(t_us);
-            if let Some((tp_us, sp)) = previous {
-                let dt = t_us - tp_us;
-                if let (Some(dp), Some(d)) = (self.disk_at(&sp.ball_center, ball_radius), self.disk_at(&s.ball_center, ball_radius)) {
-                    if self.disks_in_view(&[dp, d]) {
-                        let disk = dp.motion_px(&d);
-                        let motion = disk + self.logo_motion_px(&sp.ball_orientation, &s.ball_orientation, d.r_px.max(dp.r_px));
-                        ball_rate = ball_rate.max(motion / dt);
-                        disk_rate = disk_rate.max(disk / dt);
-                    }
+            let links: Vec<Option<TaperedCapsule>> = s.arm.links().map(|c| self.link_image(c)).collect();
+            (t_us, self.disk_at(&s.ball_center, ball_radius), s.ball_orientation, s.bat.and_then(|b| self.bat_rim_points(&b)), links)
+        };
+        let mut previous = probe(t0_us as f64);
+        for i in 1..=n_probes {
+            let next = probe(t0_us as f64 + span_us as f64 * i as f64 / n_probes as f64);
+            let ((tp_us, dp, qp, rim_p, links_p), (t_us, d, q, rim, links)) = (&previous, &next);
+            let dt = t_us - tp_us;
+            if let (Some(dp), Some(d)) = (dp, d) {
+                if self.disks_in_view(&[*dp, *d]) {
+                    let disk = dp.motion_px(d);
+                    let motion = disk + self.logo_motion_px(qp, q, d.r_px.max(dp.r_px));
+                    ball_rate = ball_rate.max(motion / dt);
+                    disk_rate = disk_rate.max(disk / dt);
                 }
-                if let (Some(bp), Some(b)) = (sp.bat, s.bat) {
-                    if let Some(m) = self.bat_motion_px(&bp, &b) {
-                        arm_rate = arm_rate.max(m / dt);
-                    }
+            }
+            if let (Some(rp), Some(r)) = (rim_p, rim) {
+                if let Some(m) = self.bat_rim_motion_px(rp, r) {
+                    arm_rate = arm_rate.max(m / dt);
                 }
-                for (cp, c) in sp.arm.links().zip(s.arm.links()) {
-                    if let (Some(a), Some(b)) = (self.link_image(cp), self.link_image(c)) {
-                        if self.disks_in_view(&[a.a, a.b, b.a, b.b]) {
-                            arm_rate = arm_rate.max(a.a.motion_px(&b.a).max(a.b.motion_px(&b.b)) / dt);
-                        }
+            }
+            for (a, b) in links_p.iter().zip(links) {
+                if let (Some(a), Some(b)) = (a, b) {
+                    if self.disks_in_view(&[a.a, a.b, b.a, b.b]) {
+                        arm_rate = arm_rate.max(a.a.motion_px(&b.a).max(a.b.motion_px(&b.b)) / dt);
                     }
                 }
             }
-            previous = Some((t_us, s));
+            previous = next;
         }
         let h_max = |px: f64, rate: f64| if rate > 0.0 { px / rate } else { f64::INFINITY };
         let step = |rate: f64| grid_step_us(h_max(self.config.max_step_px, rate).min(span_us as f64));
         Steps { ball_us: step(ball_rate), arm_us: step(arm_rate), interior_max_us: h_max(self.config.interior_step_px, disk_rate) }
     }
-
 
     /// How far (px) the logo's edge can move on the image between two orientations of a ball of
     /// `r_px`: only the logo changes with the spin (the shading does not turn with the ball).
@@ -1418,32 +1421,33 @@ impl EventCamera {
         theta * r_px * psi.min(std::f64::consts::FRAC_PI_2).sin()
     }
 
-    /// The largest image motion (px) of 8 rim points of the bat between two poses, if either
-    /// is (partly) in view.
-    fn bat_motion_px(&self, a: &BatPose, b: &BatPose) -> Option<f64> {
-        let rim = |p: &BatPose| -> Option<Vec<(f64, f64)>> {
-            let n = p.normal.try_normalize(1e-12)?;
-            let helper = if n.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
-            let e1 = n.cross(&helper).normalize();
-            let e2 = n.cross(&e1);
-            (0..8)
-                .map(|k| {
-                    let ang = std::f64::consts::FRAC_PI_4 * k as f64;
-                    self.project(&(p.center + (e1 * ang.cos() + e2 * ang.sin()) * p.radius_m))
-                })
-                .collect()
-        };
-        let (ra, rb) = (rim(a)?, rim(b)?);
+    /// 8 points of the bat's rim on the image (`None` if one does not project).
+    fn bat_rim_points(&self, p: &BatPose) -> Option<[(f64, f64); 8]> {
+        let n = p.normal.try_normalize(1e-12)?;
+        let helper = if n.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+        let e1 = n.cross(&helper).normalize();
+        let e2 = n.cross(&e1);
+        let mut rim = [(0.0, 0.0); 8];
+        for (k, r) in rim.iter_mut().enumerate() {
+            let ang = std::f64::consts::FRAC_PI_4 * k as f64;
+            *r = self.project(&(p.center + (e1 * ang.cos() + e2 * ang.sin()) * p.radius_m))?;
+        }
+        Some(rim)
+    }
+
+    /// The largest image motion (px) of the bat's rim points between two poses, if either is
+    /// (partly) in view.
+    fn bat_rim_motion_px(&self, ra: &[(f64, f64); 8], rb: &[(f64, f64); 8]) -> Option<f64> {
         let (w, h) = (self.image.pinhole.width as f64, self.image.pinhole.height as f64);
         let in_view = |r: &[(f64, f64)]| {
             let (x0, x1) = r.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.0), hi.max(p.0)));
             let (y0, y1) = r.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.1), hi.max(p.1)));
             x1 >= 0.0 && y1 >= 0.0 && x0 < w && y0 < h
         };
-        if !in_view(&ra) && !in_view(&rb) {
+        if !in_view(ra) && !in_view(rb) {
             return None;
         }
-        Some(ra.iter().zip(&rb).map(|(p, q)| (p.0 - q.0).hypot(p.1 - q.1)).fold(0.0, f64::max))
+        Some(ra.iter().zip(rb).map(|(p, q)| (p.0 - q.0).hypot(p.1 - q.1)).fold(0.0, f64::max))
     }
 
     /// Whether any pixel lies within `REGION_MARGIN_PX` of any of `disks`' bounding squares.
