@@ -80,10 +80,11 @@ const DISK_MARGIN_PX: f64 = 1e-3;
 /// through the lens) beyond the conic, the polygon is within 0.1 px of it, and a centre the
 /// rim crosses mid-step lies within a quarter of the step's 0.5 px of one end's rim.
 const BAT_MARGIN_PX: f64 = 1.0;
-/// Pixels within this many px of an arm link's outline polygon are evaluated: the coverage
-/// ramp, read at the centre from the exact distance in the image, reaches 0.5 px beyond the
-/// outline, the polygon is within 0.1 px of it, and some room for rounding.
-const LINK_MARGIN_PX: f64 = 0.65;
+/// Pixels whose centres lie within this many px of an arm link's outline (by the exact
+/// distance in the image) at either end of a segment are evaluated: the coverage ramp, read at
+/// the centre from that distance, is fractional within 0.5 px of the outline and constant
+/// beyond; the rest only absorbs rounding.
+const LINK_MARGIN_PX: f64 = 0.501;
 /// The band around the logo's edge polygon (px, from pixel centres, where the radiance is
 /// read) that is rendered at every step: half the edge's 1 px ramp (measured on the surface
 /// at the disk's scale: no wider on the image, but for the near side's perspective and the
@@ -618,9 +619,6 @@ struct BatView {
 #[derive(Clone, Debug)]
 struct LinkView {
     image: TaperedCapsule,
-    /// Its outline (a polygon within 0.1 px of it; empty when the link and its band lie
-    /// outside the image).
-    outline: Vec<(f64, f64)>,
     /// The pixels its coverage can reach (the ramp's half pixel included).
     bounds: BoxPx,
     depth: f64,
@@ -1302,10 +1300,7 @@ impl EventCamera {
         let (x0, y0, x1, y1) = image.bounds();
         let depth = 0.5 * (self.image.pinhole.to_camera(&c.a).z + self.image.pinhole.to_camera(&c.b).z);
         let bounds = BoxPx { x0, y0, x1, y1 }.grown(0.5);
-        // A link entirely outside the image (its band included) changes no pixel: no outline.
-        let image_px = BoxPx { x0: 0.0, y0: 0.0, x1: self.image.pinhole.width as f64, y1: self.image.pinhole.height as f64 }.grown(LINK_MARGIN_PX);
-        let outline = if bounds.intersects(&image_px) { image.outline() } else { Vec::new() };
-        Some(LinkView { outline, image, bounds, depth })
+        Some(LinkView { image, bounds, depth })
     }
 
     /// A link's end disks, if both ends are in front of the camera.

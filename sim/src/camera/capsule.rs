@@ -1,5 +1,5 @@
 //! An arm link's image: the convex hull of its two end disks (a tapered capsule in pixels),
-//! its signed distance for the anti-aliased coverage and its outline for the footprint.
+//! its signed distance for the anti-aliased coverage and its rows for the footprint.
 //!
 //! In the frame with `c1` at the origin and the axis `s` towards `c2` (at distance `d`), the
 //! upper outer tangent has the outward unit normal `m = (b, a)` with `b = (r1 - r2) / d`,
@@ -53,46 +53,48 @@ impl TaperedCapsule {
         }
     }
 
-    /// A closed polygon on the outline whose edges stay within 0.1 px of it: each arc in chords
-    /// of at most that sagitta, each straight side one edge.
-    pub fn outline(&self) -> Vec<(f64, f64)> {
-        use std::f64::consts::PI;
-        // The points `r (cos th, sin th)` of an arc from `from` towards `to` (its end excluded),
-        // the angles by rotation: one sincos per arc, not per vertex.
-        let arc = |c: &Disk, from: f64, to: f64, out: &mut Vec<(f64, f64)>| {
-            // chord sagitta r (1 - cos(step / 2)) <= 0.1 px
-            let r = c.r_px.max(1e-9);
-            let step = (2.0 * (1.0 - 0.1 / r).max(-1.0).acos()).max(1e-3);
-            let n = ((to - from).abs() / step).ceil().max(1.0) as usize;
-            let ((sin_d, cos_d), (mut sin_t, mut cos_t)) = (((to - from) / n as f64).sin_cos(), from.sin_cos());
-            for _ in 0..n {
-                out.push((r * cos_t, r * sin_t));
-                (cos_t, sin_t) = (cos_t * cos_d - sin_t * sin_d, sin_t * cos_d + cos_t * sin_d);
+    /// The run `[x0, x1]` (px) of the horizontal line `y = cy` inside the hull grown by `m`
+    /// (shrunk for `m < 0`: the points at least `-m` inside), `None` if the line misses it.
+    /// The grown hull is the hull of the disks grown by `m`, with the same tangents' normals
+    /// (their radii differ by as much as before), so it is those disks and the quadrilateral of
+    /// their tangent points. For a shrinking `m`, both radii must exceed `-m`.
+    pub fn row_span(&self, cy: f64, m: f64) -> Option<(f64, f64)> {
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        let mut disk = |c: &Disk| {
+            let (r, dy) = (c.r_px + m, cy - c.v);
+            if r > 0.0 && dy.abs() <= r {
+                let hw = (r * r - dy * dy).sqrt();
+                (lo, hi) = (lo.min(c.u - hw), hi.max(c.u + hw));
             }
         };
-        let mut out = Vec::new();
-        if let Some(c) = self.containing {
-            let mut pts = Vec::new();
-            arc(&c, 0.0, 2.0 * PI, &mut pts);
-            out.extend(pts.iter().map(|&(s, t)| (c.u + s, c.v + t)));
-            return out;
+        if let Some(c) = &self.containing {
+            disk(c);
+        } else {
+            disk(&self.a);
+            disk(&self.b);
+            // the tangent points of both sides: normals `b e +- a n`, `n` the axis turned left
+            let ((ex, ey), (b, a)) = (self.axis, self.m);
+            let sides = [(b * ex - a * ey, b * ey + a * ex), (b * ex + a * ey, b * ey - a * ex)];
+            let at = |c: &Disk, (nx, ny): (f64, f64)| (c.u + (c.r_px + m) * nx, c.v + (c.r_px + m) * ny);
+            let quad = [at(&self.a, sides[0]), at(&self.b, sides[0]), at(&self.b, sides[1]), at(&self.a, sides[1])];
+            for k in 0..4 {
+                let (p, q) = (quad[k], quad[(k + 1) % 4]);
+                if (p.1 - cy) * (q.1 - cy) <= 0.0 {
+                    if p.1 == q.1 {
+                        (lo, hi) = (lo.min(p.0.min(q.0)), hi.max(p.0.max(q.0)));
+                    } else {
+                        let x = p.0 + (cy - p.1) * (q.0 - p.0) / (q.1 - p.1);
+                        (lo, hi) = (lo.min(x), hi.max(x));
+                    }
+                }
+            }
         }
-        let (ex, ey) = self.axis;
-        let d = self.d;
-        let local = |c: &Disk, (s, t): (f64, f64)| (c.u + s * ex - t * ey, c.v + s * ey + t * ex);
-        let to_image = |c: &Disk, th: f64, r: f64| local(c, (r * th.cos(), r * th.sin()));
-        let th0 = ((self.a.r_px - self.b.r_px) / d).clamp(-1.0, 1.0).acos();
-        // circle 2 from the upper tangent (th0) down through its far side to the lower (-th0),
-        // the lower straight edge back to circle 1, its far side, the upper straight edge
-        let mut pts = Vec::new();
-        arc(&self.b, th0, -th0, &mut pts);
-        out.extend(pts.iter().map(|&p| local(&self.b, p)));
-        out.push(to_image(&self.b, -th0, self.b.r_px));
-        pts.clear();
-        arc(&self.a, -th0, th0 - 2.0 * PI, &mut pts);
-        out.extend(pts.iter().map(|&p| local(&self.a, p)));
-        out.push(to_image(&self.a, th0, self.a.r_px));
-        out
+        (lo <= hi).then_some((lo, hi))
+    }
+
+    /// The smaller end radius (px).
+    pub fn min_radius(&self) -> f64 {
+        self.a.r_px.min(self.b.r_px)
     }
 
     /// The bounding box `(x0, y0, x1, y1)` of the hull.
@@ -113,17 +115,6 @@ mod tests {
     #[test]
     fn distance_is_zero_on_the_outline_and_matches_the_circles_and_tangents() {
         let c = capsule();
-        // The outline's vertices lie on it, and every edge within 0.1 px of it (its midpoint,
-        // the farthest point of a chord, inside by at most that); the two sides are one edge each.
-        let poly = c.outline();
-        for (k, p) in poly.iter().enumerate() {
-            assert!(c.signed_distance(p.0, p.1).abs() < 1e-9, "vertex {k} {p:?}: {}", c.signed_distance(p.0, p.1));
-            let q = poly[(k + 1) % poly.len()];
-            let mid = c.signed_distance(0.5 * (p.0 + q.0), 0.5 * (p.1 + q.1));
-            assert!((-0.1..=1e-9).contains(&mid), "edge {k}: midpoint {mid} px from the outline");
-        }
-        let long = (0..poly.len()).filter(|&k| (poly[(k + 1) % poly.len()].0 - poly[k].0).hypot(poly[(k + 1) % poly.len()].1 - poly[k].1) > 30.0).count();
-        assert_eq!(long, 2);
         // Behind circle 1 (away from circle 2): distance to that circle.
         assert!((c.signed_distance(10.0 - 8.0 * 0.8, 20.0 - 8.0 * 0.6) - 2.0).abs() < 1e-12);
         // Beyond circle 2, on the axis.
@@ -141,21 +132,42 @@ mod tests {
     fn a_contained_disk_leaves_the_larger_circle() {
         let c = TaperedCapsule::new(Disk { u: 0.0, v: 0.0, r_px: 10.0 }, Disk { u: 3.0, v: 0.0, r_px: 2.0 });
         assert!((c.signed_distance(0.0, 12.0) - 2.0).abs() < 1e-12);
-        assert!(c.outline().iter().all(|p| (p.0.hypot(p.1) - 10.0).abs() < 1e-9));
+        assert_eq!(c.row_span(1.0, 0.5), Some((-(10.5f64 * 10.5 - 1.0).sqrt(), (10.5f64 * 10.5 - 1.0).sqrt())));
     }
 
-    /// The polygon's area (shoelace) approaches the hull's: two half disks' worth of the end
-    /// circles plus the trapezoid between the tangent points, within the chords' sagitta.
+    /// A row's run inside the grown or shrunk hull holds exactly the points of that row whose
+    /// signed distance is at most the margin (resp. at most minus it): tapered, equal radii,
+    /// thin, steep and axis-parallel capsules, rows through the ends and the middle.
     #[test]
-    fn outline_area_matches_the_hull() {
-        let s = TaperedCapsule::new(Disk { u: 0.0, v: 0.0, r_px: 5.0 }, Disk { u: 40.0, v: 0.0, r_px: 5.0 });
-        let poly = s.outline();
-        let area: f64 = (0..poly.len()).map(|k| {
-            let (p, q) = (poly[k], poly[(k + 1) % poly.len()]);
-            p.0 * q.1 - q.0 * p.1
-        }).sum::<f64>().abs() * 0.5;
-        let exact = std::f64::consts::PI * 25.0 + 40.0 * 10.0;
-        // the chords lose at most 0.1 px of depth along the 31 px of arc length
-        assert!(area < exact && exact - area < 0.1 * 2.0 * std::f64::consts::PI * 5.0, "{area} vs {exact}");
+    fn row_span_is_the_distance_level_set() {
+        let caps = [
+            capsule(),
+            TaperedCapsule::new(Disk { u: 0.0, v: 0.0, r_px: 4.0 }, Disk { u: 30.0, v: 0.0, r_px: 4.0 }),
+            TaperedCapsule::new(Disk { u: 5.0, v: 2.0, r_px: 1.5 }, Disk { u: 7.0, v: 40.0, r_px: 2.5 }),
+            TaperedCapsule::new(Disk { u: 0.0, v: 0.0, r_px: 3.0 }, Disk { u: 0.0, v: 25.0, r_px: 3.0 }),
+            TaperedCapsule::new(Disk { u: 0.0, v: 0.0, r_px: 10.0 }, Disk { u: 3.0, v: 0.0, r_px: 2.0 }),
+        ];
+        for (j, c) in caps.iter().enumerate() {
+            let (x0, y0, x1, y1) = c.bounds();
+            for m in [0.5, 1.2, -0.5, -1.0] {
+                if m < 0.0 && c.min_radius() <= -m {
+                    continue;
+                }
+                let mut cy = y0 - 2.0;
+                while cy < y1 + 2.0 {
+                    let span = c.row_span(cy, m);
+                    let mut x = x0 - 3.0;
+                    while x < x1 + 3.0 {
+                        let sd = c.signed_distance(x, cy);
+                        if (sd - m).abs() > 1e-7 {
+                            let inside = span.is_some_and(|(lo, hi)| lo <= x && x <= hi);
+                            assert_eq!(inside, sd < m, "capsule {j}, m {m}: ({x}, {cy}) at {sd}, span {span:?}");
+                        }
+                        x += 0.173;
+                    }
+                    cy += 0.37;
+                }
+            }
+        }
     }
 }

@@ -22,6 +22,8 @@ pub(super) fn fast_ceil(x: f64) -> f64 {
     -fast_floor(-x)
 }
 
+use super::capsule::TaperedCapsule;
+
 /// A set of image rows: every `stride`-th from `first` (a row tile's; `Rows::ALL` is every row).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(super) struct Rows {
@@ -238,6 +240,36 @@ impl Footprint {
         polygon_band(w, h, self.rows, poly, margin, |y, x0, x1| self.pushed.push(Span { y, x0, x1 }));
     }
 
+    /// Adds the pixels whose centres lie within `margin` px of a tapered capsule's outline
+    /// (`|signed distance| <= margin`), row by row in closed form: the run inside the hull
+    /// grown by `margin` less the run inside the hull shrunk by it (when both radii exceed it).
+    pub fn push_capsule_band(&mut self, c: &TaperedCapsule, margin: f64) {
+        let (w, h) = (self.width as f64, self.height as f64);
+        let (x0, y0, x1, y1) = c.bounds();
+        if x1 + margin < 0.5 || x0 - margin > w - 0.5 {
+            return;
+        }
+        let (ya, yb) = (fast_ceil(y0 - margin - 0.5).max(0.0), fast_floor(y1 + margin - 0.5).min(h - 1.0));
+        if !(ya <= yb) {
+            return;
+        }
+        let hollow = c.min_radius() > margin;
+        let rows = self.rows;
+        for y in rows.within(ya as u32, yb as u32) {
+            let cy = y as f64 + 0.5;
+            let Some((o0, o1)) = c.row_span(cy, margin) else { continue };
+            // the centres `x + 0.5` in `[o0, o1]`, less those strictly inside `(i0, i1)`
+            let (lo, hi) = (fast_ceil(o0 - 0.5), fast_floor(o1 - 0.5));
+            match hollow.then(|| c.row_span(cy, -margin)).flatten() {
+                Some((i0, i1)) if fast_floor(i0 - 0.5) + 1.0 <= fast_ceil(i1 - 0.5) - 1.0 => {
+                    self.push(y as i64, lo, fast_floor(i0 - 0.5));
+                    self.push(y as i64, fast_ceil(i1 - 0.5), hi);
+                }
+                _ => self.push(y as i64, lo, hi),
+            }
+        }
+    }
+
     /// Adds the rectangle of pixels `[x0, x1] x [y0, y1]` (pixel coordinates, unclipped).
     pub fn push_rect(&mut self, x0: f64, y0: f64, x1: f64, y1: f64) {
         if !(y1 >= 0.0 && y0 < self.height as f64) {
@@ -328,6 +360,45 @@ mod tests {
         assert!(fast_floor(f64::NAN).is_nan());
         assert_eq!(fast_floor(f64::NEG_INFINITY), f64::NEG_INFINITY);
         assert_eq!(fast_ceil(f64::INFINITY), f64::INFINITY);
+    }
+
+    /// The capsule band holds the pixels whose centres lie within the margin of the capsule's
+    /// outline by its exact signed distance, no more and no fewer, in every row tile: tapered,
+    /// thin (an end radius under the margin: the whole capsule), contained, partly off the image.
+    #[test]
+    fn capsule_band_is_the_exact_band() {
+        use super::super::coverage::Disk;
+        let (w, h) = (60u16, 40u16);
+        let caps = [
+            TaperedCapsule::new(Disk { u: 8.3, v: 5.1, r_px: 4.2 }, Disk { u: 45.7, v: 30.2, r_px: 2.1 }),
+            TaperedCapsule::new(Disk { u: 20.0, v: 3.5, r_px: 0.4 }, Disk { u: 24.2, v: 36.9, r_px: 0.9 }),
+            TaperedCapsule::new(Disk { u: 30.5, v: 20.5, r_px: 9.0 }, Disk { u: 32.0, v: 21.0, r_px: 2.0 }),
+            TaperedCapsule::new(Disk { u: -10.0, v: 35.0, r_px: 6.0 }, Disk { u: 70.0, v: 38.0, r_px: 6.0 }),
+        ];
+        for (j, c) in caps.iter().enumerate() {
+            for margin in [0.501, 0.75, 1.6] {
+                let mut got = vec![false; w as usize * h as usize];
+                for first in 0..3 {
+                    let mut fp = Footprint::new(w, h, Rows { first, stride: 3 });
+                    fp.push_capsule_band(c, margin);
+                    for s in fp.spans() {
+                        assert!(s.y % 3 == first, "capsule {j}: row {} in tile {first}", s.y);
+                        (s.x0..=s.x1).for_each(|x| got[(s.y * w as u32 + x) as usize] = true);
+                    }
+                }
+                // (a capsule thinner than the margin is taken whole: its band is nearly all of it)
+                let hollow = c.min_radius() > margin;
+                for y in 0..h as usize {
+                    for x in 0..w as usize {
+                        let sd = c.signed_distance(x as f64 + 0.5, y as f64 + 0.5);
+                        let d = if hollow { sd.abs() } else { sd };
+                        if (d.abs() - margin).abs() > 1e-9 {
+                            assert_eq!(got[y * w as usize + x], d < margin, "capsule {j}, margin {margin}: pixel ({x}, {y}) at {sd} px");
+                        }
+                    }
+                }
+            }
+        }
     }
 
     /// A row set's rows within a range, their local indices and count agree with filtering

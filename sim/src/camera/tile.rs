@@ -199,13 +199,13 @@ impl Tile {
                     }
                 }
             }
-            // The links: the band around each outline that moved (a link's image is uniform,
-            // so only its edge changes), the whole link on the first segment.
+            // The links: the band around each one's outline that moved (a link's image is
+            // uniform, so only its edge changes), the whole link on the first segment.
             let paired = va.links.len() == vb.links.len();
             for (side, other) in [(&va.links, &vb.links), (&vb.links, &va.links)] {
                 for (link, o) in side.iter().zip(other.iter().map(Some).chain(std::iter::repeat(None))) {
                     if first || !paired || o.is_none_or(|o| o.image != link.image) {
-                        fp.push_polygon_band(&link.outline, LINK_MARGIN_PX);
+                        fp.push_capsule_band(&link.image, LINK_MARGIN_PX);
                     }
                     if first {
                         let b = &link.bounds;
