@@ -999,7 +999,7 @@ impl EventCamera {
         let n_hot = (config.hot_pixel_fraction * n_pixels as f64).round() as usize;
         let hot = if n_hot > 0 { rand::seq::index::sample(&mut fixed, n_pixels, n_hot.min(n_pixels)).into_iter().map(|i| i as u32).collect() } else { Vec::new() };
         Self {
-            tiles: Tile::split(&px, &[], image.pinhole.width, image.pinhole.height, 1),
+            tiles: Tile::split(px, &[], image.pinhole.width, image.pinhole.height, 1),
             config,
             image,
             last_event_us: vec![NO_EVENT_US; n_pixels],
@@ -1052,7 +1052,7 @@ impl EventCamera {
         let n = n.clamp(1, (h as usize).max(1));
         let px: Vec<PixelState> = self.pixel_states().copied().collect();
         let active: Vec<Tail> = self.tiles.iter().flat_map(|t| t.active.iter().map(move |tail| Tail { i: t.image_index(tail.i as usize) as u32, ..*tail })).collect();
-        self.tiles = Tile::split(&px, &active, w, h, n);
+        self.tiles = Tile::split(px, &active, w, h, n);
         self
     }
 

@@ -59,13 +59,14 @@ pub(super) struct Tile {
 impl Tile {
     /// Deals the pixels of a `width x height` image (row-major states, active tails by image
     /// index) out to `n` tiles of interleaved rows.
-    pub fn split(px: &[PixelState], active: &[Tail], width: u16, height: u16, n: usize) -> Vec<Tile> {
+    pub fn split(mut px: Vec<PixelState>, active: &[Tail], width: u16, height: u16, n: usize) -> Vec<Tile> {
         let (w, n) = (width as usize, n as u32);
         let mut tiles: Vec<Tile> = (0..n)
             .map(|first| {
                 let rows = Rows { first, stride: n };
                 let count = rows.count(height as u32) as usize;
-                let px = (0..count).flat_map(|r| &px[rows.global(r as u32) as usize * w..][..w]).copied().collect();
+                // (one tile holds the image's rows as they are)
+                let px = if n == 1 { std::mem::take(&mut px) } else { (0..count).flat_map(|r| &px[rows.global(r as u32) as usize * w..][..w]).copied().collect() };
                 Tile {
                     rows,
                     width: w,
