@@ -1364,30 +1364,37 @@ impl EventCamera {
         let n_probes = (span_us / PROBE_SPACING_US).clamp(MIN_PROBES, MAX_PROBES);
         let (mut ball_rate, mut disk_rate, mut arm_rate): (f64, f64, f64) = (0.0, 0.0, 0.0); // px per us
         // Each probe's projections, compared with the previous probe's.
+        struct Probe {
+            t_us: f64,
+            disk: Option<Disk>,
+            orientation: UnitQuaternion<f64>,
+            rim: Option<[(f64, f64); 8]>,
+            links: Vec<Option<TaperedCapsule>>,
+        }
         let probe = |t_us: f64| {
             let s = scene(t_us);
-            let links: Vec<Option<TaperedCapsule>> = s.arm.links().map(|c| self.link_image(c)).collect();
-            (t_us, self.disk_at(&s.ball_center, ball_radius), s.ball_orientation, s.bat.and_then(|b| self.bat_rim_points(&b)), links)
+            let links = s.arm.links().map(|c| self.link_image(c)).collect();
+            Probe { t_us, disk: self.disk_at(&s.ball_center, ball_radius), orientation: s.ball_orientation, rim: s.bat.and_then(|b| self.bat_rim_points(&b)), links }
         };
         let mut previous = probe(t0_us as f64);
         for i in 1..=n_probes {
             let next = probe(t0_us as f64 + span_us as f64 * i as f64 / n_probes as f64);
-            let ((tp_us, dp, qp, rim_p, links_p), (t_us, d, q, rim, links)) = (&previous, &next);
-            let dt = t_us - tp_us;
-            if let (Some(dp), Some(d)) = (dp, d) {
-                if self.disks_in_view(&[*dp, *d]) {
-                    let disk = dp.motion_px(d);
-                    let motion = disk + self.logo_motion_px(qp, q, d.r_px.max(dp.r_px));
+            let (p, q) = (&previous, &next);
+            let dt = q.t_us - p.t_us;
+            if let (Some(dp), Some(d)) = (p.disk, q.disk) {
+                if self.disks_in_view(&[dp, d]) {
+                    let disk = dp.motion_px(&d);
+                    let motion = disk + self.logo_motion_px(&p.orientation, &q.orientation, d.r_px.max(dp.r_px));
                     ball_rate = ball_rate.max(motion / dt);
                     disk_rate = disk_rate.max(disk / dt);
                 }
             }
-            if let (Some(rp), Some(r)) = (rim_p, rim) {
+            if let (Some(rp), Some(r)) = (&p.rim, &q.rim) {
                 if let Some(m) = self.bat_rim_motion_px(rp, r) {
                     arm_rate = arm_rate.max(m / dt);
                 }
             }
-            for (a, b) in links_p.iter().zip(links) {
+            for (a, b) in p.links.iter().zip(&q.links) {
                 if let (Some(a), Some(b)) = (a, b) {
                     if self.disks_in_view(&[a.a, a.b, b.a, b.b]) {
                         arm_rate = arm_rate.max(a.a.motion_px(&b.a).max(a.b.motion_px(&b.b)) / dt);

@@ -260,10 +260,12 @@ impl Footprint {
             let Some((o0, o1)) = c.row_span(cy, margin) else { continue };
             // the centres `x + 0.5` in `[o0, o1]`, less those strictly inside `(i0, i1)`
             let (lo, hi) = (fast_ceil(o0 - 0.5), fast_floor(o1 - 0.5));
-            match hollow.then(|| c.row_span(cy, -margin)).flatten() {
-                Some((i0, i1)) if fast_floor(i0 - 0.5) + 1.0 <= fast_ceil(i1 - 0.5) - 1.0 => {
-                    self.push(y as i64, lo, fast_floor(i0 - 0.5));
-                    self.push(y as i64, fast_ceil(i1 - 0.5), hi);
+            // (the last column left of the hole and the first right of it)
+            let hole = hollow.then(|| c.row_span(cy, -margin)).flatten().map(|(i0, i1)| (fast_floor(i0 - 0.5), fast_ceil(i1 - 0.5)));
+            match hole {
+                Some((left, right)) if left + 2.0 <= right => {
+                    self.push(y as i64, lo, left);
+                    self.push(y as i64, right, hi);
                 }
                 _ => self.push(y as i64, lo, hi),
             }

@@ -320,11 +320,11 @@ impl Tile {
         let mut active = std::mem::take(&mut self.active);
         active.retain_mut(|tail| {
             let i = tail.i as usize;
-            let (x, y) = (i % width, rows.global((i / width) as u32));
             let px = &mut self.px[i];
             if px.tf_us == tail.anchor_us && tail.next_us > t_end {
                 return true;
             }
+            let (x, y) = (i % width, rows.global((i / width) as u32));
             let tau = lowpass_tau_us(cutoff, px.i_in);
             // The tail stays anchored where it was: its next crossing time is then the one
             // just computed until the pixel is rendered again.
