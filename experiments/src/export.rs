@@ -76,13 +76,22 @@ pub enum Eyes {
 /// Sensors with at least this many pixels take row tiles (an IMX636 has 921,600).
 const TILED_PIXELS: usize = 500_000;
 
+/// The row tiles of each camera when `sequences` sequences of `eyes` render at once on the
+/// current rayon pool: the cores their cameras leave idle, for a large sensor only (a
+/// DAVIS346's 1 ms calls are too small to gain: the camera benchmark).
+pub fn camera_tiles(sensor: Sensor, sequences: usize, eyes: Eyes) -> usize {
+    let (w, h, _) = sensor.geometry();
+    let cameras = sequences * if eyes == Eyes::Stereo { 2 } else { 1 };
+    if w as usize * h as usize >= TILED_PIXELS { (rayon::current_num_threads() / cameras.max(1)).max(1) } else { 1 }
+}
+
 /// Renders sequence `index` seen by the rig's left camera (`pingpong_<index>`) or by both
 /// (`pingpong_<index>_left`, `_right`), re-built for `sensor`: with [`SceneKind::Ball`] a
 /// launch from the rig's launcher flown alone for `duration_s`; with [`SceneKind::Full`] a
 /// closed-loop trial of `rig` (which should run oracle perception: the sequence does not
 /// depend on a tracker), up to `duration_s` or the trial's end. Both eyes see the same motion
-/// and are rendered in parallel, each camera of a large sensor in `tiles` row tiles (the
-/// events do not depend on it: see [`EventCamera::with_tiles`]).
+/// and are rendered in parallel, each camera in `tiles` row tiles (the events do not depend
+/// on it: see [`EventCamera::with_tiles`] and [`camera_tiles`]).
 #[allow(clippy::too_many_arguments)]
 pub fn sequence(rig: &Rig, sensor: Sensor, scene: SceneKind, eyes: Eyes, seed: u64, index: usize, duration_s: f64, tiles: usize) -> Vec<ExportedSequence> {
     let s = trial_seed(seed, index as u64);
@@ -117,8 +126,6 @@ pub fn sequence(rig: &Rig, sensor: Sensor, scene: SceneKind, eyes: Eyes, seed: u
             let (w, h, f) = sensor.geometry();
             let pin = Pinhole::look_at(w, h, f, eye.into(), c.target.into(), Vector3::z());
             let cam_seed = s ^ 0x5eed ^ k;
-            // A DAVIS346's 1 ms calls are too small to gain from tiles (the camera benchmark).
-            let tiles = if w as usize * h as usize >= TILED_PIXELS { tiles } else { 1 };
             let mut events = Vec::new();
             let cam = match &arm {
                 None => {

@@ -707,8 +707,7 @@ fn run(command: Command) -> Result<(), ExitCode> {
             use rayon::prelude::*;
             let bar = batch::progress_bar(sequences, 0, std::io::IsTerminal::is_terminal(&std::io::stderr()));
             let eyes = if stereo { experiments::export::Eyes::Stereo } else { experiments::export::Eyes::Left };
-            // Cores left over by the sequences' cameras go to their row tiles (same events).
-            let tiles = (rayon::current_num_threads() / (sequences * (1 + stereo as usize)).max(1)).max(1);
+            let tiles = experiments::export::camera_tiles(camera, sequences, eyes);
             let seqs: Vec<_> = (0..sequences)
                 .into_par_iter()
                 .flat_map_iter(|i| {
