@@ -871,23 +871,28 @@ impl EventKeys {
     }
 }
 
-/// Sorts `keys`: an LSD radix sort on the bytes the keys use (linear in their number),
-/// comparison sort for short inputs.
+/// Sorts `keys`: an LSD radix sort on the 11-bit digits the keys use (linear in their number:
+/// one pass counts every digit, one scatters per digit; a call's keys use about 33 bits, three
+/// digits, and a 16 KB count table stays in L1), comparison sort for short inputs.
 fn sort_keys(keys: &mut Vec<u64>, scratch: &mut Vec<u64>) {
+    const BITS: u32 = 11;
+    const RADIX: usize = 1 << BITS;
     if keys.len() < 256 {
         keys.sort_unstable();
         return;
     }
     let used = keys.iter().fold(0u64, |m, &k| m | k);
-    let bytes = (u64::BITS - used.leading_zeros()).div_ceil(8);
+    let digits = (u64::BITS - used.leading_zeros()).div_ceil(BITS) as usize;
+    let digit = |k: u64, d: usize| ((k >> (BITS as usize * d)) as usize) & (RADIX - 1);
+    let mut counts = vec![[0usize; RADIX]; digits];
+    for &k in keys.iter() {
+        for (d, c) in counts.iter_mut().enumerate() {
+            c[digit(k, d)] += 1;
+        }
+    }
     scratch.clear();
     scratch.resize(keys.len(), 0);
-    for b in 0..bytes {
-        let shift = 8 * b;
-        let mut start = [0usize; 256];
-        for &k in keys.iter() {
-            start[((k >> shift) & 0xff) as usize] += 1;
-        }
+    for (d, start) in counts.iter_mut().enumerate() {
         if start.contains(&keys.len()) {
             continue; // every key has the same digit here
         }
@@ -896,7 +901,7 @@ fn sort_keys(keys: &mut Vec<u64>, scratch: &mut Vec<u64>) {
             (*c, sum) = (sum, sum + *c);
         }
         for &k in keys.iter() {
-            let slot = &mut start[((k >> shift) & 0xff) as usize];
+            let slot = &mut start[digit(k, d)];
             scratch[*slot] = k;
             *slot += 1;
         }
