@@ -47,6 +47,8 @@ pub(super) struct Tile {
     band_continues: bool,
     /// Pixels whose smooth interior render is deferred (see `interior_step_px`).
     pub n_deferred: usize,
+    /// The rows' fully covered columns of the last segment's end disk, for the next start.
+    interiors: RowInteriors,
     footprint: Footprint,
     /// The last call's crossings (as keys), pixel evaluations, tails settled, and which of its
     /// segments visited a pixel here.
@@ -76,6 +78,7 @@ impl Tile {
                     stamp: 0,
                     band_continues: false,
                     n_deferred: 0,
+                    interiors: RowInteriors::default(),
                     footprint: Footprint::new(width, height, rows),
                     raw: Vec::new(),
                     evals: 0,
@@ -236,6 +239,11 @@ impl Tile {
         let mut memo = ChordMemo::new();
         let mut evals = 0u64;
         let (mut hole, mut hole_row) = (None, usize::MAX);
+        // (each row's interior at `ta` is the last segment's at its end)
+        let mut start_interiors = std::mem::take(&mut self.interiors);
+        let mut end_interiors = RowInteriors { disk: vb.ball.as_ref().map(|b| b.disk), rows: std::mem::take(&mut start_interiors.spare), spare: Vec::new() };
+        end_interiors.rows.clear();
+        let mut cursor = 0;
         for s in fp.spans() {
             let (y, yu) = (s.y as usize, s.y as u16);
             let row = self.rows.local(s.y) as usize * width;
@@ -244,7 +252,12 @@ impl Tile {
             if hole_row != y {
                 hole_row = y;
                 hole = match (defer, &va.ball, &vb.ball) {
-                    (Some(_), Some(a), Some(b)) => a.disk.row_interior(y).zip(b.disk.row_interior(y)).map(|((a0, a1), (b0, b1))| (a0.max(b0), a1.min(b1))),
+                    (Some(_), Some(a), Some(b)) => {
+                        let at_a = start_interiors.get(&a.disk, s.y, &mut cursor).unwrap_or_else(|| a.disk.row_interior(y));
+                        let at_b = b.disk.row_interior(y);
+                        end_interiors.rows.push((s.y, at_b));
+                        at_a.zip(at_b).map(|((a0, a1), (b0, b1))| (a0.max(b0), a1.min(b1)))
+                    }
                     _ => None,
                 };
             }
@@ -303,6 +316,8 @@ impl Tile {
         }
         self.evals += evals;
         self.footprint = fp;
+        end_interiors.spare = std::mem::take(&mut start_interiors.rows);
+        self.interiors = end_interiors;
         true
     }
 
@@ -337,6 +352,30 @@ impl Tile {
             keep
         });
         self.active = active;
+    }
+}
+
+/// The fully covered columns ([`Disk::row_interior`]) of some rows of one disk, in ascending
+/// row order: a segment's end disk is the next one's start disk, so each is computed once.
+#[derive(Clone, Default)]
+struct RowInteriors {
+    disk: Option<Disk>,
+    rows: Vec<(u32, Option<(usize, usize)>)>,
+    /// An empty allocation to reuse.
+    spare: Vec<(u32, Option<(usize, usize)>)>,
+}
+
+impl RowInteriors {
+    /// Row `y`'s interior if held for `disk`; `cursor` (0 for the first lookup) makes a pass
+    /// over rows in ascending order linear.
+    fn get(&self, disk: &Disk, y: u32, cursor: &mut usize) -> Option<Option<(usize, usize)>> {
+        if self.disk.as_ref() != Some(disk) {
+            return None;
+        }
+        while self.rows.get(*cursor).is_some_and(|&(r, _)| r < y) {
+            *cursor += 1;
+        }
+        self.rows.get(*cursor).filter(|&&(r, _)| r == y).map(|&(_, at)| at)
     }
 }
 
