@@ -233,6 +233,20 @@ impl Footprint {
         self.pushed.push(Span { y: y as u32, x0: x0.max(0.0) as u32, x1: x1.min(w - 1.0) as u32 });
     }
 
+    /// How many spans have been pushed (to take those pushed since with [`Self::pushed_since`]).
+    pub fn mark(&self) -> usize {
+        self.pushed.len()
+    }
+
+    pub fn pushed_since(&self, mark: usize) -> &[Span] {
+        &self.pushed[mark..]
+    }
+
+    /// Adds spans taken from [`Self::pushed_since`] (of a footprint of the same tile).
+    pub fn extend(&mut self, spans: &[Span]) {
+        self.pushed.extend_from_slice(spans);
+    }
+
     /// Adds the pixels whose centres lie within `margin` px of the polygon's edges (closed
     /// polygon, pixels).
     pub fn push_polygon_band(&mut self, poly: &[(f64, f64)], margin: f64) {

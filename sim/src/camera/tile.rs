@@ -4,7 +4,7 @@
 //! a call independently (in parallel) and their keys, merged and sorted, are the same events
 //! whatever the tiling. Interleaved rows share out the ball's few dozen rows evenly.
 
-use super::footprint::{fast_floor, polygon_band_centres, Footprint, Rows};
+use super::footprint::{fast_floor, polygon_band_centres, Footprint, Rows, Span};
 use super::*;
 
 /// One render pass planned for a call: its render instants and the views at them, which
@@ -49,6 +49,8 @@ pub(super) struct Tile {
     pub n_deferred: usize,
     /// The rows' fully covered columns of the last segment's end disk, for the next start.
     interiors: RowInteriors,
+    /// The bands of the bat and links at the last segment's end, for the next start.
+    bands: BandMemo,
     footprint: Footprint,
     /// The last call's crossings (as keys), pixel evaluations, tails settled, and which of its
     /// segments visited a pixel here.
@@ -79,6 +81,7 @@ impl Tile {
                     band_continues: false,
                     n_deferred: 0,
                     interiors: RowInteriors::default(),
+                    bands: BandMemo::default(),
                     footprint: Footprint::new(width, height, rows),
                     raw: Vec::new(),
                     evals: 0,
@@ -190,9 +193,14 @@ impl Tile {
                 (None, None) => false,
                 _ => true,
             };
+            // The bands at `tb` are kept for the next segment, whose `ta` it is.
+            let last = std::mem::take(&mut self.bands);
+            let mut next = BandMemo::default();
             if bat_moved {
-                for bat in [&va.bat, &vb.bat].into_iter().flatten() {
-                    fp.push_polygon_band(&bat.rim_px, BAT_MARGIN_PX);
+                for (bat, at_end) in [(&va.bat, false), (&vb.bat, true)] {
+                    if let Some(bat) = bat {
+                        next.push(&last, &mut fp, Band::Bat(&bat.rim_px), at_end);
+                    }
                 }
             }
             if bat_moved && first {
@@ -206,10 +214,10 @@ impl Tile {
             // The links: the band around each one's outline that moved (a link's image is
             // uniform, so only its edge changes), the whole link on the first segment.
             let paired = va.links.len() == vb.links.len();
-            for (side, other) in [(&va.links, &vb.links), (&vb.links, &va.links)] {
+            for (side, other, at_end) in [(&va.links, &vb.links, false), (&vb.links, &va.links, true)] {
                 for (link, o) in side.iter().zip(other.iter().map(Some).chain(std::iter::repeat(None))) {
                     if first || !paired || o.is_none_or(|o| o.image != link.image) {
-                        fp.push_capsule_band(&link.image, LINK_MARGIN_PX);
+                        next.push(&last, &mut fp, Band::Link(&link.image), at_end);
                     }
                     if first {
                         let b = &link.bounds;
@@ -217,6 +225,8 @@ impl Tile {
                     }
                 }
             }
+            // (a segment without the arm keeps the last bands for the arm's next segment)
+            self.bands = if next.spans.is_empty() { last } else { next };
         }
         if fp.is_empty() {
             self.footprint = fp;
@@ -352,6 +362,55 @@ impl Tile {
             keep
         });
         self.active = active;
+    }
+}
+
+/// The band of an object's outline a segment's footprint holds: the bat's rim polygon's, or
+/// a link's capsule's.
+#[derive(Clone, Copy, PartialEq)]
+enum Band<'a> {
+    Bat(&'a [(f64, f64)]),
+    Link(&'a TaperedCapsule),
+}
+
+/// Bands' spans in one tile, by the outline they were computed for: an object's band at a
+/// segment's end is its band at the next one's start.
+#[derive(Clone, Default)]
+struct BandMemo {
+    bats: Vec<(Vec<(f64, f64)>, std::ops::Range<usize>)>,
+    links: Vec<(TaperedCapsule, std::ops::Range<usize>)>,
+    spans: Vec<Span>,
+}
+
+impl BandMemo {
+    fn find(&self, band: Band) -> Option<&[Span]> {
+        let range = match band {
+            Band::Bat(rim) => self.bats.iter().find(|(r, _)| r[..] == *rim).map(|(_, s)| s),
+            Band::Link(c) => self.links.iter().find(|(l, _)| l == c).map(|(_, s)| s),
+        };
+        range.map(|r| &self.spans[r.clone()])
+    }
+
+    /// Pushes `band` onto `fp`, its spans taken from `last` if it holds them, else computed;
+    /// and keeps them here if `keep`.
+    fn push(&mut self, last: &BandMemo, fp: &mut Footprint, band: Band, keep: bool) {
+        let mark = fp.mark();
+        match last.find(band) {
+            Some(spans) => fp.extend(spans),
+            None => match band {
+                Band::Bat(rim) => fp.push_polygon_band(rim, BAT_MARGIN_PX),
+                Band::Link(c) => fp.push_capsule_band(c, LINK_MARGIN_PX),
+            },
+        }
+        if keep && self.find(band).is_none() {
+            let start = self.spans.len();
+            self.spans.extend_from_slice(fp.pushed_since(mark));
+            let range = start..self.spans.len();
+            match band {
+                Band::Bat(rim) => self.bats.push((rim.to_vec(), range)),
+                Band::Link(c) => self.links.push((*c, range)),
+            }
+        }
     }
 }
 
