@@ -328,14 +328,8 @@ impl Footprint {
         }
         for r in 0..rows {
             let row = &mut self.bucketed[self.row_start[r] as usize..self.row_start[r + 1] as usize];
-            // Few spans per row (a disk or two, a rim crossing the row twice): insertion sort.
-            for i in 1..row.len() {
-                let mut j = i;
-                while j > 0 && row[j - 1].x0 > row[j].x0 {
-                    row.swap(j - 1, j);
-                    j -= 1;
-                }
-            }
+            // (a row's few spans: the standard library's small sort is an insertion sort)
+            row.sort_unstable_by_key(|s| s.x0);
             let mut cur: Option<Span> = None;
             for &s in row.iter() {
                 match &mut cur {
