@@ -961,6 +961,28 @@ pub struct EventCamera {
     last_disk: Option<Disk>,
     /// Evaluate every pixel at every render instant of one common step (the reference).
     full_frame: bool,
+    /// What the last call computed at its end, the next call's start.
+    boundary: Option<Boundary>,
+}
+
+/// A call's end: the scene there, its step probe and its passes' views. The next call starts
+/// there and takes them as they are if its scene agrees (the same state at the same instant).
+#[derive(Clone)]
+struct Boundary {
+    t_us: i64,
+    ball_radius: f64,
+    probe: Probe,
+    views: Vec<(Objects, View)>,
+}
+
+/// The projections of one step probe (see [`EventCamera::render_steps_us`]).
+#[derive(Clone)]
+struct Probe {
+    t_us: f64,
+    state: SceneState,
+    disk: Option<Disk>,
+    rim: Option<[(f64, f64); 8]>,
+    links: Vec<Option<TaperedCapsule>>,
 }
 
 impl EventCamera {
@@ -1017,6 +1039,7 @@ impl EventCamera {
             primed: false,
             last_disk: None,
             full_frame: false,
+            boundary: None,
         }
     }
 
@@ -1110,18 +1133,24 @@ impl EventCamera {
         let keys = EventKeys::new(t0_us, t1_us, self.image.pinhole.width, self.image.pinhole.height);
         let mut raw = std::mem::take(&mut self.raw);
         raw.clear();
-        let steps = self.render_steps_us(t0_us, t1_us, ball_radius, scene);
+        // The last call's end is this one's start, if the scene agrees there.
+        let start = scene(t0_us as f64);
+        let mut boundary = self.boundary.take().filter(|b| b.t_us == t0_us && b.ball_radius == ball_radius && b.probe.state == start);
+        let (steps, end_probe) = self.render_steps_from(t0_us, t1_us, ball_radius, scene, boundary.as_ref().map_or_else(|| self.probe(start, t0_us as f64, ball_radius), |b| b.probe.clone()));
         // One pass per object, each at its own step, while their footprints over the call are
         // apart (no pixel sees both); else one pass drawing both at the finer step.
-        let pass = |objects: Objects, h: f64| {
+        let mut pass = |objects: Objects, h: f64| {
             let mut instants = Vec::new();
             render_instants_us(t0_us, t1_us, h, &mut instants);
+            let first = boundary.as_mut().and_then(|b| b.views.iter().position(|v| v.0 == objects).map(|k| b.views.swap_remove(k).1));
+            let first = first.unwrap_or_else(|| self.view_at(&start, ball_radius, objects));
             let view = |&t: &f64| self.view_at(&scene(t), ball_radius, objects);
+            let rest = &instants[1..];
             let views: Vec<View> = if self.tiles.len() > 1 {
                 use rayon::prelude::*;
-                instants.par_iter().map(view).collect()
+                std::iter::once(first).chain(rest.par_iter().map(view).collect::<Vec<_>>()).collect()
             } else {
-                instants.iter().map(view).collect()
+                std::iter::once(first).chain(rest.iter().map(view)).collect()
             };
             (objects, h, instants, views)
         };
@@ -1148,7 +1177,7 @@ impl EventCamera {
                 let defers = objects == Objects::Ball && self.defers_interior();
                 let mut flushes = Vec::new();
                 stretch_ends(&instants, h, if defers { steps.interior_max_us } else { 0.0 }, &mut flushes);
-                Pass { instants, views, flushes, defers, continues }
+                Pass { objects, instants, views, flushes, defers, continues }
             })
             .collect();
         let call = Call { image: &self.image, cutoff: self.config.lowpass_cutoff_hz, full_frame: self.full_frame, keys, first_call: !self.primed, passes: &plans, t1_us };
@@ -1172,6 +1201,8 @@ impl EventCamera {
         self.stats.segments += visited.iter().filter(|&&v| v).count() as u64;
         self.last_disk = plans.iter().rev().find_map(|p| p.views.last()?.ball.as_ref().map(|b| b.disk));
         self.primed = true;
+        let views = plans.into_iter().filter_map(|mut p| Some((p.objects, p.views.pop()?))).collect();
+        self.boundary = Some(Boundary { t_us: t1_us, ball_radius, probe: end_probe, views });
         self.add_noise(&keys, &mut raw);
         sort_keys(&mut raw, &mut self.sort_buf);
         self.apply_refractory(&keys, &mut raw);
@@ -1364,32 +1395,32 @@ impl EventCamera {
     /// the projected ball's centre and radius and its logo's surface (spin angle times the
     /// projected radius), resp. the bat's rim, move at most `max_step_px`, judged from probes
     /// of the interval; motion outside the image is ignored (it cannot produce events).
+    #[cfg(test)]
     fn render_steps_us(&self, t0_us: i64, t1_us: i64, ball_radius: f64, scene: &(dyn Fn(f64) -> SceneState + Sync)) -> Steps {
+        self.render_steps_from(t0_us, t1_us, ball_radius, scene, self.probe(scene(t0_us as f64), t0_us as f64, ball_radius)).0
+    }
+
+    /// The projections a step probe compares with the previous probe's.
+    fn probe(&self, state: SceneState, t_us: f64, ball_radius: f64) -> Probe {
+        let links = state.arm.links().map(|c| self.link_image(c)).collect();
+        Probe { t_us, state, disk: self.disk_at(&state.ball_center, ball_radius), rim: state.bat.and_then(|b| self.bat_rim_points(&b)), links }
+    }
+
+    /// [`Self::render_steps_us`] from the probe at `t0` (`first`); also returns the one at `t1`.
+    fn render_steps_from(&self, t0_us: i64, t1_us: i64, ball_radius: f64, scene: &(dyn Fn(f64) -> SceneState + Sync), first: Probe) -> (Steps, Probe) {
         let span_us = t1_us - t0_us;
         let n_probes = (span_us / PROBE_SPACING_US).clamp(MIN_PROBES, MAX_PROBES);
         let (mut ball_rate, mut disk_rate, mut arm_rate): (f64, f64, f64) = (0.0, 0.0, 0.0); // px per us
-        // Each probe's projections, compared with the previous probe's.
-        struct Probe {
-            t_us: f64,
-            disk: Option<Disk>,
-            orientation: UnitQuaternion<f64>,
-            rim: Option<[(f64, f64); 8]>,
-            links: Vec<Option<TaperedCapsule>>,
-        }
-        let probe = |t_us: f64| {
-            let s = scene(t_us);
-            let links = s.arm.links().map(|c| self.link_image(c)).collect();
-            Probe { t_us, disk: self.disk_at(&s.ball_center, ball_radius), orientation: s.ball_orientation, rim: s.bat.and_then(|b| self.bat_rim_points(&b)), links }
-        };
-        let mut previous = probe(t0_us as f64);
+        let mut previous = first;
         for i in 1..=n_probes {
-            let next = probe(t0_us as f64 + span_us as f64 * i as f64 / n_probes as f64);
+            let t_us = t0_us as f64 + span_us as f64 * i as f64 / n_probes as f64;
+            let next = self.probe(scene(t_us), t_us, ball_radius);
             let (p, q) = (&previous, &next);
             let dt = q.t_us - p.t_us;
             if let (Some(dp), Some(d)) = (p.disk, q.disk) {
                 if self.disks_in_view(&[dp, d]) {
                     let disk = dp.motion_px(&d);
-                    let motion = disk + self.logo_motion_px(&p.orientation, &q.orientation, d.r_px.max(dp.r_px));
+                    let motion = disk + self.logo_motion_px(&p.state.ball_orientation, &q.state.ball_orientation, d.r_px.max(dp.r_px));
                     ball_rate = ball_rate.max(motion / dt);
                     disk_rate = disk_rate.max(disk / dt);
                 }
@@ -1410,7 +1441,7 @@ impl EventCamera {
         }
         let h_max = |px: f64, rate: f64| if rate > 0.0 { px / rate } else { f64::INFINITY };
         let step = |rate: f64| grid_step_us(h_max(self.config.max_step_px, rate).min(span_us as f64));
-        Steps { ball_us: step(ball_rate), arm_us: step(arm_rate), interior_max_us: h_max(self.config.interior_step_px, disk_rate) }
+        (Steps { ball_us: step(ball_rate), arm_us: step(arm_rate), interior_max_us: h_max(self.config.interior_step_px, disk_rate) }, previous)
     }
 
     /// How far (px) the logo's edge can move on the image between two orientations of a ball of
@@ -1831,6 +1862,45 @@ mod tests {
         let edge = Point3::new(-173.0 * DEPTH_M / F_PX, 0.0, 0.0);
         let b = cam.ball_box(&edge, BALL_R_M).unwrap();
         assert!(b.x.abs() < 1e-9 && (b.w - r_px).abs() < 1e-9);
+    }
+
+    /// A call starts from the last call's end (its probe and views) only where the scene
+    /// agrees there: a ball with its bat and arm whose scene jumps at every third call boundary
+    /// (a relaunched ball, say) gives the same events as a camera that computes every call's
+    /// start afresh, and so does the continuous scene.
+    #[test]
+    fn a_call_reuses_the_last_calls_end_only_where_the_scene_agrees() {
+        let spin = nalgebra::Unit::new_normalize(Vector3::new(0.3, 1.0, 1.0));
+        let scene = |t_us: f64, jump: f64| {
+            let bat = BatPose { center: Point3::new(0.0, 0.0, -0.17 + 1.5 * t_us * 1e-6), normal: Vector3::new(0.0, -1.0, 0.3), radius_m: 0.075 };
+            let wrist = bat.center + Vector3::new(0.0, 0.02, -0.06);
+            SceneState {
+                ball_center: Point3::new(-0.3 + 3.0 * t_us * 1e-6 + jump, -0.2, 0.02),
+                ball_orientation: UnitQuaternion::from_axis_angle(&spin, 2.0 * std::f64::consts::PI * 30.0 * t_us * 1e-6),
+                bat: Some(bat),
+                arm: ArmPose::new([Capsule { a: Point3::new(0.2, 0.3, -0.3), b: wrist, radius_m: 0.025 }]),
+            }
+        };
+        let config = EventCameraConfig { threshold_sigma: 0.03, lowpass_cutoff_hz: 300.0, ..Default::default() };
+        let make = || EventCamera::with_scene(davis_near(), crate::optics::SensorPreset::Davis346.lens_distortion(), Scene::table_tennis(), config.clone(), 5, 80_000);
+        for jumps in [false, true] {
+            let mut runs = Vec::new();
+            for afresh in [false, true] {
+                let mut cam = make();
+                let mut out = Vec::new();
+                for k in 0..40 {
+                    let jump = if jumps { 0.004 * (k / 3) as f64 } else { 0.0 };
+                    if afresh {
+                        cam.boundary = None;
+                    }
+                    cam.advance_scene(cam.t_last_us() + 1000, &|t| scene(t, jump), &mut out, None);
+                }
+                runs.push(out);
+            }
+            println!("jumps {jumps}: {} events", runs[0].len());
+            assert!(runs[0].len() > 2000, "{}", runs[0].len());
+            assert_eq!(runs[0], runs[1], "jumps {jumps}");
+        }
     }
 
     /// Splitting time: 1 ms calls put every split on the render grid (the step, 1000 us at

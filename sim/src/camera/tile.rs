@@ -10,6 +10,7 @@ use super::*;
 /// One render pass planned for a call: its render instants and the views at them, which
 /// instants end a stretch of the deferred interior, and whether it defers at all.
 pub(super) struct Pass {
+    pub objects: Objects,
     pub instants: Vec<f64>,
     pub views: Vec<View>,
     pub flushes: Vec<bool>,
