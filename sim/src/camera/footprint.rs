@@ -251,6 +251,7 @@ impl Footprint {
 
     /// Adds the pixels whose centres lie within `margin` px of the polygon's edges (closed
     /// polygon, pixels).
+    ///
     /// Neighbouring edges' runs in a row overlap: each run extends the row's last span where
     /// it meets it, so a row holds about one span per crossing of the outline, not per edge.
     pub fn push_polygon_band(&mut self, poly: &[(f64, f64)], margin: f64) {
@@ -261,11 +262,9 @@ impl Footprint {
         let (pushed, row_last) = (&mut self.pushed, &mut self.row_last);
         polygon_band(w, h, rows, poly, margin, |y, x0, x1| {
             let last = &mut row_last[rows.local(y) as usize];
-            if let Some(s) = pushed.get_mut(*last as usize) {
-                if x0 <= s.x1 + 1 && s.x0 <= x1 + 1 {
-                    (s.x0, s.x1) = (s.x0.min(x0), s.x1.max(x1));
-                    return;
-                }
+            if let Some(s) = pushed.get_mut(*last as usize) && x0 <= s.x1 + 1 && s.x0 <= x1 + 1 {
+                (s.x0, s.x1) = (s.x0.min(x0), s.x1.max(x1));
+                return;
             }
             *last = pushed.len() as u32;
             pushed.push(Span { y, x0, x1 });

@@ -374,12 +374,15 @@ enum Band<'a> {
     Link(&'a TaperedCapsule),
 }
 
+/// A band's spans in [`BandMemo::spans`].
+type Spans = std::ops::Range<usize>;
+
 /// Bands' spans in one tile, by the outline they were computed for: an object's band at a
 /// segment's end is its band at the next one's start.
 #[derive(Clone, Default)]
 struct BandMemo {
-    bats: Vec<(Vec<(f64, f64)>, std::ops::Range<usize>)>,
-    links: Vec<(TaperedCapsule, std::ops::Range<usize>)>,
+    bats: Vec<(Vec<(f64, f64)>, Spans)>,
+    links: Vec<(TaperedCapsule, Spans)>,
     spans: Vec<Span>,
 }
 
