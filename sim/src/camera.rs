@@ -975,7 +975,7 @@ struct Boundary {
     views: Vec<(Objects, View)>,
 }
 
-/// The projections of one step probe (see [`EventCamera::render_steps_us`]).
+/// The projections of one step probe (see [`EventCamera::render_steps_from`]).
 #[derive(Clone)]
 struct Probe {
     t_us: f64,
@@ -1391,10 +1391,7 @@ impl EventCamera {
         self.render_steps_us(t0_us, t1_us, ball_radius, &state).ball_us
     }
 
-    /// The render steps (us) of the ball and of the bat: the largest allowed steps over which
-    /// the projected ball's centre and radius and its logo's surface (spin angle times the
-    /// projected radius), resp. the bat's rim, move at most `max_step_px`, judged from probes
-    /// of the interval; motion outside the image is ignored (it cannot produce events).
+    /// [`Self::render_steps_from`] a fresh probe at `t0`.
     #[cfg(test)]
     fn render_steps_us(&self, t0_us: i64, t1_us: i64, ball_radius: f64, scene: &(dyn Fn(f64) -> SceneState + Sync)) -> Steps {
         self.render_steps_from(t0_us, t1_us, ball_radius, scene, self.probe(scene(t0_us as f64), t0_us as f64, ball_radius)).0
@@ -1406,7 +1403,11 @@ impl EventCamera {
         Probe { t_us, state, disk: self.disk_at(&state.ball_center, ball_radius), rim: state.bat.and_then(|b| self.bat_rim_points(&b)), links }
     }
 
-    /// [`Self::render_steps_us`] from the probe at `t0` (`first`); also returns the one at `t1`.
+    /// The render steps (us) of the ball and of the bat: the largest allowed steps over which
+    /// the projected ball's centre and radius and its logo's surface (spin angle times the
+    /// projected radius), resp. the bat's rim, move at most `max_step_px`, judged from probes
+    /// of the interval, the first (at `t0`) given; motion outside the image is ignored (it
+    /// cannot produce events). Also returns the last probe (at `t1`).
     fn render_steps_from(&self, t0_us: i64, t1_us: i64, ball_radius: f64, scene: &(dyn Fn(f64) -> SceneState + Sync), first: Probe) -> (Steps, Probe) {
         let span_us = t1_us - t0_us;
         let n_probes = (span_us / PROBE_SPACING_US).clamp(MIN_PROBES, MAX_PROBES);

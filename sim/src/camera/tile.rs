@@ -7,8 +7,9 @@
 use super::footprint::{fast_floor, polygon_band_centres, Footprint, Rows, Span};
 use super::*;
 
-/// One render pass planned for a call: its render instants and the views at them, which
-/// instants end a stretch of the deferred interior, and whether it defers at all.
+/// One render pass planned for a call: the objects it draws, its render instants and the
+/// views at them, which instants end a stretch of the deferred interior, and whether it
+/// defers at all.
 pub(super) struct Pass {
     pub objects: Objects,
     pub instants: Vec<f64>,
