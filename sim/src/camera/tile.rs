@@ -273,11 +273,13 @@ impl Tile {
                     _ => None,
                 };
             }
+            // (the crossings' column, set per pixel: one closure per span)
+            let column = std::cell::Cell::new(0u16);
+            let mut emit = |t_us: f64, on: bool| raw.push(keys.crossing(t_us, column.get(), yu, on));
             for x in s.x0 as usize..=s.x1 as usize {
                 // `g` indexes the image's arrays, `i` the tile's.
                 let (g, i) = (y * width + x, row + x);
-                let xu = x as u16;
-                let mut emit = |t_us: f64, on: bool| raw.push(keys.crossing(t_us, xu, yu, on));
+                column.set(x as u16);
                 // Without deferral this segment (the ball left the view, say) no pixel is
                 // smooth: a deferred one is rendered up to `ta` and then at this step.
                 let (smooth, flush) = match defer {
