@@ -969,7 +969,6 @@ pub struct EventCamera {
 /// there and takes them as they are if its scene agrees (the same state at the same instant).
 #[derive(Clone)]
 struct Boundary {
-    t_us: i64,
     ball_radius: f64,
     probe: Probe,
     views: Vec<(Objects, View)>,
@@ -1135,7 +1134,7 @@ impl EventCamera {
         raw.clear();
         // The last call's end is this one's start, if the scene agrees there.
         let start = scene(t0_us as f64);
-        let mut boundary = self.boundary.take().filter(|b| b.t_us == t0_us && b.ball_radius == ball_radius && b.probe.state == start);
+        let mut boundary = self.boundary.take().filter(|b| b.probe.t_us == t0_us as f64 && b.ball_radius == ball_radius && b.probe.state == start);
         let (steps, end_probe) = self.render_steps_from(t0_us, t1_us, ball_radius, scene, boundary.as_ref().map_or_else(|| self.probe(start, t0_us as f64, ball_radius), |b| b.probe.clone()));
         // One pass per object, each at its own step, while their footprints over the call are
         // apart (no pixel sees both); else one pass drawing both at the finer step.
@@ -1202,7 +1201,7 @@ impl EventCamera {
         self.last_disk = plans.iter().rev().find_map(|p| p.views.last()?.ball.as_ref().map(|b| b.disk));
         self.primed = true;
         let views = plans.into_iter().filter_map(|mut p| Some((p.objects, p.views.pop()?))).collect();
-        self.boundary = Some(Boundary { t_us: t1_us, ball_radius, probe: end_probe, views });
+        self.boundary = Some(Boundary { ball_radius, probe: end_probe, views });
         self.add_noise(&keys, &mut raw);
         sort_keys(&mut raw, &mut self.sort_buf);
         self.apply_refractory(&keys, &mut raw);

@@ -252,9 +252,8 @@ impl Tile {
         let mut evals = 0u64;
         let (mut hole, mut hole_row) = (None, usize::MAX);
         // (each row's interior at `ta` is the last segment's at its end)
-        let mut start_interiors = std::mem::take(&mut self.interiors);
-        let mut end_interiors = RowInteriors { disk: vb.ball.as_ref().map(|b| b.disk), rows: std::mem::take(&mut start_interiors.spare), spare: Vec::new() };
-        end_interiors.rows.clear();
+        let start_interiors = std::mem::take(&mut self.interiors);
+        let mut end_interiors = RowInteriors { disk: vb.ball.as_ref().map(|b| b.disk), rows: Vec::new() };
         let mut cursor = 0;
         for s in fp.spans() {
             let (y, yu) = (s.y as usize, s.y as u16);
@@ -330,7 +329,6 @@ impl Tile {
         }
         self.evals += evals;
         self.footprint = fp;
-        end_interiors.spare = std::mem::take(&mut start_interiors.rows);
         self.interiors = end_interiors;
         true
     }
@@ -427,8 +425,6 @@ impl BandMemo {
 struct RowInteriors {
     disk: Option<Disk>,
     rows: Vec<(u32, Option<(usize, usize)>)>,
-    /// An empty allocation to reuse.
-    spare: Vec<(u32, Option<(usize, usize)>)>,
 }
 
 impl RowInteriors {
