@@ -449,7 +449,8 @@ mod tests {
     }
 
     /// The band holds the pixels whose centres a brute-force distance to the polygon puts
-    /// within the margin, no more and no fewer.
+    /// within the margin, no more and no fewer; so do three row tiles, and a footprint's band
+    /// with its edges' runs merged.
     #[test]
     fn polygon_band_centres_is_the_exact_band() {
         let (w, h) = (60u32, 40u32);
@@ -486,6 +487,16 @@ mod tests {
                     });
                 }
                 assert!(tiled == exact, "polygon {j}, margin {margin}: the tiles' band differs");
+                // A footprint's band (its edges' runs merged where they meet) holds the same.
+                let mut pushed = vec![false; (w * h) as usize];
+                for first in 0..3 {
+                    let mut fp = Footprint::new(w as u16, h as u16, Rows { first, stride: 3 });
+                    fp.push_polygon_band(poly, margin);
+                    for s in fp.spans() {
+                        (s.x0..=s.x1).for_each(|x| pushed[(s.y * w + x) as usize] = true);
+                    }
+                }
+                assert!(pushed == exact, "polygon {j}, margin {margin}: the footprint's band differs");
                 let mut n = 0;
                 for y in 0..h {
                     for x in 0..w {
