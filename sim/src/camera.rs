@@ -68,7 +68,7 @@ use coverage::{pixel_coverage_memo, ChordMemo, Disk};
 use coverage::pixel_coverage;
 use footprint::fast_ceil;
 use tile::{Call, Pass, Tile};
-use pixel::{event_timestamp_us, LOWPASS_DARK_OFFSET, has_pending_crossing, log_intensity, lowpass_ramp, lowpass_ramp_decay, lowpass_rate_scale, lowpass_tau_us, pixel_crossings, settle, tail_crossings, PixelState, Segment, LEVEL_TOL};
+use pixel::{event_timestamp_us, refractory_keeps, LOWPASS_DARK_OFFSET, has_pending_crossing, log_intensity, lowpass_ramp, lowpass_ramp_decay, lowpass_rate_scale, lowpass_tau_us, pixel_crossings, settle, tail_crossings, PixelState, Segment, LEVEL_TOL};
 
 /// A ball probe counts as in view if its disk comes within this many px of the image.
 const REGION_MARGIN_PX: f64 = 2.0;
@@ -99,8 +99,9 @@ const MAX_PROBES: i64 = 4096;
 /// advances in whole milliseconds (or any multiple of the step) splits the interval exactly on
 /// render instants.
 const STEP_DIVISORS_OF_MS: [i64; 16] = [1, 2, 4, 5, 8, 10, 20, 25, 40, 50, 100, 125, 200, 250, 500, 1000];
-/// Marks a pixel that has not emitted an event yet (no refractory period pending).
-const NO_EVENT_US: i64 = i64::MIN;
+/// The last event of a pixel that has not emitted one yet: so long ago that any period has
+/// passed (`t - NO_EVENT_US` exceeds every refractory period and does not overflow).
+const NO_EVENT_US: i64 = i64::MIN / 4;
 /// Smallest per-pixel threshold after mismatch (REFERENCE.md section 3: floor 0.01).
 const THRESHOLD_FLOOR: f64 = 0.01;
 
@@ -855,10 +856,10 @@ impl EventKeys {
         ((((t << self.y_bits) | y as u64) << self.x_bits | x as u64) << 2) | (on as u64) << 1 | signal as u64
     }
 
-    /// The key of a crossing at the exact instant `t_us` (see [`event_timestamp_us`]).
+    /// The timestamp of a crossing at the exact instant `t_us` (see [`event_timestamp_us`]).
     #[inline]
-    fn crossing(&self, t_us: f64, x: u16, y: u16, on: bool) -> u64 {
-        self.key(event_timestamp_us(t_us, (self.t0_us, self.t1_us)), x, y, on, true)
+    fn timestamp_us(&self, t_us: f64) -> i64 {
+        event_timestamp_us(t_us, (self.t0_us, self.t1_us))
     }
 
     #[inline]
@@ -944,8 +945,15 @@ pub struct EventCamera {
     image: Arc<StaticImage>,
     /// The pixels' states, in row tiles (one unless [`EventCamera::with_tiles`]).
     tiles: Vec<Tile>,
-    /// Timestamp of each pixel's last emitted event, or `NO_EVENT_US`.
-    last_event_us: Vec<i64>,
+    /// Per pixel, whether the current call has a noise event there (false between calls), and
+    /// the call's noise events (keys).
+    noisy: Vec<bool>,
+    noise: Vec<u64>,
+    /// Whether the tiles apply the refractory rule as they render, dropping crossings before
+    /// they are keyed and sorted: without the low-pass, where most fall within a period of the
+    /// last (67 % of a rally's at IMX636, against 7 % with the realistic low-pass, whose output
+    /// rises through few thresholds per period: there the check costs more than it saves).
+    refractory_in_render: bool,
     /// The hot pixels (indices), fixed at construction.
     hot: Vec<u32>,
     t_last_us: i64,
@@ -1025,10 +1033,12 @@ impl EventCamera {
         let n_hot = (config.hot_pixel_fraction * n_pixels as f64).round() as usize;
         let hot = if n_hot > 0 { rand::seq::index::sample(&mut fixed, n_pixels, n_hot.min(n_pixels)).into_iter().map(|i| i as u32).collect() } else { Vec::new() };
         Self {
-            tiles: Tile::split(px, &[], image.pinhole.width, image.pinhole.height, 1),
-            config,
+            tiles: Tile::split(px, vec![NO_EVENT_US; n_pixels], &[], image.pinhole.width, image.pinhole.height, 1),
             image,
-            last_event_us: vec![NO_EVENT_US; n_pixels],
+            noisy: vec![false; n_pixels],
+            noise: Vec::new(),
+            refractory_in_render: config.lowpass_cutoff_hz <= 0.0,
+            config,
             hot,
             t_last_us: t0_us,
             rng: ChaCha8Rng::seed_from_u64(seed),
@@ -1040,6 +1050,14 @@ impl EventCamera {
             full_frame: false,
             boundary: None,
         }
+    }
+
+    /// The same camera applying the refractory rule as its tiles render (`on`), or over each
+    /// call's sorted events alone: the straightforward rule, which the tiles' must reproduce.
+    #[cfg(test)]
+    fn with_refractory_in_render(mut self, on: bool) -> Self {
+        self.refractory_in_render = on;
+        self
     }
 
     /// The same camera evaluating every pixel at every render instant, with one step for all
@@ -1078,15 +1096,21 @@ impl EventCamera {
         let (w, h) = (self.image.pinhole.width, self.image.pinhole.height);
         let n = n.clamp(1, (h as usize).max(1));
         let px: Vec<PixelState> = self.pixel_states().copied().collect();
+        let last: Vec<i64> = self.rows().flat_map(|(_, last)| last.iter().copied()).collect();
         let active: Vec<Tail> = self.tiles.iter().flat_map(|t| t.active.iter().map(move |tail| Tail { i: t.image_index(tail.i as usize) as u32, ..*tail })).collect();
-        self.tiles = Tile::split(px, &active, w, h, n);
+        self.tiles = Tile::split(px, last, &active, w, h, n);
         self
+    }
+
+    /// The image's rows of pixel states and refractory clocks, in order.
+    fn rows(&self) -> impl Iterator<Item = (&[PixelState], &[i64])> + '_ {
+        let n = self.tiles.len() as u32;
+        (0..self.image.pinhole.height as u32).map(move |y| self.tiles[(y % n) as usize].row(y))
     }
 
     /// The pixels' states, row-major.
     fn pixel_states(&self) -> impl Iterator<Item = &PixelState> + '_ {
-        let n = self.tiles.len() as u32;
-        (0..self.image.pinhole.height as u32).flat_map(move |y| self.tiles[(y % n) as usize].row(y).iter())
+        self.rows().flat_map(|(px, _)| px.iter())
     }
 
     /// The per-pixel (ON, OFF) thresholds, row-major.
@@ -1179,7 +1203,12 @@ impl EventCamera {
                 Pass { objects, instants, views, flushes, defers, continues }
             })
             .collect();
-        let call = Call { image: &self.image, cutoff: self.config.lowpass_cutoff_hz, full_frame: self.full_frame, keys, first_call: !self.primed, passes: &plans, t1_us };
+        // The noise first: the tiles leave its pixels' refractory rule to the sorted events.
+        let mut noise = std::mem::take(&mut self.noise);
+        noise.clear();
+        self.add_noise(&keys, &mut noise);
+        self.mark_noisy(&keys, &noise, true);
+        let call = Call { image: &self.image, cutoff: self.config.lowpass_cutoff_hz, full_frame: self.full_frame, keys, first_call: !self.primed, passes: &plans, t1_us, refractory_us: self.refractory_in_render.then_some(self.config.refractory_us), noisy: &self.noisy };
         if self.tiles.len() > 1 {
             use rayon::prelude::*;
             self.tiles.par_iter_mut().for_each(|tile| tile.render_call(&call));
@@ -1202,9 +1231,11 @@ impl EventCamera {
         self.primed = true;
         let views = plans.into_iter().filter_map(|mut p| Some((p.objects, p.views.pop()?))).collect();
         self.boundary = Some(Boundary { ball_radius, probe: end_probe, views });
-        self.add_noise(&keys, &mut raw);
+        raw.extend_from_slice(&noise);
         sort_keys(&mut raw, &mut self.sort_buf);
         self.apply_refractory(&keys, &mut raw);
+        self.mark_noisy(&keys, &noise, false);
+        self.noise = noise;
         out.reserve(raw.len());
         let mut n_signal = 0;
         for &k in &raw {
@@ -1549,18 +1580,43 @@ impl EventCamera {
         }
     }
 
-    /// Drops the events of `raw` (sorted) that fall inside their pixel's refractory period,
-    /// and records the emitted ones.
-    fn apply_refractory(&mut self, keys: &EventKeys, raw: &mut Vec<u64>) {
+    /// Marks (or unmarks) the pixels of the call's noise events as noisy.
+    fn mark_noisy(&mut self, keys: &EventKeys, noise: &[u64], noisy: bool) {
+        if !self.refractory_in_render {
+            return;
+        }
         let width = self.image.pinhole.width as usize;
+        for &k in noise {
+            let (e, _) = keys.decode(k);
+            self.noisy[e.y as usize * width + e.x as usize] = noisy;
+        }
+    }
+
+    /// Drops the events of `raw` (sorted) that fall inside their pixel's refractory period,
+    /// and records the emitted ones. If the tiles applied the rule as they rendered, they did
+    /// at the pixels without noise events, keeping the crossings at the microsecond of one they
+    /// kept: of those, the first fires.
+    fn apply_refractory(&mut self, keys: &EventKeys, raw: &mut Vec<u64>) {
+        let (width, n) = (self.image.pinhole.width as usize, self.tiles.len() as u32);
         let refractory = self.config.refractory_us;
         let mut kept = 0;
+        // (a key without its polarity and label bits: the instant and pixel)
+        let mut previous = u64::MAX;
         for i in 0..raw.len() {
-            let (e, _) = keys.decode(raw[i]);
-            let last = &mut self.last_event_us[e.y as usize * width + e.x as usize];
-            if *last == NO_EVENT_US || e.t_us - *last >= refractory {
-                *last = e.t_us;
-                raw[kept] = raw[i];
+            let (key, (e, _)) = (raw[i], keys.decode(raw[i]));
+            let keep = if !self.refractory_in_render || self.noisy[e.y as usize * width + e.x as usize] {
+                let last = self.tiles[(e.y as u32 % n) as usize].last_event_mut(e.x as usize, e.y as u32);
+                let fires = e.t_us - *last >= refractory;
+                if fires {
+                    *last = e.t_us;
+                }
+                fires
+            } else {
+                refractory == 0 || key >> 2 != previous
+            };
+            previous = key >> 2;
+            if keep {
+                raw[kept] = key;
                 kept += 1;
             }
         }
@@ -2582,6 +2638,52 @@ mod tests {
             let other = run(tiles, retile);
             assert!(other.0 == one.0, "{tiles} tiles (retiled {retile:?}): events differ ({} vs {})", other.0.len(), one.0.len());
             assert_eq!((&other.1, other.2), (&one.1, one.2), "{tiles} tiles (retiled {retile:?})");
+        }
+    }
+
+    /// The tiles' refractory rule at render (the call's noise pixels left to the rule over the
+    /// sorted events) gives the events of that rule alone: a spinning ball, the bat and arm
+    /// before a DAVIS346, the realistic sensor (low-pass tails) with a 1 ms refractory period,
+    /// 50 Hz of shot noise per pixel and hot pixels, so that noise and signal meet at a pixel
+    /// within a period; again without the low-pass (crossings at one microsecond); in 1 and 3
+    /// tiles. With the noise pixels' crossings dropped at render, or those at one microsecond
+    /// all kept, the events differ.
+    #[test]
+    fn camera_refractory_at_render_gives_the_rule_over_sorted_events() {
+        let scene = |t_us: f64| {
+            let t = t_us * 1e-6;
+            let spin = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 2.0 * std::f64::consts::PI * 40.0 * t);
+            let bat = BatPose { center: Point3::new(0.12 - 1.5 * t, 0.1, 0.02), normal: Vector3::new(-0.2, -1.0, 0.3), radius_m: 0.075 };
+            let arm = ArmPose::new([Capsule { a: Point3::new(0.3, 0.3, -0.2), b: bat.center + Vector3::new(0.05, 0.02, -0.08), radius_m: 0.02 }]);
+            SceneState { ball_center: Point3::new(-0.15 + 5.0 * t, 0.0, 0.05), ball_orientation: spin, bat: Some(bat), arm }
+        };
+        let noisy = EventCameraConfig { refractory_us: 1000, noise_rate_hz: 50.0, hot_pixel_fraction: 1e-3, hot_pixel_rate_hz: 3000.0, ..EventCameraConfig::realistic() };
+        // (without the low-pass, the objects drawn at the first instant fire several crossings
+        // per pixel in its microsecond)
+        for config in [noisy.clone(), EventCameraConfig { lowpass_cutoff_hz: 0.0, ..noisy }] {
+            let make = || EventCamera::with_scene(davis_near(), Distortion::default(), Scene::table_tennis(), config.clone(), 5, 0);
+            let run = |mut cam: EventCamera| {
+                let (mut out, mut labels) = (Vec::new(), Vec::new());
+                while cam.t_last_us() < 50_000 {
+                    cam.advance_scene(cam.t_last_us() + 1000, &scene, &mut out, Some(&mut labels));
+                }
+                (out, labels)
+            };
+            let sorted = run(make().with_refractory_in_render(false));
+            // The meetings: noise events at a pixel that fires signal events within 2 periods.
+            let mut signal_at: HashMap<(u16, u16), Vec<i64>> = HashMap::new();
+            for (e, _) in sorted.0.iter().zip(&sorted.1).filter(|(_, l)| **l) {
+                signal_at.entry((e.x, e.y)).or_default().push(e.t_us);
+            }
+            let meetings = sorted.0.iter().zip(&sorted.1).filter(|(e, l)| !**l && signal_at.get(&(e.x, e.y)).is_some_and(|ts| ts.iter().any(|t| (t - e.t_us).abs() < 2000))).count();
+            let n_signal = sorted.1.iter().filter(|&&l| l).count();
+            println!("refractory at render: {} events, {n_signal} signal, {meetings} noise events near signal ones", sorted.0.len());
+            assert!(n_signal > 5_000 && meetings > 100, "{n_signal} signal events, {meetings} meetings");
+            for tiles in [1, 3] {
+                let at_render = run(make().with_refractory_in_render(true).with_tiles(tiles));
+                assert!(at_render.0 == sorted.0, "{tiles} tiles: events differ ({} vs {})", at_render.0.len(), sorted.0.len());
+                assert_eq!(at_render.1, sorted.1, "{tiles} tiles: labels differ");
+            }
         }
     }
 

@@ -163,3 +163,18 @@ pub(super) fn lowpass_ramp_decay(lf_a: f64, la: f64, lb: f64, h_rate: f64, decay
 pub(super) fn event_timestamp_us(t_us: f64, (t0_us, t1_us): (i64, i64)) -> i64 {
     (fast_ceil(t_us) as i64).clamp(t0_us + 1, t1_us)
 }
+
+/// The refractory rule (see [`super::EventCamera`]) as a pixel without noise events renders:
+/// its crossings come in time order, so keeping one at least `refractory_us` after the last
+/// kept one and dropping the others is what the rule over the call's sorted events does. A
+/// crossing at the last kept one's microsecond stays too: of those, the sorted events fire the
+/// first.
+#[inline]
+pub(super) fn refractory_keeps(last_us: &mut i64, t_us: i64, refractory_us: i64) -> bool {
+    if t_us - *last_us >= refractory_us {
+        *last_us = t_us;
+        true
+    } else {
+        t_us == *last_us
+    }
+}

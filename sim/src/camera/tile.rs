@@ -30,6 +30,19 @@ pub(super) struct Call<'a> {
     pub first_call: bool,
     pub passes: &'a [Pass],
     pub t1_us: i64,
+    /// The refractory period (us) if the tiles apply the rule as they render, and per pixel
+    /// (image index) whether the call has a noise event there: there they do not.
+    pub refractory_us: Option<i64>,
+    pub noisy: &'a [bool],
+}
+
+impl Call<'_> {
+    /// Whether the crossing of pixel `g` (image index) at `t_us` is kept for the sorted events,
+    /// `last_us` its refractory clock.
+    #[inline]
+    fn keeps(&self, g: usize, last_us: &mut i64, t_us: i64) -> bool {
+        self.refractory_us.is_none_or(|r| self.noisy[g] || refractory_keeps(last_us, t_us, r))
+    }
 }
 
 #[derive(Clone)]
@@ -40,6 +53,8 @@ pub(super) struct Tile {
     /// than f32: f32 rounding (about 1e-7 per update) would accumulate over passes beyond
     /// `LEVEL_TOL`.
     pub px: Vec<PixelState>,
+    /// Per pixel, the timestamp of its last emitted event (`NO_EVENT_US` if none).
+    pub last_event_us: Vec<i64>,
     /// Pixels whose low-pass tail may still cross a threshold while not rendered.
     pub active: Vec<Tail>,
     /// Per pixel, the number of the last render instant whose logo band held it (`stamp` counts
@@ -63,20 +78,23 @@ pub(super) struct Tile {
 }
 
 impl Tile {
-    /// Deals the pixels of a `width x height` image (row-major states, active tails by image
-    /// index) out to `n` tiles of interleaved rows.
-    pub fn split(mut px: Vec<PixelState>, active: &[Tail], width: u16, height: u16, n: usize) -> Vec<Tile> {
+    /// Deals the pixels of a `width x height` image (row-major states and refractory clocks,
+    /// active tails by image index) out to `n` tiles of interleaved rows.
+    pub fn split(mut px: Vec<PixelState>, mut last_event_us: Vec<i64>, active: &[Tail], width: u16, height: u16, n: usize) -> Vec<Tile> {
         let (w, n) = (width as usize, n as u32);
         let mut tiles: Vec<Tile> = (0..n)
             .map(|first| {
                 let rows = Rows { first, stride: n };
                 let count = rows.count(height as u32) as usize;
                 // (one tile holds the image's rows as they are)
-                let px = if n == 1 { std::mem::take(&mut px) } else { (0..count).flat_map(|r| &px[rows.global(r as u32) as usize * w..][..w]).copied().collect() };
+                fn deal<T: Copy>(v: &mut Vec<T>, rows: Rows, count: usize, w: usize) -> Vec<T> {
+                    if rows.stride == 1 { std::mem::take(v) } else { (0..count).flat_map(|r| &v[rows.global(r as u32) as usize * w..][..w]).copied().collect() }
+                }
                 Tile {
                     rows,
                     width: w,
-                    px,
+                    px: deal(&mut px, rows, count, w),
+                    last_event_us: deal(&mut last_event_us, rows, count, w),
                     active: Vec::new(),
                     band_stamp: vec![0; count * w],
                     stamp: 0,
@@ -112,9 +130,16 @@ impl Tile {
         self.rows.global((i / self.width) as u32) as usize * self.width + i % self.width
     }
 
-    /// This tile's pixel states of image row `y` (one of its rows).
-    pub fn row(&self, y: u32) -> &[PixelState] {
-        &self.px[self.local_index(0, y)..][..self.width]
+    /// This tile's pixel states and refractory clocks of image row `y` (one of its rows).
+    pub fn row(&self, y: u32) -> (&[PixelState], &[i64]) {
+        let i = self.local_index(0, y);
+        (&self.px[i..][..self.width], &self.last_event_us[i..][..self.width])
+    }
+
+    /// The refractory clock of pixel `(x, y)` (one of this tile's).
+    pub fn last_event_mut(&mut self, x: usize, y: u32) -> &mut i64 {
+        let i = self.local_index(x, y);
+        &mut self.last_event_us[i]
     }
 
     /// Renders this tile's pixels over a call's passes, then fires its low-pass tails up to
@@ -274,7 +299,13 @@ impl Tile {
             }
             // (the crossings' column, set per pixel: one closure per span)
             let column = std::cell::Cell::new(0u16);
-            let mut emit = |t_us: f64, on: bool| raw.push(keys.crossing(t_us, column.get(), yu, on));
+            let last_event_us = &mut self.last_event_us;
+            let mut emit = |t_us: f64, on: bool| {
+                let (x, t) = (column.get(), keys.timestamp_us(t_us));
+                if call.keeps(y * width + x as usize, &mut last_event_us[row + x as usize], t) {
+                    raw.push(keys.key(t, x, yu, on, true));
+                }
+            };
             for x in s.x0 as usize..=s.x1 as usize {
                 // `g` indexes the image's arrays, `i` the tile's.
                 let (g, i) = (y * width + x, row + x);
@@ -355,8 +386,13 @@ impl Tile {
             let tau = lowpass_tau_us(cutoff, px.i_in);
             // The tail stays anchored where it was: its next crossing time is then the one
             // just computed until the pixel is rendered again.
-            let raw = &mut self.raw;
-            tail.next_us = tail_crossings(px, t_end, tau, |t_us, on| raw.push(call.keys.crossing(t_us, x as u16, y as u16, on)));
+            let (raw, last) = (&mut self.raw, &mut self.last_event_us[i]);
+            tail.next_us = tail_crossings(px, t_end, tau, |t_us, on| {
+                let t = call.keys.timestamp_us(t_us);
+                if call.keeps(y as usize * width + x, last, t) {
+                    raw.push(call.keys.key(t, x as u16, y as u16, on, true));
+                }
+            });
             tail.anchor_us = px.tf_us;
             self.settles += 1;
             let keep = has_pending_crossing(px);
