@@ -327,6 +327,10 @@ pub fn read_aedat4(bytes: &[u8]) -> Result<Aedat4, FormatError> {
     let mut pos = header.end;
     while pos < packets_end {
         let packet = packet_at(bytes, pos, packets_end)?;
+        if !header.stream_ids.contains(&packet.stream_id) {
+            let ids = header.stream_ids.iter().map(|id| id.to_string()).collect::<Vec<_>>().join(", ");
+            return Err(FormatError::MalformedLayout { at: Pos::at(pos as u64), what: format!("packet of stream {}, which the header does not describe (its streams: {ids})", packet.stream_id) });
+        }
         if packet.stream_id == header.stream.id {
             let payload = decompress(header.compression, packet.payload, packet.payload_at, "packet")?;
             let loc = Loc::new(packet.payload_at, header.compression != Compression::None);
@@ -347,7 +351,7 @@ fn check_magic(bytes: &[u8]) -> Result<(), FormatError> {
     }
     Err(FormatError::BadMagic {
         at: Pos::at(0),
-        expected: "#!AER-DAT4.0\\r\\n",
+        expected: "#!AER-DAT4.0\r\n",
         found: String::from_utf8_lossy(found).into_owned(),
     })
 }
@@ -358,6 +362,8 @@ struct Header {
     /// File offset of the data table, `None` when the writer did not record one (-1).
     data_table: Option<usize>,
     stream: StreamInfo,
+    /// The ids of every stream it describes (a packet of another is corrupt).
+    stream_ids: Vec<i32>,
     /// File offset just past the header, where the packets start.
     end: usize,
 }
@@ -387,7 +393,7 @@ fn read_header(bytes: &[u8]) -> Result<Header, FormatError> {
         .string(2)
         .map_err(|e| e.into_format(loc))?
         .ok_or_else(|| loc.flatbuffer(table.pos, "IOHeader has no infoNode (stream description)".into()))?;
-    let stream = event_stream_info(xml, start + xml_at)?;
+    let (stream, stream_ids) = event_stream_info(xml, start + xml_at)?;
     let data_table = match position {
         -1 => None,
         p => Some(usize::try_from(p).map_err(|_| FormatError::MalformedLayout {
@@ -395,7 +401,7 @@ fn read_header(bytes: &[u8]) -> Result<Header, FormatError> {
             what: format!("negative data table position {p}"),
         })?),
     };
-    Ok(Header { compression, data_table, stream, end: start + len })
+    Ok(Header { compression, data_table, stream, stream_ids, end: start + len })
 }
 
 /// Packets run from the header to the data table, or to the end of the file without one.
@@ -698,11 +704,11 @@ struct Output {
     size_y: Option<(String, usize)>,
 }
 
-/// Finds the first `EVTS` output in the dv XML stream description:
+/// Finds the first `EVTS` output in the dv XML stream description, and the ids of all:
 /// `<dv><node name="outInfo"><node name="ID"><attr key="typeIdentifier">EVTS</attr>
 /// <node name="info"><attr key="sizeX">W</attr><attr key="sizeY">H</attr>`. `base` is the
 /// XML's file offset, so errors point into the file.
-fn event_stream_info(xml: &[u8], base: usize) -> Result<StreamInfo, FormatError> {
+fn event_stream_info(xml: &[u8], base: usize) -> Result<(StreamInfo, Vec<i32>), FormatError> {
     let err = |at: usize, what: String| FormatError::MalformedInfo { at: Pos::at((base + at) as u64), what };
     let outputs = scan_outputs(xml).map_err(|(at, what)| err(at, what))?;
     let out = outputs
@@ -714,7 +720,8 @@ fn event_stream_info(xml: &[u8], base: usize) -> Result<StreamInfo, FormatError>
         let (text, at) = v.as_ref().ok_or_else(|| err(out.at, format!("stream {id} has no info/{key}")))?;
         text.trim().parse().map_err(|_| err(*at, format!("{key} {text:?} is not a u16")))
     };
-    Ok(StreamInfo { id, width: size(&out.size_x, "sizeX")?, height: size(&out.size_y, "sizeY")? })
+    let ids = outputs.iter().filter_map(|o| o.name.parse().ok()).collect();
+    Ok((StreamInfo { id, width: size(&out.size_x, "sizeX")?, height: size(&out.size_y, "sizeY")? }, ids))
 }
 
 /// A small XML scanner for the dv description: elements, quoted attributes, text; skips
@@ -935,12 +942,21 @@ mod tests {
         let events = sample(50, 5);
         let bytes = file(&events, 20, Compression::None);
         let p0 = first_packet(&bytes);
-        // Retag the second packet as stream 7 (not described): its events are skipped.
+        // Retag the second packet as stream 7: the header does not describe it, an error at
+        // the packet; once it describes stream 7 (frames), the packet is skipped.
         let second = packet_at(&bytes, p0, bytes.len()).unwrap().end;
         let mut other = bytes.clone();
         other[second..second + 4].copy_from_slice(&7i32.to_le_bytes());
-        let got = read_aedat4(&other).expect("read");
-        assert_eq!(got.events, [&events[..20], &events[40..]].concat());
+        let e = read_aedat4(&other).unwrap_err();
+        assert!(matches!(e, FormatError::MalformedLayout { .. }) && e.pos() == Pos::at(second as u64), "{e}");
+        assert!(e.to_string().contains("stream 7, which the header does not describe (its streams: 0)"), "{e}");
+        let frames = "\n        <node name=\"7\" path=\"/outInfo/7/\">\n            <attr key=\"typeIdentifier\" type=\"string\">FRME</attr>\n        </node>\n    </node>\n</dv>";
+        let xml = info_xml(W, H, Compression::None).replacen("\n    </node>\n</dv>", frames, 1);
+        assert!(xml.contains("FRME"));
+        let header = encode_io_header(Compression::None, -1, &xml);
+        let table_at = read_header(&bytes).unwrap().data_table.unwrap();
+        let described = [MAGIC, &(header.len() as u32).to_le_bytes(), &header, &other[p0..table_at]].concat();
+        assert_eq!(read_aedat4(&described).expect("read").events, [&events[..20], &events[40..]].concat());
         // Without a data table (dataTablePosition -1, as after a crashed recording) packets
         // run to EOF: rewrite the position and cut the table off.
         let header = read_header(&bytes).unwrap();
