@@ -42,6 +42,7 @@ pub fn parse_latency(s: &str) -> Result<LatencyModel, String> {
     let (kind, arg) = s.split_once(':').ok_or_else(err)?;
     let nums: Vec<f64> = arg.split(',').map(|x| x.trim().parse::<f64>()).collect::<Result<_, _>>().map_err(|_| err())?;
     let model = match (kind, nums.as_slice()) {
+        ("fixed", [ms]) if !(*ms >= 0.0 && ms.is_finite()) => return Err(format!("--latency {s:?}: fixed:MS takes a finite MS >= 0")),
         ("fixed", [ms]) => LatencyModel::Fixed { latency_us: (ms * 1000.0).round() as i64 },
         ("profile", [mean, sigma]) => LatencyModel::Profile {
             mean_us: mean * 1000.0,

@@ -1,7 +1,9 @@
 //! `pingpong export`: simulated ping-pong sequences in the ESOT500 layout, so the official
 //! STARE toolkit and `pingpong stare` can read them: `aedat4/<seq>.aedat4`,
 //! `anno_t/<seq>.txt` (the ball's box at 500 Hz, `t x y w h` with t in seconds after the
-//! first event; invisible rows are `0 0 0 0`), and the split list `test.txt`.
+//! first event; invisible rows are `0 0 0 0`), and the split list `test.txt`. A sequence
+//! starts when the ball comes into its camera's view (its first box initialises a tracker, as
+//! in ESOT500) and lasts the export's duration from there.
 
 use crate::rig::Rig;
 use crate::scheduler::{History, Trace, trial_seed, try_run_trial};
@@ -57,6 +59,10 @@ impl Sensor {
 /// GT rate of ESOT500 (Hz).
 pub const GT_HZ: f64 = 500.0;
 
+/// How long after its launch the ball may take to come into a camera's view (s): the
+/// simulation runs this much longer than a sequence lasts.
+pub const MAX_WAIT_S: f64 = 5.0;
+
 /// One exported sequence: events and the 500 Hz box rows.
 pub struct ExportedSequence {
     pub name: String,
@@ -86,34 +92,38 @@ pub fn camera_tiles(sensor: Sensor, sequences: usize, eyes: Eyes) -> usize {
 }
 
 /// Renders sequence `index` seen by the rig's left camera (`pingpong_<index>`) or by both
-/// (`pingpong_<index>_left`, `_right`), re-built for `sensor`: with [`SceneKind::Ball`] a
-/// launch from the rig's launcher flown alone for `duration_s`; with [`SceneKind::Full`] a
-/// closed-loop trial of `rig` (which should run oracle perception: the sequence does not
-/// depend on a tracker), up to `duration_s` or the trial's end. Both eyes see the same motion
-/// and are rendered in parallel, each camera in `tiles` row tiles (the events do not depend
-/// on it: see [`EventCamera::with_tiles`] and [`camera_tiles`]).
+/// (`pingpong_<index>_left`, `_right`), re-built for `sensor`, each from the ball's coming
+/// into its view for `duration_s`: with [`SceneKind::Ball`] a launch from the rig's launcher
+/// flown alone; with [`SceneKind::Full`] a closed-loop trial of `rig` (which should run oracle
+/// perception, the sequence not depending on a tracker, and may last [`MAX_WAIT_S`] longer
+/// than a sequence), up to the trial's end at the latest. Both eyes see the same motion and
+/// are rendered in parallel, each camera in `tiles` row tiles (the events do not depend on it:
+/// see [`EventCamera::with_tiles`] and [`camera_tiles`]). An error if the ball does not come
+/// into a camera's view within [`MAX_WAIT_S`] of its launch (or before the trial ends).
 #[allow(clippy::too_many_arguments)]
-pub fn sequence(rig: &Rig, sensor: Sensor, scene: SceneKind, eyes: Eyes, seed: u64, index: usize, duration_s: f64, tiles: usize) -> Vec<ExportedSequence> {
+pub fn sequence(rig: &Rig, sensor: Sensor, scene: SceneKind, eyes: Eyes, seed: u64, index: usize, duration_s: f64, tiles: usize) -> Result<Vec<ExportedSequence>, String> {
     let s = trial_seed(seed, index as u64);
-    let (history, arm, end_us) = match scene {
+    let (history, arm, horizon_us) = match scene {
         SceneKind::Ball => {
             let mut rng = ChaCha8Rng::seed_from_u64(s);
             let launch = rig.cfg.launcher.sample(&rig.world, &mut rng);
-            let rows = crate::rollout::rollout(&rig.world, &launch.state, duration_s, 1e-3);
+            let horizon_s = MAX_WAIT_S + duration_s;
+            let rows = crate::rollout::rollout(&rig.world, &launch.state, horizon_s, 1e-3);
             // Interpolated between the 1 ms samples as in the closed loop.
             let history = History::from_samples(rows.iter().map(|(t, b)| ((t * 1e6).round() as i64, *b)).collect());
-            (history, None, (duration_s * 1e6).round() as i64)
+            (history, None, (horizon_s * 1e6).round() as i64)
         }
         SceneKind::Full => {
             let mut trace = Trace::default();
-            let record = try_run_trial(rig, index, s, Some(&mut trace)).unwrap_or_else(|why| panic!("trial {index}: {why}"));
+            let record = try_run_trial(rig, index, s, Some(&mut trace)).map_err(|why| format!("sequence {index}: its trial failed: {why}"))?;
             let mut arm = ArmTrack::new(rig);
             for f in &trace.frames {
                 arm.push_pose(f.t_us, Point3::from(f.bat), Vector3::from(f.bat_normal), &f.arm);
             }
-            (History::from_samples(std::mem::take(&mut trace.ball_states)), Some(arm), ((duration_s.min(record.duration_s)) * 1e6).round() as i64)
+            (History::from_samples(std::mem::take(&mut trace.ball_states)), Some(arm), (record.duration_s * 1e6).round() as i64)
         }
     };
+    let duration_us = (duration_s * 1e6).round() as i64;
     let c = &rig.cfg.camera;
     let views: &[(&str, [f64; 3], u64)] = match eyes {
         Eyes::Left => &[("", c.left_eye, 0)],
@@ -126,35 +136,49 @@ pub fn sequence(rig: &Rig, sensor: Sensor, scene: SceneKind, eyes: Eyes, seed: u
             let (w, h, f) = sensor.geometry();
             let pin = Pinhole::look_at(w, h, f, eye.into(), c.target.into(), Vector3::z());
             let cam_seed = s ^ 0x5eed ^ k;
+            let mut cam = match &arm {
+                None => EventCamera::new(pin, c.sensor.clone(), cam_seed, 0),
+                Some(_) => EventCamera::with_scene(pin, sensor.preset().lens_distortion(), Scene::table_tennis(), c.sensor.clone(), cam_seed, 0),
+            }
+            .with_tiles(tiles);
+            let name = format!("pingpong_{index:04}{suffix}");
+            let t_view = first_view_us(&cam, &history, horizon_us).ok_or_else(|| {
+                let eye = if suffix == "_right" { "camera.right_eye" } else { "camera.left_eye" };
+                format!("{name}: the ball does not come into the camera's view ({eye}, camera.target) within {:.1} s of its launch", horizon_us as f64 * 1e-6)
+            })?;
+            let end_us = (t_view + duration_us).min(horizon_us);
             let mut events = Vec::new();
-            let cam = match &arm {
-                None => {
-                    let mut cam = EventCamera::new(pin, c.sensor.clone(), cam_seed, 0).with_tiles(tiles);
-                    cam.advance(end_us, RADIUS, &|t| history.at(t), &mut events);
-                    cam
-                }
+            match &arm {
+                None => cam.advance(end_us, RADIUS, &|t| history.at(t), &mut events),
                 Some(arm) => {
-                    let mut cam = EventCamera::with_scene(pin, sensor.preset().lens_distortion(), Scene::table_tennis(), c.sensor.clone(), cam_seed, 0).with_tiles(tiles);
                     // 1 ms calls: each gets the render step its own motion needs.
                     while cam.t_last_us() < end_us {
                         let t = (cam.t_last_us() + 1000).min(end_us);
                         cam.advance_scene(t, &|t_us| scene::state_at(&history, arm, t_us), &mut events, None);
                     }
-                    cam
                 }
-            };
-            let (events, anno) = annotate(&cam, &history, events, end_us);
-            ExportedSequence { name: format!("pingpong_{index:04}{suffix}"), width: w, height: h, events, anno }
+            }
+            let (events, anno) = annotate(&cam, &history, events, t_view, end_us);
+            Ok(ExportedSequence { name, width: w, height: h, events, anno })
         })
         .collect()
 }
 
-/// The sequence's events from the moment the ball is first in view (its first GT box
+/// Whether the ball's box in `cam` is at least a pixel wide and high at `t_us`.
+fn in_view(cam: &EventCamera, history: &History, t_us: f64) -> bool {
+    cam.ball_box(&history.at(t_us), RADIUS).is_some_and(|b| b.w >= 1.0 && b.h >= 1.0)
+}
+
+/// The first 500 Hz instant before `horizon_us` at which the ball is in view.
+fn first_view_us(cam: &EventCamera, history: &History, horizon_us: i64) -> Option<i64> {
+    let row_us = (1e6 / GT_HZ) as i64;
+    (0..horizon_us / row_us).map(|k| k * row_us).find(|&t| in_view(cam, history, t as f64))
+}
+
+/// The sequence's events from `t_view` (the moment the ball is first in view: its first GT box
 /// initialises the tracker, as in ESOT500) and the ball's box at 500 Hz from the first event on.
-fn annotate(cam: &EventCamera, history: &History, mut events: Vec<Event>, end_us: i64) -> (Vec<Event>, String) {
+fn annotate(cam: &EventCamera, history: &History, mut events: Vec<Event>, t_view: i64, end_us: i64) -> (Vec<Event>, String) {
     let at = |t_us: f64| history.at(t_us);
-    let visible = |t_us: f64| cam.ball_box(&at(t_us), RADIUS).is_some_and(|b| b.w >= 1.0 && b.h >= 1.0);
-    let t_view = (0..end_us / 2000).map(|k| k * 2000).find(|&t| visible(t as f64)).unwrap_or(0);
     events.retain(|e| e.t_us >= t_view);
     let t_first = events.first().map_or(t_view, |e| e.t_us);
     let mut anno = String::new();
@@ -169,19 +193,25 @@ fn annotate(cam: &EventCamera, history: &History, mut events: Vec<Event>, end_us
     (events, anno)
 }
 
-/// Writes sequences to `dir` in the ESOT500 layout; returns their names.
-pub fn write_dataset(dir: &Path, seqs: &[ExportedSequence]) -> std::io::Result<Vec<String>> {
-    std::fs::create_dir_all(dir.join("aedat4"))?;
-    std::fs::create_dir_all(dir.join("anno_t"))?;
+/// Writes sequences to `dir` in the ESOT500 layout; returns their names, or the path that
+/// could not be written and why.
+pub fn write_dataset(dir: &Path, seqs: &[ExportedSequence]) -> Result<Vec<String>, String> {
+    let written = |path: &Path, r: std::io::Result<()>| r.map_err(|e| format!("writing {}: {e}", path.display()));
+    for sub in ["aedat4", "anno_t"] {
+        written(&dir.join(sub), std::fs::create_dir_all(dir.join(sub)))?;
+    }
     let mut names = Vec::new();
     for s in seqs {
         let mut bytes = Vec::new();
-        write_aedat4(&mut bytes, s.width, s.height, &s.events)?;
-        crate::batch::write_atomic(&dir.join("aedat4").join(format!("{}.aedat4", s.name)), &bytes)?;
-        crate::batch::write_atomic(&dir.join("anno_t").join(format!("{}.txt", s.name)), s.anno.as_bytes())?;
+        let aedat = dir.join("aedat4").join(format!("{}.aedat4", s.name));
+        written(&aedat, write_aedat4(&mut bytes, s.width, s.height, &s.events))?;
+        written(&aedat, crate::batch::write_atomic(&aedat, &bytes))?;
+        let anno = dir.join("anno_t").join(format!("{}.txt", s.name));
+        written(&anno, crate::batch::write_atomic(&anno, s.anno.as_bytes()))?;
         names.push(s.name.clone());
     }
     let list: String = names.iter().map(|n| format!("{n}\n")).collect();
-    crate::batch::write_atomic(&dir.join("test.txt"), list.as_bytes())?;
+    let split = dir.join("test.txt");
+    written(&split, crate::batch::write_atomic(&split, list.as_bytes()))?;
     Ok(names)
 }

@@ -154,7 +154,8 @@ enum Command {
         /// A split file (one sequence name a line); default <dataset>/test.txt.
         #[arg(long)]
         split: Option<PathBuf>,
-        /// centroid, circle-fit, correlation or external (see --tracker-command).
+        /// centroid, recency-centroid, circle-fit, correlation, motion-centroid or external
+        /// (see --tracker-command).
         #[arg(long, default_value = "centroid")]
         tracker: String,
         /// The external tracker's command line, split like a shell would (no shell runs),
@@ -203,18 +204,19 @@ enum Command {
     },
     /// Write simulated ping-pong sequences in the ESOT500 layout (aedat4/, anno_t/, test.txt).
     Export {
-        /// The dataset folder to write.
+        /// The dataset folder to write (new or empty).
         #[arg(long)]
         out: PathBuf,
         /// Number of sequences.
-        #[arg(long, default_value_t = 8)]
+        #[arg(long, default_value_t = 8, allow_negative_numbers = true)]
         sequences: usize,
         #[arg(long, value_enum, default_value = "davis346")]
         camera: experiments::export::Sensor,
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
         seed: u64,
-        /// Simulated seconds per sequence.
-        #[arg(long, default_value_t = 1.0)]
+        /// Simulated seconds per sequence, from the ball's coming into view (a full-scene
+        /// trial may end sooner).
+        #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
         duration: f64,
         /// `ball`: the closed loop's flat ball alone; `full`: table, net, spinning textured ball
         /// and the bat of a closed-loop trial, through the sensor preset's lens.
@@ -240,7 +242,7 @@ enum Command {
     /// protocol's reference implementation; run it as `--tracker-command` or
     /// `perception.tracker.command`). Exits at BYE or end of input.
     TrackerServer {
-        /// centroid, circle-fit or correlation.
+        /// centroid, recency-centroid, circle-fit, correlation or motion-centroid.
         #[arg(long, default_value = "centroid")]
         tracker: String,
     },
@@ -353,6 +355,21 @@ fn external_tracker(tracker: &str, command: Option<&str>, startup_ms: f64, timeo
 fn bad_input(msg: impl std::fmt::Display) -> ExitCode {
     eprintln!("error: {msg}");
     ExitCode::from(2)
+}
+
+/// Checks that `dir` (the value of `flag`) is a new or empty directory, so that writing a
+/// dataset there replaces nothing.
+fn fresh_dir(flag: &str, dir: &Path) -> Result<(), ExitCode> {
+    let allowed = "allowed: a new or empty directory";
+    if dir.exists() && !dir.is_dir() {
+        return Err(bad_input(format!("{flag} {}: a file, not a directory; {allowed}", dir.display())));
+    }
+    match std::fs::read_dir(dir).map(|mut entries| entries.next().is_none()) {
+        Ok(true) => Ok(()),
+        Ok(false) => Err(bad_input(format!("{flag} {}: the directory is not empty; {allowed}", dir.display()))),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(bad_input(format!("{flag} {}: {e}; {allowed}", dir.display()))),
+    }
 }
 
 fn load(cfg: &ConfigArgs, perception: Option<&str>, extra: &[String]) -> Result<Config, ExitCode> {
@@ -692,33 +709,49 @@ fn run(command: Command) -> Result<(), ExitCode> {
             }
         }
         Command::Export { out, sequences, camera, seed, duration, scene, stereo, cfg } => {
+            use experiments::export::{GT_HZ, MAX_WAIT_S};
             if sequences == 0 || sequences > 10_000 {
                 return Err(bad_input(format!("--sequences {sequences}: allowed 1 ..= 10000")));
             }
-            if !(duration > 0.0 && duration <= 60.0) {
-                return Err(bad_input(format!("--duration {duration}: allowed 0 < duration <= 60 s")));
+            // (at least 5 rows of the 500 Hz ground truth)
+            let min_s = 5.0 / GT_HZ;
+            if !(duration >= min_s && duration <= 60.0) {
+                return Err(bad_input(format!("--duration {duration}: allowed {min_s} ..= 60 s")));
             }
+            // The geometry and the scene come from the flags: a --set of them would be ignored.
+            for set in &cfg.sets {
+                let key = set.split('=').next().unwrap_or_default().trim();
+                let flag = match key {
+                    "camera.width" | "camera.height" | "camera.focal_px" => "--camera (davis346: 346 x 260 px, 4 mm lens; imx636: 1280 x 720 px, 8 mm lens)",
+                    "camera.scene" => "--scene (ball or full)",
+                    _ => continue,
+                };
+                return Err(bad_input(format!("--set {key}: export takes it from {flag}")));
+            }
+            fresh_dir("--out", &out)?;
             // The full scene's trial plays with oracle perception: the sequence shows the world, not a tracker's effect on it.
-            // Its trial runs up to --duration unless its outcome ends it sooner.
+            // Its trial runs until the ball has been in view for --duration at the latest, unless its outcome ends it sooner.
             let full = scene == experiments::export::SceneKind::Full;
-            let extra: Vec<String> = if full { vec![format!("trial.max_duration_s={duration}")] } else { Vec::new() };
+            let extra: Vec<String> = if full { vec![format!("trial.max_duration_s={}", (duration + MAX_WAIT_S).min(30.0))] } else { Vec::new() };
             let rig = Rig::new(load(&cfg, full.then_some("oracle"), &extra)?).map_err(bad_input)?;
             // Sequences are independent: rendered in parallel, written in order.
             use rayon::prelude::*;
             let bar = batch::progress_bar(sequences, 0, std::io::IsTerminal::is_terminal(&std::io::stderr()));
             let eyes = if stereo { experiments::export::Eyes::Stereo } else { experiments::export::Eyes::Left };
             let tiles = experiments::export::camera_tiles(camera, sequences, eyes);
-            let seqs: Vec<_> = (0..sequences)
+            let seqs: Vec<Vec<_>> = (0..sequences)
                 .into_par_iter()
-                .flat_map_iter(|i| {
+                .map(|i| {
                     let s = experiments::export::sequence(&rig, camera, scene, eyes, seed, i, duration, tiles);
                     bar.inc(1);
                     s
                 })
-                .collect();
+                .collect::<Result<_, _>>()
+                .map_err(bad_input)?;
             bar.finish_and_clear();
+            let seqs: Vec<_> = seqs.into_iter().flatten().collect();
             let names = experiments::export::write_dataset(&out, &seqs).map_err(|e| {
-                eprintln!("error: writing {}: {e}", out.display());
+                eprintln!("error: {e}");
                 ExitCode::from(1)
             })?;
             let events: usize = seqs.iter().map(|s| s.events.len()).sum();
@@ -735,6 +768,10 @@ fn run(command: Command) -> Result<(), ExitCode> {
                 let p = results.join(format!("{name}.txt"));
                 let text = std::fs::read_to_string(&p).map_err(|e| bad_input(format!("{}: {e}", p.display())))?;
                 let pred = perception::dataset::parse_predictions(&p, &text).map_err(bad_input)?;
+                if pred.len() != gt.len() {
+                    let fix = if pred.len() > gt.len() { "its extra rows ignored" } else { "its missing rows scored as empty boxes" };
+                    eprintln!("warning: {} has {} rows for {} GT rows: {fix}, as the official evaluator does", p.display(), pred.len(), gt.len());
+                }
                 rows.push((name.clone(), ev::score(&gt, &pred, &p).map_err(bad_input)?));
             }
             print!("{}", ev::table(rows).pretty());

@@ -280,3 +280,47 @@ fn an_imx636_export_is_the_same_whatever_its_cameras_row_tiles() {
         assert!(a == b, "{dir} differs between 1 and 4 tiles");
     }
 }
+
+#[test]
+fn an_export_lasts_its_duration_from_the_ball_coming_into_view() {
+    // An IMX636's 8 mm lens sees the ball only ~0.4 s after its launch: a 0.3 s export still
+    // holds 0.3 s of it, its first box in view (a tracker's initialisation) and 150 rows at 500 Hz.
+    let ds = tmp("export-in-view");
+    let o = pingpong().args(["export", "--sequences", "1", "--seed", "1", "--camera", "imx636", "--duration", "0.3", "--out"]).arg(&ds).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let path = ds.join("anno_t/pingpong_0000.txt");
+    let (_, boxes) = perception::dataset::parse_annotations(&path, &std::fs::read_to_string(&path).unwrap()).unwrap();
+    let in_view = boxes.iter().filter(|b| b[2] > 0 && b[3] > 0).count();
+    assert!(boxes.len() >= 148 && boxes[0][2] > 0 && boxes[0][3] > 0 && in_view > 140, "{} rows, first {:?}, {in_view} in view", boxes.len(), boxes[0]);
+    let bytes = std::fs::read(ds.join("aedat4/pingpong_0000.aedat4")).unwrap();
+    let events = perception::formats::aedat4::read_aedat4(&bytes).unwrap().events;
+    let span_s = (events.last().unwrap().t_us - events[0].t_us) as f64 * 1e-6;
+    assert!(events[0].t_us > 200_000 && (0.29..=0.3).contains(&span_s), "first event at {} us, {span_s} s of events", events[0].t_us);
+}
+
+#[test]
+fn export_refuses_what_it_would_overwrite_or_ignore() {
+    // Exit code 2, the flag or key named, nothing written or changed.
+    let root = tmp("export-refuses");
+    std::fs::create_dir_all(root.join("full")).unwrap();
+    std::fs::write(root.join("full/notes.txt"), "mine").unwrap();
+    std::fs::write(root.join("a-file"), "mine").unwrap();
+    let cases: [(&[&str], &str); 6] = [
+        (&["--out", "full"], "--out full: the directory is not empty"),
+        (&["--out", "a-file"], "--out a-file: a file, not a directory"),
+        (&["--out", "new", "--set", "camera.width=640"], "--set camera.width: export takes it from --camera"),
+        (&["--out", "new", "--set", "camera.scene=\"full\""], "--set camera.scene: export takes it from --scene"),
+        (&["--out", "new", "--duration", "0.001"], "--duration 0.001: allowed 0.01 ..= 60 s"),
+        (&["--out", "new", "--set", "camera.left_eye=[0.0, 9.0, 0.3]", "--set", "camera.target=[0.0, 20.0, 0.3]"], "pingpong_0000: the ball does not come into the camera's view (camera.left_eye, camera.target)"),
+    ];
+    for (args, message) in cases {
+        let o = pingpong().current_dir(&root).args(["export", "--sequences", "1"]).args(args).output().unwrap();
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains(message), "{args:?}: {stderr}");
+    }
+    assert_eq!(std::fs::read_to_string(root.join("full/notes.txt")).unwrap(), "mine");
+    assert_eq!(std::fs::read_dir(root.join("full")).unwrap().count(), 1);
+    assert_eq!(std::fs::read_to_string(root.join("a-file")).unwrap(), "mine");
+    assert!(!root.join("new").exists());
+}

@@ -23,7 +23,7 @@ pub const GT_RATE_HZ: f64 = 500.0;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum MetricsError {
     /// The official evaluator rejects NaN anywhere or a negative width/height.
-    #[error("invalid prediction at row {row}: {value:?} (NaN, infinite or negative w/h)")]
+    #[error("invalid prediction at row {row} (counting from 0): {value:?} (NaN, infinite or negative w/h)")]
     InvalidPrediction { row: usize, value: [f64; 4] },
     #[error("the ground truth is empty")]
     EmptyGroundTruth,
