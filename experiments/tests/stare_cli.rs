@@ -175,8 +175,8 @@ fn the_keeptrack_stand_in_is_more_accurate_offline() {
     // Fig. 5c's KeepTrack is more accurate offline than MixFormer (AUC 62.87 vs 61.56), slower
     // online. Its preset's tracker, the recency-weighted centroid, against the MixFormer
     // presets' plain centroid on the same exported sequences at zero latency (10 ms window):
-    // higher AUC (measured 39.4 vs 36.1 on 6 sequences, seed 1), and the motion-compensated
-    // centroid higher still (45.0), the edge kept small on purpose.
+    // higher AUC (measured 38.6 vs 35.8 on 6 sequences, seed 1), and the motion-compensated
+    // centroid higher still (43.9), the edge kept small on purpose.
     let ds = tmp("export-offline");
     let o = pingpong().args(["export", "--sequences", "4", "--seed", "1", "--out"]).arg(&ds).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
