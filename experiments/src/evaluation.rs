@@ -106,7 +106,8 @@ fn tracker_for(seq: &Sequence, spec: &RunSpec) -> Result<Box<dyn Tracker>, RunEr
     }
 }
 
-/// Runs the tracker on one sequence; returns one predicted box per GT row.
+/// Runs the tracker on one sequence; returns one predicted box per GT row, row 0 the
+/// initialisation box.
 pub fn run_sequence(seq: &Sequence, spec: &RunSpec) -> Result<Vec<BBox>, RunError> {
     let mut tracker = tracker_for(seq, spec)?;
     let e = &spec.enhancements;
@@ -142,6 +143,13 @@ pub fn run_sequence(seq: &Sequence, spec: &RunSpec) -> Result<Vec<BBox>, RunErro
             runner::run_frames_latency_ignored(&seq.events, tracker.as_mut(), spec.window_us, spec.fps, first, &seq.gt_times_s)
         }
     };
+    // Row 0 is the initialisation box, as a pytracking tracker writes it (the scorer replaces
+    // it by the GT anyway, as the official evaluator does; the alignment's numpy indexing
+    // would put the last output there).
+    let mut boxes = boxes;
+    if let Some(row0) = boxes.first_mut() {
+        *row0 = first;
+    }
     match tracker.fault() {
         Some(why) => Err(RunError::Tracker(why)),
         None => Ok(boxes),

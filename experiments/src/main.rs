@@ -192,7 +192,8 @@ enum Command {
         /// Context-Aware Sampling (eqs. 37-39; alpha 0.5, beta 0.05, gamma 50 ms).
         #[arg(long)]
         cas: bool,
-        /// Asynchronous tracking: run a centroid residual tracker K times per base cycle (STARE mode).
+        /// Asynchronous tracking: run a centroid residual tracker K times per base cycle (STARE
+        /// mode; K = 0: off).
         #[arg(long, value_name = "K")]
         asynchronous: Option<usize>,
         /// The residual tracker's latency (with --asynchronous).

@@ -84,6 +84,10 @@ fn stare_auc_falls_with_latency_and_frames_ignored_hides_it() {
         let p = std::fs::read_to_string(out.join("circle_b.txt")).unwrap();
         assert_eq!(p.lines().count(), 750);
         assert!(p.lines().all(|l| l.split('\t').count() == 4 && l.split('\t').all(|x| x.parse::<i64>().is_ok())));
+        // row 0: the initialisation box, the first GT box
+        let gt = std::fs::read_to_string(ds.join("anno_t/circle_b.txt")).unwrap();
+        let gt0: Vec<&str> = gt.lines().next().unwrap().split_whitespace().skip(1).collect();
+        assert_eq!(p.lines().next().unwrap().split('\t').collect::<Vec<_>>(), gt0);
     }
     assert!(aucs[0] > aucs[1] + 10.0 && aucs[1] > aucs[2], "STARE AUC at 5/50/200 ms: {aucs:?}");
     let ignored = tmp("ignored");
