@@ -63,6 +63,12 @@ pub const GT_HZ: f64 = 500.0;
 /// simulation runs this much longer than a sequence lasts.
 pub const MAX_WAIT_S: f64 = 5.0;
 
+/// The GT rows' spacing (us).
+const ROW_US: i64 = (1e6 / GT_HZ) as i64;
+
+/// The fewest GT rows a sequence holds.
+pub const MIN_ROWS: usize = 5;
+
 /// One exported sequence: events and the 500 Hz box rows.
 pub struct ExportedSequence {
     pub name: String,
@@ -142,11 +148,16 @@ pub fn sequence(rig: &Rig, sensor: Sensor, scene: SceneKind, eyes: Eyes, seed: u
             }
             .with_tiles(tiles);
             let name = format!("pingpong_{index:04}{suffix}");
-            let t_view = first_view_us(&cam, &history, horizon_us).ok_or_else(|| {
+            let wait_us = ((MAX_WAIT_S * 1e6) as i64).min(horizon_us);
+            let t_view = first_view_us(&cam, &history, wait_us).ok_or_else(|| {
                 let eye = if suffix == "_right" { "camera.right_eye" } else { "camera.left_eye" };
-                format!("{name}: the ball does not come into the camera's view ({eye}, camera.target) within {:.1} s of its launch", horizon_us as f64 * 1e-6)
+                let within = if wait_us < horizon_us { format!("within {MAX_WAIT_S} s of its launch") } else { format!("before its trial ends ({:.3} s)", horizon_us as f64 * 1e-6) };
+                format!("{name}: the ball does not come into the camera's view ({eye}, camera.target) {within}")
             })?;
             let end_us = (t_view + duration_us).min(horizon_us);
+            if (end_us - t_view) < MIN_ROWS as i64 * ROW_US {
+                return Err(format!("{name}: its trial ends {:.3} s after the ball comes into view, too soon for {MIN_ROWS} rows of ground truth", (end_us - t_view) as f64 * 1e-6));
+            }
             let mut events = Vec::new();
             match &arm {
                 None => cam.advance(end_us, RADIUS, &|t| history.at(t), &mut events),
@@ -169,10 +180,9 @@ fn in_view(cam: &EventCamera, history: &History, t_us: f64) -> bool {
     cam.ball_box(&history.at(t_us), RADIUS).is_some_and(|b| b.w >= 1.0 && b.h >= 1.0)
 }
 
-/// The first 500 Hz instant before `horizon_us` at which the ball is in view.
-fn first_view_us(cam: &EventCamera, history: &History, horizon_us: i64) -> Option<i64> {
-    let row_us = (1e6 / GT_HZ) as i64;
-    (0..horizon_us / row_us).map(|k| k * row_us).find(|&t| in_view(cam, history, t as f64))
+/// The first 500 Hz instant before `until_us` at which the ball is in view.
+fn first_view_us(cam: &EventCamera, history: &History, until_us: i64) -> Option<i64> {
+    (0..until_us / ROW_US).map(|k| k * ROW_US).find(|&t| in_view(cam, history, t as f64))
 }
 
 /// The sequence's events from `t_view` (the moment the ball is first in view: its first GT box
@@ -182,7 +192,9 @@ fn annotate(cam: &EventCamera, history: &History, mut events: Vec<Event>, t_view
     events.retain(|e| e.t_us >= t_view);
     let t_first = events.first().map_or(t_view, |e| e.t_us);
     let mut anno = String::new();
-    let n_rows = ((end_us - t_first) as f64 * 1e-6 * GT_HZ).floor() as usize;
+    // (as many as fit from the view on, none after the end: the first event comes a few us
+    // after the view)
+    let n_rows = ((end_us - t_view) / ROW_US).min((end_us - t_first) / ROW_US + 1).max(0) as usize;
     for k in 0..n_rows {
         let t_rel = k as f64 / GT_HZ;
         let p = at(t_first as f64 + t_rel * 1e6);

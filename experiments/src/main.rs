@@ -710,12 +710,12 @@ fn run(command: Command) -> Result<(), ExitCode> {
             }
         }
         Command::Export { out, sequences, camera, seed, duration, scene, stereo, cfg } => {
-            use experiments::export::{GT_HZ, MAX_WAIT_S};
+            use experiments::export::{GT_HZ, MAX_WAIT_S, MIN_ROWS};
             if sequences == 0 || sequences > 10_000 {
                 return Err(bad_input(format!("--sequences {sequences}: allowed 1 ..= 10000")));
             }
-            // (at least 5 rows of the 500 Hz ground truth)
-            let min_s = 5.0 / GT_HZ;
+            // (at least a few rows of the 500 Hz ground truth)
+            let min_s = MIN_ROWS as f64 / GT_HZ;
             if !(duration >= min_s && duration <= 60.0) {
                 return Err(bad_input(format!("--duration {duration}: allowed {min_s} ..= 60 s")));
             }

@@ -180,7 +180,7 @@ fn the_keeptrack_stand_in_is_more_accurate_offline() {
     // online. Its preset's tracker, the recency-weighted centroid, against the MixFormer
     // presets' plain centroid on the same exported sequences at zero latency (10 ms window):
     // higher AUC (measured 38.6 vs 35.8 on 6 sequences, seed 1), and the motion-compensated
-    // centroid higher still (43.9), the edge kept small on purpose.
+    // centroid higher still (43.8), the edge kept small on purpose.
     let ds = tmp("export-offline");
     let o = pingpong().args(["export", "--sequences", "4", "--seed", "1", "--out"]).arg(&ds).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -295,7 +295,7 @@ fn an_export_lasts_its_duration_from_the_ball_coming_into_view() {
     let path = ds.join("anno_t/pingpong_0000.txt");
     let (_, boxes) = perception::dataset::parse_annotations(&path, &std::fs::read_to_string(&path).unwrap()).unwrap();
     let in_view = boxes.iter().filter(|b| b[2] > 0 && b[3] > 0).count();
-    assert!(boxes.len() >= 148 && boxes[0][2] > 0 && boxes[0][3] > 0 && in_view > 140, "{} rows, first {:?}, {in_view} in view", boxes.len(), boxes[0]);
+    assert!(boxes.len() == 150 && boxes[0][2] > 0 && boxes[0][3] > 0 && in_view > 140, "{} rows, first {:?}, {in_view} in view", boxes.len(), boxes[0]);
     let bytes = std::fs::read(ds.join("aedat4/pingpong_0000.aedat4")).unwrap();
     let events = perception::formats::aedat4::read_aedat4(&bytes).unwrap().events;
     let span_s = (events.last().unwrap().t_us - events[0].t_us) as f64 * 1e-6;

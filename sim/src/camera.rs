@@ -2645,9 +2645,9 @@ mod tests {
     /// sorted events) gives the events of that rule alone: a spinning ball, the bat and arm
     /// before a DAVIS346, the realistic sensor (low-pass tails) with a 1 ms refractory period,
     /// 50 Hz of shot noise per pixel and hot pixels, so that noise and signal meet at a pixel
-    /// within a period; again without the low-pass (crossings at one microsecond); in 1 and 3
-    /// tiles. With the noise pixels' crossings dropped at render, or those at one microsecond
-    /// all kept, the events differ.
+    /// within a period; again without the low-pass (crossings at one microsecond), and with a
+    /// zero period; in 1 tile, and in 3 dealt out again into 2 halfway. With the noise pixels'
+    /// crossings dropped at render, or those at one microsecond all kept, the events differ.
     #[test]
     fn camera_refractory_at_render_gives_the_rule_over_sorted_events() {
         let scene = |t_us: f64| {
@@ -2660,16 +2660,20 @@ mod tests {
         let noisy = EventCameraConfig { refractory_us: 1000, noise_rate_hz: 50.0, hot_pixel_fraction: 1e-3, hot_pixel_rate_hz: 3000.0, ..EventCameraConfig::realistic() };
         // (without the low-pass, the objects drawn at the first instant fire several crossings
         // per pixel in its microsecond)
-        for config in [noisy.clone(), EventCameraConfig { lowpass_cutoff_hz: 0.0, ..noisy }] {
+        let sharp = EventCameraConfig { lowpass_cutoff_hz: 0.0, ..noisy.clone() };
+        for config in [noisy, sharp.clone(), EventCameraConfig { refractory_us: 0, ..sharp }] {
             let make = || EventCamera::with_scene(davis_near(), Distortion::default(), Scene::table_tennis(), config.clone(), 5, 0);
-            let run = |mut cam: EventCamera| {
+            let run = |mut cam: EventCamera, retile: Option<usize>| {
                 let (mut out, mut labels) = (Vec::new(), Vec::new());
                 while cam.t_last_us() < 50_000 {
+                    if let Some(n) = retile.filter(|_| cam.t_last_us() == 25_000) {
+                        cam = cam.with_tiles(n);
+                    }
                     cam.advance_scene(cam.t_last_us() + 1000, &scene, &mut out, Some(&mut labels));
                 }
                 (out, labels)
             };
-            let sorted = run(make().with_refractory_in_render(false));
+            let sorted = run(make().with_refractory_in_render(false), None);
             // The meetings: noise events at a pixel that fires signal events within 2 periods.
             let mut signal_at: HashMap<(u16, u16), Vec<i64>> = HashMap::new();
             for (e, _) in sorted.0.iter().zip(&sorted.1).filter(|(_, l)| **l) {
@@ -2679,8 +2683,8 @@ mod tests {
             let n_signal = sorted.1.iter().filter(|&&l| l).count();
             println!("refractory at render: {} events, {n_signal} signal, {meetings} noise events near signal ones", sorted.0.len());
             assert!(n_signal > 5_000 && meetings > 100, "{n_signal} signal events, {meetings} meetings");
-            for tiles in [1, 3] {
-                let at_render = run(make().with_refractory_in_render(true).with_tiles(tiles));
+            for (tiles, retile) in [(1, None), (3, Some(2))] {
+                let at_render = run(make().with_refractory_in_render(true).with_tiles(tiles), retile);
                 assert!(at_render.0 == sorted.0, "{tiles} tiles: events differ ({} vs {})", at_render.0.len(), sorted.0.len());
                 assert_eq!(at_render.1, sorted.1, "{tiles} tiles: labels differ");
             }
