@@ -740,17 +740,16 @@ fn run(command: Command) -> Result<(), ExitCode> {
             let bar = batch::progress_bar(sequences, 0, std::io::IsTerminal::is_terminal(&std::io::stderr()));
             let eyes = if stereo { experiments::export::Eyes::Stereo } else { experiments::export::Eyes::Left };
             let tiles = experiments::export::camera_tiles(camera, sequences, eyes);
-            let seqs: Vec<Vec<_>> = (0..sequences)
+            let seqs: Result<Vec<Vec<_>>, _> = (0..sequences)
                 .into_par_iter()
                 .map(|i| {
                     let s = experiments::export::sequence(&rig, camera, scene, eyes, seed, i, duration, tiles);
                     bar.inc(1);
                     s
                 })
-                .collect::<Result<_, _>>()
-                .map_err(bad_input)?;
+                .collect::<Result<_, _>>();
             bar.finish_and_clear();
-            let seqs: Vec<_> = seqs.into_iter().flatten().collect();
+            let seqs: Vec<_> = seqs.map_err(bad_input)?.into_iter().flatten().collect();
             let names = experiments::export::write_dataset(&out, &seqs).map_err(|e| {
                 eprintln!("error: {e}");
                 ExitCode::from(1)
