@@ -1,20 +1,21 @@
 //! `pingpong export`: simulated ping-pong sequences in the ESOT500 layout, so the official
 //! STARE toolkit and `pingpong stare` can read them: `aedat4/<seq>.aedat4`,
 //! `anno_t/<seq>.txt` (the ball's box at 500 Hz, `t x y w h` with t in seconds after the
-//! first event; invisible rows are `0 0 0 0`), and the split list `test.txt`. A sequence
+//! first event; invisible rows are `0 0 0 0`), the split list `test.txt`, and beyond the
+//! layout `labels/<seq>.npy` (per event 1 for signal, 0 for noise, a `uint8` array). A sequence
 //! starts when the ball comes into its camera's view (its first box initialises a tracker, as
 //! in ESOT500) and lasts the export's duration from there.
 
 use crate::rig::Rig;
 use crate::scheduler::{History, Trace, trial_seed, try_run_trial};
 use crate::scene::{self, ArmTrack};
-use nalgebra::{Point3, Vector3};
-use perception::formats::aedat4::write_aedat4;
+use nalgebra::{Point3, UnitQuaternion, Vector3};
+use perception::formats::{write_aedat4, write_npy_flags};
 use perception::{Event, Pinhole};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use sim::ball::RADIUS;
-use sim::camera::{EventCamera, Scene};
+use sim::camera::{ArmPose, EventCamera, Scene, SceneState};
 use sim::optics::SensorPreset;
 use std::path::Path;
 
@@ -75,6 +76,8 @@ pub struct ExportedSequence {
     pub width: u16,
     pub height: u16,
     pub events: Vec<Event>,
+    /// Per event, whether it is signal (not noise).
+    pub labels: Vec<bool>,
     pub anno: String,
 }
 
@@ -158,19 +161,23 @@ pub fn sequence(rig: &Rig, sensor: Sensor, scene: SceneKind, eyes: Eyes, seed: u
             if (end_us - t_view) < MIN_ROWS as i64 * ROW_US {
                 return Err(format!("{name}: its trial ends {:.3} s after the ball comes into view, too soon for {MIN_ROWS} rows of ground truth", (end_us - t_view) as f64 * 1e-6));
             }
-            let mut events = Vec::new();
+            let (mut events, mut labels) = (Vec::new(), Vec::new());
             match &arm {
-                None => cam.advance(end_us, RADIUS, &|t| history.at(t), &mut events),
+                // (`EventCamera::new`'s flat ball is the ball's radius: the closed loop's `advance`)
+                None => {
+                    let flying = |t: f64| SceneState { ball_center: history.at(t), ball_orientation: UnitQuaternion::identity(), bat: None, arm: ArmPose::default() };
+                    cam.advance_scene(end_us, &flying, &mut events, Some(&mut labels));
+                }
                 Some(arm) => {
                     // 1 ms calls: each gets the render step its own motion needs.
                     while cam.t_last_us() < end_us {
                         let t = (cam.t_last_us() + 1000).min(end_us);
-                        cam.advance_scene(t, &|t_us| scene::state_at(&history, arm, t_us), &mut events, None);
+                        cam.advance_scene(t, &|t_us| scene::state_at(&history, arm, t_us), &mut events, Some(&mut labels));
                     }
                 }
             }
-            let (events, anno) = annotate(&cam, &history, events, t_view, end_us);
-            Ok(ExportedSequence { name, width: w, height: h, events, anno })
+            let (events, labels, anno) = annotate(&cam, &history, events, labels, t_view, end_us);
+            Ok(ExportedSequence { name, width: w, height: h, events, labels, anno })
         })
         .collect()
 }
@@ -187,9 +194,9 @@ fn first_view_us(cam: &EventCamera, history: &History, until_us: i64) -> Option<
 
 /// The sequence's events from `t_view` (the moment the ball is first in view: its first GT box
 /// initialises the tracker, as in ESOT500) and the ball's box at 500 Hz from the first event on.
-fn annotate(cam: &EventCamera, history: &History, mut events: Vec<Event>, t_view: i64, end_us: i64) -> (Vec<Event>, String) {
+fn annotate(cam: &EventCamera, history: &History, events: Vec<Event>, labels: Vec<bool>, t_view: i64, end_us: i64) -> (Vec<Event>, Vec<bool>, String) {
     let at = |t_us: f64| history.at(t_us);
-    events.retain(|e| e.t_us >= t_view);
+    let (events, labels): (Vec<Event>, Vec<bool>) = events.into_iter().zip(labels).filter(|(e, _)| e.t_us >= t_view).unzip();
     let t_first = events.first().map_or(t_view, |e| e.t_us);
     let mut anno = String::new();
     // (as many as fit from the view on, none after the end: the first event comes a few us
@@ -202,14 +209,14 @@ fn annotate(cam: &EventCamera, history: &History, mut events: Vec<Event>, t_view
         let (x, y, bw, bh) = b.map_or((0, 0, 0, 0), |b| (b.x.round() as i64, b.y.round() as i64, b.w.round().max(1.0) as i64, b.h.round().max(1.0) as i64));
         anno += &format!("{t_rel:.3} {x} {y} {bw} {bh}\n");
     }
-    (events, anno)
+    (events, labels, anno)
 }
 
 /// Writes sequences to `dir` in the ESOT500 layout; returns their names, or the path that
 /// could not be written and why.
 pub fn write_dataset(dir: &Path, seqs: &[ExportedSequence]) -> Result<Vec<String>, String> {
     let written = |path: &Path, r: std::io::Result<()>| r.map_err(|e| format!("writing {}: {e}", path.display()));
-    for sub in ["aedat4", "anno_t"] {
+    for sub in ["aedat4", "anno_t", "labels"] {
         written(&dir.join(sub), std::fs::create_dir_all(dir.join(sub)))?;
     }
     let mut names = Vec::new();
@@ -220,6 +227,9 @@ pub fn write_dataset(dir: &Path, seqs: &[ExportedSequence]) -> Result<Vec<String
         written(&aedat, crate::batch::write_atomic(&aedat, &bytes))?;
         let anno = dir.join("anno_t").join(format!("{}.txt", s.name));
         written(&anno, crate::batch::write_atomic(&anno, s.anno.as_bytes()))?;
+        let (labels, mut bytes) = (dir.join("labels").join(format!("{}.npy", s.name)), Vec::new());
+        written(&labels, write_npy_flags(&mut bytes, &s.labels))?;
+        written(&labels, crate::batch::write_atomic(&labels, &bytes))?;
         names.push(s.name.clone());
     }
     let list: String = names.iter().map(|n| format!("{n}\n")).collect();

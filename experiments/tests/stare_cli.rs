@@ -328,3 +328,39 @@ fn export_refuses_what_it_would_overwrite_or_ignore() {
     assert_eq!(std::fs::read_to_string(root.join("a-file")).unwrap(), "mine");
     assert!(!root.join("new").exists());
 }
+
+#[test]
+fn an_exports_labels_tell_the_balls_events_from_the_noise() {
+    // labels/<seq>.npy holds one uint8 per event (1 signal, 0 noise). With 0.5 Hz of shot
+    // noise per pixel, the noise events are the Poisson count over the 346 x 260 pixels and the
+    // sequence's 1 s (44,980, sd 212; the refractory rule drops a few), and the signal events
+    // lie on the ball's box where the noise does not.
+    let ds = tmp("export-labels");
+    let o = pingpong().args(["export", "--sequences", "1", "--seed", "2", "--set", "camera.sensor.noise_rate_hz=0.5", "--out"]).arg(&ds).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let events = perception::formats::aedat4::read_aedat4(&std::fs::read(ds.join("aedat4/pingpong_0000.aedat4")).unwrap()).unwrap().events;
+    let npy = std::fs::read(ds.join("labels/pingpong_0000.npy")).unwrap();
+    let data = 10 + u16::from_le_bytes([npy[8], npy[9]]) as usize;
+    assert!(npy[10..data].starts_with(b"{'descr': '|u1', 'fortran_order': False, 'shape': ("), "{}", String::from_utf8_lossy(&npy[..data]));
+    let labels = &npy[data..];
+    assert_eq!(labels.len(), events.len());
+    assert!(labels.iter().all(|&l| l <= 1));
+    let noise = labels.iter().filter(|&&l| l == 0).count() as f64;
+    let expected = 0.5 * 346.0 * 260.0 * 1.0;
+    assert!((noise / expected - 1.0).abs() < 0.03, "{noise} noise events, expected ~{expected}");
+    let path = ds.join("anno_t/pingpong_0000.txt");
+    let (_, boxes) = perception::dataset::parse_annotations(&path, &std::fs::read_to_string(&path).unwrap()).unwrap();
+    // the share of each kind within 3 px of the ball's box of its 2 ms row
+    let near = |kind: u8| {
+        let (mut n, mut of) = (0, 0);
+        for (e, _) in events.iter().zip(labels).filter(|(_, l)| **l == kind) {
+            let Some(&[x, y, w, h]) = boxes.get(((e.t_us - events[0].t_us) / 2000) as usize) else { continue };
+            let (ex, ey) = (e.x as f64 + 0.5, e.y as f64 + 0.5);
+            let d = (x as f64 - ex).max(ex - (x + w) as f64).max(0.0).hypot((y as f64 - ey).max(ey - (y + h) as f64).max(0.0));
+            (n, of) = (n + (w > 0 && d <= 3.0) as usize, of + 1);
+        }
+        n as f64 / of as f64
+    };
+    let (signal, noisy) = (near(1), near(0));
+    assert!(signal > 0.9 && noisy < 0.01, "near the box: {signal} of the signal events, {noisy} of the noise");
+}

@@ -9,7 +9,7 @@ pub mod aedat4;
 pub mod npy;
 
 pub use aedat4::{Aedat4, read_aedat4, write_aedat4};
-pub use npy::{read_npy, write_npy};
+pub use npy::{read_npy, write_npy, write_npy_flags};
 
 use std::fmt;
 

@@ -29,7 +29,7 @@ const MAX_NESTING: usize = 16;
 /// (`InvalidInput`) because [`read_npy`] rejects them.
 pub fn write_npy(w: &mut impl Write, events: &[Event]) -> std::io::Result<()> {
     check_sorted_for_write(events)?;
-    w.write_all(&header_bytes(events.len()))?;
+    w.write_all(&header_bytes(DESCR, events.len()))?;
     let mut data = Vec::with_capacity(events.len() * RECORD_LEN);
     for e in events {
         data.extend_from_slice(&e.t_us.to_le_bytes());
@@ -40,12 +40,19 @@ pub fn write_npy(w: &mut impl Write, events: &[Event]) -> std::io::Result<()> {
     w.write_all(&data)
 }
 
-/// Magic, version 1.0, header length and the padded dict, byte for byte as `np.save` lays
-/// them out: NumPy first reserves room for the shape to grow to 21 digits (so appending
-/// writers can rewrite it in place), then pads with spaces and a `\n` to the next 64-byte
-/// boundary, a whole 64 more when already on one.
-fn header_bytes(n: usize) -> Vec<u8> {
-    let mut dict = format!("{{'descr': {DESCR}, 'fortran_order': False, 'shape': ({n},), }}");
+/// Writes one flag per event (an export's signal/noise labels: 1 for signal) as a version 1.0
+/// `.npy` 1-D `uint8` array, as `np.save(np.array(flags, dtype=np.uint8))` does.
+pub fn write_npy_flags(w: &mut impl Write, flags: &[bool]) -> std::io::Result<()> {
+    w.write_all(&header_bytes("'|u1'", flags.len()))?;
+    w.write_all(&flags.iter().map(|&f| u8::from(f)).collect::<Vec<u8>>())
+}
+
+/// Magic, version 1.0, header length and the padded dict of `n` records of `descr`, byte for
+/// byte as `np.save` lays them out: NumPy first reserves room for the shape to grow to 21
+/// digits (so appending writers can rewrite it in place), then pads with spaces and a `\n` to
+/// the next 64-byte boundary, a whole 64 more when already on one.
+fn header_bytes(descr: &str, n: usize) -> Vec<u8> {
+    let mut dict = format!("{{'descr': {descr}, 'fortran_order': False, 'shape': ({n},), }}");
     let digits = n.to_string().len();
     dict.extend(std::iter::repeat_n(' ', GROWTH_DIGITS.saturating_sub(digits)));
     let preamble = MAGIC.len() + 2 + 2;
@@ -377,11 +384,21 @@ mod tests {
     #[test]
     fn header_matches_numpy_save() {
         // np.save of a 3-element array with this dtype: version 1.0, header length 0xb6 = 182.
-        let h = header_bytes(3);
+        let h = header_bytes(DESCR, 3);
         assert_eq!(&h[..10], b"\x93NUMPY\x01\x00\xb6\x00");
         assert!(h.starts_with(b"\x93NUMPY\x01\x00\xb6\x00{'descr': [('t', '<i8'), ('x', '<u2'), ('y', '<u2'), ('p', '|u1')], 'fortran_order': False, 'shape': (3,), }                    "));
         assert_eq!(h.len(), 192);
         assert_eq!(h.last(), Some(&b'\n'));
+    }
+
+    #[test]
+    fn flags_match_numpy_save() {
+        // np.save(io, np.array([1, 0, 1], dtype=np.uint8)): 131 bytes, header length 0x76 = 118.
+        let mut out = Vec::new();
+        write_npy_flags(&mut out, &[true, false, true]).unwrap();
+        assert_eq!(out.len(), 131);
+        assert!(out.starts_with(b"\x93NUMPY\x01\x00\x76\x00{'descr': '|u1', 'fortran_order': False, 'shape': (3,), }   "));
+        assert_eq!((out[127], &out[128..]), (b'\n', &[1u8, 0, 1][..]));
     }
 
     #[test]
