@@ -182,20 +182,19 @@ pub fn sequence(rig: &Rig, sensor: Sensor, scene: SceneKind, eyes: Eyes, seed: u
         .collect()
 }
 
-/// Whether the ball's box in `cam` is at least a pixel wide and high at `t_us`.
-fn in_view(cam: &EventCamera, history: &History, t_us: f64) -> bool {
-    cam.ball_box(&history.at(t_us), RADIUS).is_some_and(|b| b.w >= 1.0 && b.h >= 1.0)
+/// The ball's box in `cam` at `t_us` if it is in view: at least a pixel wide and high.
+fn box_in_view(cam: &EventCamera, history: &History, t_us: f64) -> Option<perception::BBox> {
+    cam.ball_box(&history.at(t_us), RADIUS).filter(|b| b.w >= 1.0 && b.h >= 1.0)
 }
 
 /// The first 500 Hz instant before `until_us` at which the ball is in view.
 fn first_view_us(cam: &EventCamera, history: &History, until_us: i64) -> Option<i64> {
-    (0..until_us / ROW_US).map(|k| k * ROW_US).find(|&t| in_view(cam, history, t as f64))
+    (0..until_us / ROW_US).map(|k| k * ROW_US).find(|&t| box_in_view(cam, history, t as f64).is_some())
 }
 
 /// The sequence's events from `t_view` (the moment the ball is first in view: its first GT box
 /// initialises the tracker, as in ESOT500) and the ball's box at 500 Hz from the first event on.
 fn annotate(cam: &EventCamera, history: &History, events: Vec<Event>, labels: Vec<bool>, t_view: i64, end_us: i64) -> (Vec<Event>, Vec<bool>, String) {
-    let at = |t_us: f64| history.at(t_us);
     let (events, labels): (Vec<Event>, Vec<bool>) = events.into_iter().zip(labels).filter(|(e, _)| e.t_us >= t_view).unzip();
     let t_first = events.first().map_or(t_view, |e| e.t_us);
     let mut anno = String::new();
@@ -204,8 +203,7 @@ fn annotate(cam: &EventCamera, history: &History, events: Vec<Event>, labels: Ve
     let n_rows = ((end_us - t_view) / ROW_US).min((end_us - t_first) / ROW_US + 1).max(0) as usize;
     for k in 0..n_rows {
         let t_rel = k as f64 / GT_HZ;
-        let p = at(t_first as f64 + t_rel * 1e6);
-        let b = cam.ball_box(&p, RADIUS).filter(|b| b.w >= 1.0 && b.h >= 1.0);
+        let b = box_in_view(cam, history, t_first as f64 + t_rel * 1e6);
         let (x, y, bw, bh) = b.map_or((0, 0, 0, 0), |b| (b.x.round() as i64, b.y.round() as i64, b.w.round().max(1.0) as i64, b.h.round().max(1.0) as i64));
         anno += &format!("{t_rel:.3} {x} {y} {bw} {bh}\n");
     }

@@ -203,7 +203,8 @@ enum Command {
         #[arg(long, default_value = "out/stare")]
         out: PathBuf,
     },
-    /// Write simulated ping-pong sequences in the ESOT500 layout (aedat4/, anno_t/, test.txt).
+    /// Write simulated ping-pong sequences in the ESOT500 layout (aedat4/, anno_t/, test.txt)
+    /// with the events' signal/noise labels (labels/).
     Export {
         /// The dataset folder to write (new or empty).
         #[arg(long)]
