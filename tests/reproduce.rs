@@ -5,7 +5,7 @@ use experiments::reproduce;
 
 #[test]
 fn the_papers_three_findings_hold() {
-    let rs = reproduce::run(None, &[], 5, 1, 2, false).unwrap();
+    let rs = reproduce::run(None, None, &[], 5, 1, 2, false).unwrap();
     let get = |p: &str| rs.iter().find(|r| r.preset == p).unwrap();
     let rate = |p: &str| get(p).returns as f64 / get(p).trials as f64;
     // the simulated perception rates are the conditions' (within 3 %)

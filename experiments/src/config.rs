@@ -41,6 +41,10 @@ pub fn perception_presets() -> BTreeMap<&'static str, &'static str> {
     ])
 }
 
+/// The robots a configuration can start from (`--robot NAME`): name -> TOML overlay placing
+/// the arm of that name (`rm65` is the defaults' own).
+pub const ROBOTS: &[(&str, &str)] = &[("rm65", ""), ("iiwa14", include_str!("../configs/iiwa14.toml"))];
+
 /// A configuration error: always names the key (or file) and what is allowed.
 #[derive(Debug, thiserror::Error)]
 #[error("{0}")]
@@ -432,6 +436,8 @@ pub fn parse_set(s: &str) -> Result<toml::Table, ConfigError> {
 pub struct Sources<'a> {
     /// Embedded overlays applied first (e.g. the paper's scenario): (name, contents).
     pub scenario: Option<(&'a str, &'a str)>,
+    /// A robot of [`ROBOTS`], applied before the file.
+    pub robot: Option<&'a str>,
     /// A user file: (path for messages, contents).
     pub file: Option<(&'a str, &'a str)>,
     pub perception: Option<&'a str>,
@@ -444,6 +450,16 @@ pub fn load(src: &Sources) -> Result<Config, ConfigError> {
     if let Some((name, text)) = src.scenario {
         let over: toml::Table = toml::from_str(text).expect("embedded scenarios parse");
         merge(&mut base, &over, "", name)?;
+    }
+    if let Some(name) = src.robot {
+        let (_, text) = ROBOTS.iter().find(|(n, _)| *n == name).ok_or_else(|| {
+            ConfigError(format!(
+                "--robot {name:?} is unknown: allowed {}",
+                ROBOTS.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ")
+            ))
+        })?;
+        let over: toml::Table = toml::from_str(text).expect("embedded robots parse");
+        merge(&mut base, &over, "", &format!("robot {name}"))?;
     }
     if let Some((path, text)) = src.file {
         let over: toml::Table =

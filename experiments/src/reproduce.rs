@@ -59,13 +59,18 @@ pub struct ConditionResult {
     pub latency_ms: f64,
 }
 
-/// The rig of every condition: the paper scenario, the user's file and `--set`s, the preset.
-pub fn rigs(file: Option<(&str, &str)>, sets: &[String]) -> Result<Vec<(&'static Condition, Rig)>, ConfigError> {
+/// The rig of every condition: the paper scenario, the user's robot, file and `--set`s, the preset.
+pub fn rigs(
+    robot: Option<&str>,
+    file: Option<(&str, &str)>,
+    sets: &[String],
+) -> Result<Vec<(&'static Condition, Rig)>, ConfigError> {
     CONDITIONS
         .iter()
         .map(|c| {
             let cfg = config::load(&Sources {
                 scenario: Some(("paper scenario", config::PAPER_TOML)),
+                robot,
                 file,
                 perception: Some(c.preset),
                 sets,
@@ -78,6 +83,7 @@ pub fn rigs(file: Option<(&str, &str)>, sets: &[String]) -> Result<Vec<(&'static
 /// Runs every condition: `batches` x 20 trials, batch b of every condition on the same launch
 /// seeds (paired conditions), on the paper scenario plus the user's file and `--set`s.
 pub fn run(
+    robot: Option<&str>,
     file: Option<(&str, &str)>,
     sets: &[String],
     batches: usize,
@@ -86,7 +92,7 @@ pub fn run(
     progress: bool,
 ) -> Result<Vec<ConditionResult>, ConfigError> {
     let mut out = Vec::new();
-    for (c, rig) in rigs(file, sets)? {
+    for (c, rig) in rigs(robot, file, sets)? {
         if progress {
             eprintln!("{} ...", c.label);
         }

@@ -70,6 +70,9 @@ pub struct ConfigArgs {
     /// A TOML file overriding the embedded defaults.
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// The robot: rm65 (default) or iiwa14, applied before --config.
+    #[arg(long)]
+    pub robot: Option<String>,
     /// Override one key, e.g. --set perception.latency.mean_ms=40 (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
@@ -94,6 +97,7 @@ pub fn load(cfg: &ConfigArgs, perception: Option<&str>, extra: &[String]) -> Res
     let file_text = cfg.file()?;
     let sets: Vec<String> = cfg.sets.iter().chain(extra).cloned().collect();
     let src = Sources {
+        robot: cfg.robot.as_deref(),
         file: file_text.as_ref().map(|(p, t)| (p.as_str(), t.as_str())),
         perception,
         sets: &sets,

@@ -46,7 +46,16 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let file = file_text.as_ref().map(|(p, t)| (p.as_str(), t.as_str()));
     let threads = worker_threads(threads);
     let wall = Instant::now();
-    let rs = reproduce::run(file, &cfg.sets, batches, seed, threads, interactive()).map_err(bad_input)?;
+    let rs = reproduce::run(
+        cfg.robot.as_deref(),
+        file,
+        &cfg.sets,
+        batches,
+        seed,
+        threads,
+        interactive(),
+    )
+    .map_err(bad_input)?;
     create_out(&out)?;
     write(&out.join("fig5c.csv"), reproduce::csv(&rs).as_bytes())?;
     let svg = reproduce::svg(&rs);
@@ -59,7 +68,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         out.display()
     );
     if let Some(path) = replay.rerun {
-        let rigs = reproduce::rigs(file, &cfg.sets).map_err(bad_input)?;
+        let rigs = reproduce::rigs(cfg.robot.as_deref(), file, &cfg.sets).map_err(bad_input)?;
         let sets: Vec<(&Rig, Vec<(usize, String)>)> = rigs
             .iter()
             .map(|(c, rig)| {

@@ -47,8 +47,13 @@ impl<'a> Components<'a> {
 
 /// A fresh policy of the configured kind (`policy.name`).
 pub fn configured_policy(rig: &Rig) -> Box<dyn Policy> {
+    builtin_policy(rig, rig.cfg.policy.name)
+}
+
+/// A fresh built-in policy of kind `kind`, with the rig's `policy` parameters.
+pub fn builtin_policy(rig: &Rig, kind: PolicyKind) -> Box<dyn Policy> {
     let p = &rig.cfg.policy;
-    let stamp = match p.name {
+    let stamp = match kind {
         PolicyKind::Planner => Stamp::Arrival,
         PolicyKind::PlannerKf | PolicyKind::PaperBlocker => Stamp::Capture,
     };
@@ -59,7 +64,7 @@ pub fn configured_policy(rig: &Rig) -> Box<dyn Policy> {
         rig.ready_q.clone(),
         stamp,
     );
-    match p.name {
+    match kind {
         PolicyKind::PaperBlocker => Box::new(Blocker::new(
             rig.chain.clone(),
             rig.limits.clone(),

@@ -27,7 +27,8 @@ mod seeds;
 mod state;
 
 pub use components::{
-    Components, PolicyFactory, TrackerCheckError, TrackerFactory, check_tracker, configured_policy, configured_trackers,
+    Components, PolicyFactory, TrackerCheckError, TrackerFactory, builtin_policy, check_tracker, configured_policy,
+    configured_trackers,
 };
 pub use history::History;
 pub use record::{CycleTrace, Frame, Trace, TrialRecord};

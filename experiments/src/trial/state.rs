@@ -148,13 +148,29 @@ impl<'r> TrialState<'r> {
     /// classifies the trial or the horizon is reached ([`TrialState::is_done`]). Fails when a
     /// tracker faults.
     pub fn step_until(&mut self, t_us: i64) -> Result<(), Fault> {
+        self.advance(t_us, false)
+    }
+
+    /// Runs every stage due before `t_us` and, at `t_us`, the stages before the policy tick
+    /// (physics, perception): the state then shows exactly what the policy tick at `t_us`
+    /// will read ([`TrialState::latest_estimate`], [`TrialState::encoders`]), and the next
+    /// [`TrialState::step_until`] runs that tick first. This is how a policy outside the
+    /// loop (the Python environment) decides at the tick instants.
+    pub fn step_to_tick(&mut self, t_us: i64) -> Result<(), Fault> {
+        self.advance(t_us, true)
+    }
+
+    /// The clock loop: stages with time < `t_us`, and with `to_tick`, those at `t_us` before
+    /// the policy tick.
+    fn advance(&mut self, t_us: i64, to_tick: bool) -> Result<(), Fault> {
         while !self.done {
             let t = self.next_us();
             if t >= self.t_max_us {
                 self.done = true;
                 break;
             }
-            if t >= t_us {
+            let at_tick = to_tick && t == t_us;
+            if t >= t_us && !at_tick {
                 break;
             }
             if t == self.next_phys_us {
@@ -166,6 +182,9 @@ impl<'r> TrialState<'r> {
             // a zero-latency cycle that started at t publishes at once: run the clock again at t
             if self.perception_stage(t)? {
                 continue;
+            }
+            if at_tick {
+                break;
             }
             if t == self.next_policy_us {
                 self.policy_tick(t);
@@ -333,6 +352,11 @@ impl<'r> TrialState<'r> {
         self.next_us().min(self.t_max_us)
     }
 
+    /// The horizon (`trial.max_duration_s`) in microseconds.
+    pub fn horizon_us(&self) -> i64 {
+        self.t_max_us
+    }
+
     /// Whether the trial has ended (classified by the referee, or at its horizon).
     pub fn is_done(&self) -> bool {
         self.done
@@ -381,15 +405,12 @@ impl<'r> TrialState<'r> {
         self.trace.as_ref()
     }
 
-    /// The trial's record (and its trace, if it was traced), as of now; the outcome is the
-    /// referee's verdict if it has one, else what an end now would give.
-    pub fn finish(mut self) -> (TrialRecord, Option<Trace>) {
-        if let Some(tr) = &mut self.trace {
-            tr.ball_states = self.history.take_samples();
-        }
-        let outcome = self.referee.finish();
+    /// The trial's record as of now: the outcome is the referee's verdict if it has one, else
+    /// what an end now would give (a miss, or out for a ball hit but not landed).
+    pub fn record(&self) -> TrialRecord {
+        let outcome = self.referee.clone().finish();
         let bounce = self.contacts.iter().find(|c| c.kind == ContactKind::Table).copied();
-        let record = TrialRecord {
+        TrialRecord {
             trial: self.index,
             seed: self.seed,
             launch: self.launch,
@@ -402,11 +423,18 @@ impl<'r> TrialState<'r> {
             cycles: self.cycles,
             estimates: self.estimates,
             events: self.events_total,
-            latencies_ms: self.latencies_ms,
+            latencies_ms: self.latencies_ms.clone(),
             unreachable_plans: self.policy.unreachable_plans(),
             arm_table_steps: self.arm_table_steps,
             arm_table_first_us: self.arm_table_first_us,
-        };
-        (record, self.trace)
+        }
+    }
+
+    /// The trial's record ([`TrialState::record`]) and its trace, if it was traced.
+    pub fn finish(mut self) -> (TrialRecord, Option<Trace>) {
+        if let Some(tr) = &mut self.trace {
+            tr.ball_states = self.history.take_samples();
+        }
+        (self.record(), self.trace)
     }
 }
