@@ -81,6 +81,9 @@ class TableTennisEnv(gym.Env):
     history:
         K, the estimates in ``obs["history"]`` (rows [valid, x, y, z, age_in, age_out], oldest
         first, zero rows before the first).
+    rerun:
+        A path: every trial is written at its end as a rerun replay (.rrd), as
+        ``pingpong batch --rerun`` writes one; ``{trial}`` in the path is the trial number.
     reward:
         ``"sparse"``: 1 at the step the referee calls a legal return, else 0. ``"shaped"``: at
         the trial's last step, 1 for a legal return, plus 0.5 for any bat contact, minus the
@@ -109,6 +112,7 @@ class TableTennisEnv(gym.Env):
         reward: str = "sparse",
         policy: str | None = None,
         render_mode: str | None = None,
+        rerun: str | None = None,
     ):
         if action not in ACTIONS:
             raise ValueError(f"action={action!r} is unknown: allowed {', '.join(map(repr, ACTIONS))}")
@@ -124,6 +128,9 @@ class TableTennisEnv(gym.Env):
         )
         self.reward_kind = reward
         self.render_mode = render_mode
+        self.rerun = None if rerun is None else str(rerun)
+        # trials traced for a replay by evaluate() (rerun= traces them all)
+        self.trace_trials: set[int] | None = None
         # the settings checked now, with the native side's messages
         _core.check_settings(**self._settings)
         self._trial: _core.Trial | None = None
@@ -152,8 +159,9 @@ class TableTennisEnv(gym.Env):
         index = self._next_trial
         self._next_trial += 1
         self._trial = None  # a failed reset leaves no half-made trial behind
-        self._trial = _core.Trial(self.simulator, self._batch_seed, index, **self._settings)
-        self._rewarded = False
+        trace = self.rerun is not None or (self.trace_trials is not None and index in self.trace_trials)
+        self._trial = _core.Trial(self.simulator, self._batch_seed, index, trace=trace, **self._settings)
+        self.last_record = None
         return self._trial.observation(), self._info()
 
     def step(self, action):
@@ -166,7 +174,13 @@ class TableTennisEnv(gym.Env):
         t.step(np.ascontiguousarray(a))
         terminated, truncated = t.terminated, t.truncated
         reward = self._reward(t, terminated or truncated)
-        return t.observation(), reward, terminated, truncated, self._info()
+        obs, info = t.observation(), self._info()
+        if terminated or truncated:
+            # the trial's record (and trace) for evaluate() and the replay
+            self.last_record = t.take_record()
+            if self.rerun is not None:
+                _core.write_replay(self.simulator, [self.last_record], self.rerun.format(trial=t.index))
+        return obs, reward, terminated, truncated, info
 
     def render(self):
         if self.render_mode != "rgb_array" or self._trial is None:
@@ -201,8 +215,9 @@ class TableTennisEnv(gym.Env):
         t = self._trial
         info = {"trial": t.index, "seed": self._batch_seed, "time_s": t.time_s}
         if t.done:
-            info["outcome"] = t.record()["outcome"]
-            info["record"] = t.record()
+            record = t.record()
+            info["outcome"] = record["outcome"]
+            info["record"] = record
         return info
 
 

@@ -8,6 +8,7 @@ mod builtin;
 mod driven;
 mod motion;
 mod observation;
+mod outputs;
 mod simulator;
 mod trial;
 mod vector;
@@ -26,6 +27,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<TrialBatch>()?;
     m.add_class::<BuiltinPolicy>()?;
     m.add_class::<motion::Motion>()?;
+    m.add_class::<trial::Record>()?;
+    m.add_function(wrap_pyfunction!(outputs::write_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(outputs::write_replay, m)?)?;
     m.add_function(wrap_pyfunction!(simulator::trial_seed, m)?)?;
     m.add_function(wrap_pyfunction!(trial::check_settings, m)?)?;
     m.add_function(wrap_pyfunction!(simulator::perception_presets, m)?)?;

@@ -8,7 +8,9 @@ use crate::observation::{Observation, row};
 use crate::simulator::Simulator;
 use experiments::batch::{CSV_HEADER, csv_row};
 use experiments::config::PolicyKind;
-use experiments::trial::{COMMAND_PERIOD_US, Components, POLICY_PERIOD_US, Rig, TrialState, builtin_policy};
+use experiments::trial::{
+    COMMAND_PERIOD_US, Components, POLICY_PERIOD_US, Rig, Trace, TrialRecord, TrialState, builtin_policy,
+};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -141,7 +143,7 @@ pub(crate) struct Runner {
 
 impl Runner {
     /// Trial `index` of the batch seeded `seed`, advanced to its first decision (t = 0).
-    pub fn new(rig: Arc<Rig>, settings: &Settings, seed: u64, index: usize) -> PyResult<Self> {
+    pub fn new(rig: Arc<Rig>, settings: &Settings, seed: u64, index: usize, tracing: bool) -> PyResult<Self> {
         let slot = Arc::new(Mutex::new(Slot {
             keep: settings.history,
             offset: vec![0.0; rig.ready_q.len()],
@@ -164,7 +166,7 @@ impl Runner {
         };
         let components = Components::with_policy(&policy);
         let trial_seed = experiments::trial::trial_seed(seed, index as u64);
-        let episode = Episode::try_new(rig, |rig| TrialState::new(rig, components, index, trial_seed, false))
+        let episode = Episode::try_new(rig, |rig| TrialState::new(rig, components, index, trial_seed, tracing))
             .map_err(|e| PyRuntimeError::new_err(format!("trial {index}: {e}")))?;
         let mut r = Self {
             episode,
@@ -317,6 +319,14 @@ impl Runner {
         self.failed
     }
 
+    /// The record and the trace (if traced) of the trial, which is over: it cannot step on.
+    pub fn take(&mut self) -> (TrialRecord, Option<Trace>) {
+        self.failed = true;
+        let record = self.state().record();
+        let trace = self.episode.with_dependent_mut(|_, s| s.take_trace());
+        (record, trace)
+    }
+
     /// The true scene now: the ball's centre, the bat's centre and face normal, the arm's
     /// skeleton (base to tip), for pictures.
     pub fn scene(&self) -> ([f64; 3], [f64; 3], [f64; 3], Vec<[f64; 3]>) {
@@ -419,6 +429,29 @@ pub(crate) fn record_dict<'py>(
     Ok(d)
 }
 
+/// A finished trial's record and, if it was traced, its trace (for `write_batch`).
+#[pyclass(frozen, module = "pingpong._core")]
+pub struct Record {
+    pub(crate) record: TrialRecord,
+    pub(crate) trace: Option<Trace>,
+}
+
+#[pymethods]
+impl Record {
+    #[getter]
+    fn trial(&self) -> usize {
+        self.record.trial
+    }
+    #[getter]
+    fn outcome(&self) -> &'static str {
+        self.record.outcome.as_str()
+    }
+    #[getter]
+    fn traced(&self) -> bool {
+        self.trace.is_some()
+    }
+}
+
 /// One closed-loop trial stepped a decision period at a time (the native half of
 /// `pingpong.TableTennisEnv`).
 #[pyclass(module = "pingpong._core")]
@@ -439,8 +472,9 @@ impl Trial {
 impl Trial {
     /// Trial `index` of the batch seeded `seed` (the launch, camera noise and latency draws
     /// of `pingpong batch --seed SEED` trial INDEX), at its first decision.
+    /// `trace` records the trial's clock for a rerun replay (`take_record`).
     #[new]
-    #[pyo3(signature = (simulator, seed, index, action="joint", observe="estimate", decision_hz=200, history=8, policy=None))]
+    #[pyo3(signature = (simulator, seed, index, action="joint", observe="estimate", decision_hz=200, history=8, policy=None, trace=false))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -452,10 +486,11 @@ impl Trial {
         decision_hz: u32,
         history: usize,
         policy: Option<&str>,
+        trace: bool,
     ) -> PyResult<Self> {
         let settings = Settings::new(action, observe, decision_hz, history, policy)?;
         let rig = simulator.rig.clone();
-        let runner = py.detach(|| guarded("reset", || Runner::new(rig, &settings, seed, index)))?;
+        let runner = py.detach(|| guarded("reset", || Runner::new(rig, &settings, seed, index, trace)))?;
         Ok(Self {
             inner: Mutex::new((runner, Observation::default())),
         })
@@ -483,6 +518,12 @@ impl Trial {
     /// The trial's record as `trials.csv` has it (the outcome: what an end now would give).
     fn record<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         record_dict(py, self.with(|r, _| r.record_fields()))
+    }
+
+    /// Ends the trial: its record (and trace) for `write_batch`. The trial cannot step on.
+    fn take_record(&self) -> Record {
+        let (record, trace) = self.with(|r, _| r.take());
+        Record { record, trace }
     }
 
     #[getter]

@@ -45,7 +45,7 @@ struct Envs {
 
 fn fresh(rig: &Arc<Rig>, settings: &Settings, seed: u64, index: usize) -> PyResult<Slot> {
     Ok(Slot {
-        runner: guarded("reset", || Runner::new(rig.clone(), settings, seed, index))?,
+        runner: guarded("reset", || Runner::new(rig.clone(), settings, seed, index, false))?,
         reset_next: false,
         obs: Observation::default(),
     })

@@ -18,7 +18,8 @@ pub struct Args {
     /// Output folder (created if missing).
     #[arg(long, default_value = "out/batch")]
     pub out: PathBuf,
-    /// The policy (policy.name).
+    /// The policy (policy.name), or python:MODULE:CLASS for a Python policy (played by the
+    /// Python package: `python3 -m pingpong evaluate`, same outputs).
     #[arg(long)]
     pub policy: Option<String>,
     #[command(flatten)]
@@ -40,6 +41,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
         return Err(bad_input("--trials must be at least 1"));
     }
     let replayed = replay.trials(trials)?;
+    if let Some(spec) = policy.as_deref().and_then(|p| p.strip_prefix("python:")) {
+        return python_policy(spec, trials, &out, &run, &replay);
+    }
     let extra: Vec<String> = policy.iter().map(|p| format!("policy.name=\"{p}\"")).collect();
     let rig = Rig::new(load(&run.cfg, run.perception.as_deref(), &extra)?).map_err(bad_input)?;
     check_tracker(&rig).map_err(bad_input)?;
@@ -136,4 +140,61 @@ pub fn run(args: Args) -> Result<(), CliError> {
         )?;
     }
     Ok(())
+}
+
+/// `--policy python:MODULE:CLASS`: the batch played by the Python package, which writes the
+/// same outputs (the interpreter: `PINGPONG_PYTHON`, else `python3`).
+fn python_policy(
+    spec: &str,
+    trials: usize,
+    out: &std::path::Path,
+    run: &RunArgs,
+    replay: &ReplayArgs,
+) -> Result<(), CliError> {
+    if run.resume {
+        return Err(bad_input(
+            "--resume: not available with a Python policy (--policy python:...)",
+        ));
+    }
+    let python = std::env::var("PINGPONG_PYTHON").unwrap_or_else(|_| "python3".into());
+    let mut cmd = std::process::Command::new(&python);
+    cmd.args(["-m", "pingpong", "evaluate", spec])
+        .arg("--trials")
+        .arg(trials.to_string())
+        .arg("--seed")
+        .arg(run.seed.to_string())
+        .arg("--out")
+        .arg(out);
+    if let Some(c) = &run.cfg.config {
+        cmd.arg("--config").arg(c);
+    }
+    if let Some(r) = &run.cfg.robot {
+        cmd.arg("--robot").arg(r);
+    }
+    for s in &run.cfg.sets {
+        cmd.arg("--set").arg(s);
+    }
+    if let Some(p) = &run.perception {
+        cmd.arg("--perception").arg(p);
+    }
+    if let Some(r) = &replay.rerun {
+        cmd.arg("--rerun")
+            .arg(r)
+            .arg("--rerun-trials")
+            .arg(&replay.rerun_trials);
+    }
+    let status = cmd.status().map_err(|e| {
+        bad_input(format!(
+            "--policy python:{spec}: cannot run {python} (install the Python package: pip install ./python): {e}"
+        ))
+    })?;
+    match status.code() {
+        Some(0) => Ok(()),
+        Some(2) => Err(CliError::BadInput(format!(
+            "--policy python:{spec}: see the message above"
+        ))),
+        _ => Err(failed(format!(
+            "--policy python:{spec}: {python} -m pingpong evaluate failed ({status})"
+        ))),
+    }
 }

@@ -430,11 +430,17 @@ impl<'r> TrialState<'r> {
         }
     }
 
+    /// The trace so far, if the trial is traced, with the ball's states (taken: a later
+    /// call gives None).
+    pub fn take_trace(&mut self) -> Option<Trace> {
+        let mut trace = self.trace.take()?;
+        trace.ball_states = self.history.take_samples();
+        Some(trace)
+    }
+
     /// The trial's record ([`TrialState::record`]) and its trace, if it was traced.
     pub fn finish(mut self) -> (TrialRecord, Option<Trace>) {
-        if let Some(tr) = &mut self.trace {
-            tr.ball_states = self.history.take_samples();
-        }
-        (self.record(), self.trace)
+        let trace = self.take_trace();
+        (self.record(), trace)
     }
 }
