@@ -8,6 +8,7 @@
 pub mod ballistics;
 pub mod blocker;
 pub mod estimator;
+pub mod hit;
 pub mod ik;
 pub mod kinematics;
 pub mod planner;

@@ -19,7 +19,11 @@ from gymnasium import spaces
 from . import _core
 
 REWARDS = ("sparse", "shaped")
-ACTIONS = ("joint", "residual", "builtin")
+ACTIONS = ("joint", "hit", "residual", "builtin")
+# the hit action's bounds after t_hit (the native side's): bat centre x, y, z (m), face normal
+# nx, ny, nz, bat speed along the normal (m/s)
+HIT_LOW = (-1.0, -2.6, -0.3, -1.0, -1.0, -1.0, 0.0)
+HIT_HIGH = (1.0, -0.9, 1.0, 1.0, 1.0, 1.0, 8.0)
 
 
 def config_sets(config: Mapping[str, Any], prefix: str = "") -> list[str]:
@@ -67,7 +71,11 @@ class TableTennisEnv(gym.Env):
         `--perception`, `--robot`).
     action:
         ``"joint"``: joint position and velocity targets [q (n), qd (n)], the command the arm's
-        servo follows, bounded by the URDF's limits. ``"residual"``: a joint position offset
+        servo follows, bounded by the URDF's limits. ``"hit"``: a hit plan [t_hit (s since
+        launch), bat centre x, y, z (m), face normal nx, ny, nz (any length), bat speed along
+        the normal (m/s)], executed by the product's IK and Ruckig as planner-kf executes its
+        own: a new plan replans the swing, after t_hit the arm returns to the ready pose; a
+        t_hit not after now (or a zero normal) asks for nothing new. ``"residual"``: a joint position offset
         [dq (n)] (within +-0.25 rad) added to every command of the built-in policy (`policy`,
         default the configured ``planner-kf``). ``"builtin"``: no action (an empty array); the
         built-in policy plays.
@@ -86,9 +94,10 @@ class TableTennisEnv(gym.Env):
         ``pingpong batch --rerun`` writes one; ``{trial}`` in the path is the trial number.
     reward:
         ``"sparse"``: 1 at the step the referee calls a legal return, else 0. ``"shaped"``: at
-        the trial's last step, 1 for a legal return, plus 0.5 for any bat contact, minus the
-        closest bat-ball distance (m, capped at 1) before a contact, minus the return's landing
-        distance to the target (m, capped at 1) once it landed.
+        the trial's last step, 1 for a legal return; for a ball hit, plus 0.5 less the return's
+        landing distance to the target (m, capped at 3, the table being 2.74 m long; 3 for a
+        ball that never landed, e.g. in the net, or landed on the robot's side); for a ball missed, less the closest
+        bat-ball distance (m, capped at 1).
 
     Trials: ``reset(seed=S)`` starts trial 0 of the batch seeded S (the launch, camera noise
     and latency draws of ``pingpong batch --seed S`` trial 0); each later ``reset()`` without a
@@ -202,13 +211,10 @@ class TableTennisEnv(gym.Env):
         if not done:
             return 0.0
         r = 1.0 if t.legal_return else 0.0
-        rec_hit = t.closest_m == 0.0
-        if rec_hit:
-            r += 0.5
+        if t.closest_m == 0.0:  # hit: the bonus, less how far from the target it landed
+            r += 0.5 - min(3.0 if t.landing_error_m is None else t.landing_error_m, 3.0)
         else:
             r -= min(t.closest_m, 1.0)
-        if t.landing_error_m is not None:
-            r -= min(t.landing_error_m, 1.0)
         return r
 
     def _info(self) -> dict:
@@ -225,6 +231,10 @@ def action_space(sim: _core.Simulator, action: str) -> spaces.Box:
     lower, upper, velocity = (np.asarray(x, dtype=np.float64) for x in sim.joint_limits)
     if action == "joint":
         return spaces.Box(np.concatenate([lower, -velocity]), np.concatenate([upper, velocity]), dtype=np.float64)
+    if action == "hit":
+        return spaces.Box(
+            np.array((0.0, *HIT_LOW)), np.array((sim.horizon_s, *HIT_HIGH)), dtype=np.float64
+        )
     if action == "residual":
         return spaces.Box(-0.25, 0.25, shape=(sim.dof,), dtype=np.float64)
     return spaces.Box(0.0, 0.0, shape=(0,), dtype=np.float64)

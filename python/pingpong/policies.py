@@ -52,3 +52,105 @@ class NumpyBlocker:
             return np.concatenate([ready, np.zeros_like(ready)])
         q, qd, _ = self.motion.at(now - self.t0)
         return np.concatenate([q, qd])
+
+
+G = 9.81
+BALL_RADIUS = 0.02
+# quadratic drag per unit mass, rho C_d A / (2 m): air 1.204 kg/m^3, C_d 0.47, a 40 mm, 2.7 g ball
+K_DRAG = 1.204 * 0.47 * math.pi * BALL_RADIUS**2 / (2 * 0.0027)
+BLADE_HALF_THICKNESS = 0.006
+
+
+TABLE_RESTITUTION = 0.9  # the defaults' table: 0.98 - 0.02 |v_n|, within [0.85, 0.95]
+TABLE_TANGENTIAL = 0.85  # tangential speed kept through a bounce (friction; spin ignored)
+
+
+def _fit(rows: np.ndarray, now: float):
+    """Least-squares flight through estimate rows (x, y linear, z under gravity): the state
+    (time, position, velocity) at the latest row's capture."""
+    t, p = now - rows[:, 4], rows[:, 1:4]
+    a = np.stack([np.ones_like(t), t], axis=1)
+    (x0, vx), (y0, vy), (z0, vz) = (
+        np.linalg.lstsq(a, c, rcond=None)[0] for c in (p[:, 0], p[:, 1], p[:, 2] + 0.5 * G * t**2)
+    )
+    t = t[-1]
+    return t, np.array([x0 + vx * t, y0 + vy * t, z0 + vz * t - 0.5 * G * t**2]), np.array([vx, vy, vz - G * t])
+
+
+def predict_crossing(history: np.ndarray, now: float, y_plane: float):
+    """Where and when the ball crosses the plane y = `y_plane` after its bounce, from the
+    observation's estimate history (rows [valid, x, y, z, age_in, age_out]): a least-squares
+    flight through the estimates since the bounce (the last estimate within 8 cm of the table
+    top), or before it through the bounce (restitution and friction, spin ignored), flown on
+    with gravity and air drag to the plane. Returns (t_hit, position, velocity), or None with
+    fewer than three estimates to fit (six before the bounce) or for a ball not coming (-y)."""
+    rows = history[history[:, 0] == 1.0]
+    near = np.flatnonzero(rows[:, 3] < 0.08)
+    bounced = len(near) > 0 and len(rows) - near[-1] - 1 >= 3
+    fit = rows[near[-1] + 1 :] if bounced else rows
+    # a prediction through the bounce wants more estimates: three give decimetres
+    if len(fit) < (3 if bounced else 6) or (not bounced and len(near) > 0):
+        return None  # too few estimates, or at the bounce itself
+    t, pos, vel = _fit(fit, now)
+    if vel[1] > -0.5:
+        return None
+    dt = 2e-3  # semi-implicit Euler: the crossing to a millimetre or so
+    while pos[1] > y_plane:
+        if t > now + 1.5:
+            return None
+        acc = np.array([0.0, 0.0, -G]) - K_DRAG * np.linalg.norm(vel) * vel
+        vel = vel + acc * dt
+        pos = pos + vel * dt
+        t += dt
+        if not bounced and pos[2] <= BALL_RADIUS and vel[2] < 0:
+            vel = np.array([TABLE_TANGENTIAL * vel[0], TABLE_TANGENTIAL * vel[1], -TABLE_RESTITUTION * vel[2]])
+            bounced = True
+    if t <= now or not bounced:
+        return None
+    return t, pos, vel
+
+
+class HitPolicy:
+    """A parametric hitting policy for `action="hit"`: the ball's crossing of the hitting plane
+    predicted from the estimate history (`predict_crossing`), and a hit there shaped by five
+    parameters theta = (dt_ms, dz_m, tilt, aim, speed): the hit time shifted by dt_ms, the bat
+    centre dz_m above the predicted ball (and behind it by the ball's radius and half the
+    blade), the face normal (aim * -x, 1, tilt) (aim turns the face toward the table's centre
+    line, tilt up), and the bat speed along the normal (m/s). `THETA0`, a vertical bat that
+    does not swing, is the weak start the learning example improves on."""
+
+    THETA0 = np.array([0.0, 0.0, 0.0, 0.0, 0.0])
+
+    def __init__(self, env, theta=None):
+        cfg = json.loads(env.simulator.config_json)["policy"]
+        self.y_plane = cfg["hit_plane_y"]
+        self.theta = np.asarray(self.THETA0 if theta is None else theta, dtype=np.float64)
+        self.low, self.high = env.action_space.low, env.action_space.high
+        # t_hit = 0 asks for nothing new (the rest: any value in bounds)
+        self.hold = self.low.copy()
+        self.hold[0] = 0.0
+        self.reset()
+
+    def reset(self):
+        self.last, self.last_action, self.key = None, self.hold, None
+
+    def act(self, obs) -> np.ndarray:
+        h = obs["history"]
+        key = (h[-1, 0], obs["time"][0] - h[-1, 4])  # the newest estimate's capture time
+        if key == self.key:
+            return self.last_action  # no new estimate: the same hit
+        self.key = key
+        pred = predict_crossing(h, obs["time"][0], self.y_plane)
+        if pred is None:
+            return self.hold
+        t_hit, ball, _ = pred
+        if self.last is not None and abs(t_hit - self.last[0]) < 3e-3 and np.abs(ball - self.last[1]).max() < 0.015:
+            return self.last_action  # the same hit, to within 3 ms and 1.5 cm: no replan
+        self.last = (t_hit, ball)
+        dt_ms, dz, tilt, aim, speed = self.theta
+        n = np.array([-aim * ball[0], 1.0, tilt])
+        n /= np.linalg.norm(n)
+        bat = ball + np.array([0.0, 0.0, dz]) - (BALL_RADIUS + BLADE_HALF_THICKNESS) * n
+        a = np.concatenate([[t_hit + dt_ms * 1e-3], bat, n, [speed]])
+        self.last_action = np.clip(a, self.low, self.high)
+        return self.last_action

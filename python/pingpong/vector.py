@@ -80,11 +80,10 @@ class VectorEnv(_GymVectorEnv):
             reward = (status["legal_return"] & done).astype(np.float64)
         else:
             hit = status["closest_m"] == 0.0
-            landing = np.nan_to_num(status["landing_error_m"], nan=0.0)
+            landing = np.nan_to_num(status["landing_error_m"], nan=3.0)
             reward = (
                 status["legal_return"].astype(np.float64)
-                + np.where(hit, 0.5, -np.minimum(status["closest_m"], 1.0))
-                - np.minimum(landing, 1.0)
+                + np.where(hit, 0.5 - np.minimum(landing, 3.0), -np.minimum(status["closest_m"], 1.0))
             ) * done
         info = {"trial": status["trial"].astype(np.int64)}
         return obs, reward, status["terminated"], status["truncated"], info

@@ -2,6 +2,7 @@
 //! loop whose commands come from the environment's actions, and which keeps the estimates the
 //! policy has been shown (the observation's history).
 
+use control::hit::{HitRequest, Hitter};
 use control::{ArmState, JointCommand, Policy};
 use std::collections::VecDeque;
 use std::sync::{Arc, Mutex};
@@ -15,6 +16,8 @@ pub(crate) struct Slot {
     pub command: Option<(Vec<f64>, Vec<f64>)>,
     /// The residual action: a joint offset added to every command of the inner policy.
     pub offset: Vec<f64>,
+    /// The hit action: the hit the arm is to swing at.
+    pub hit: Option<HitRequest>,
     /// The distinct estimates ticks have seen, oldest first, at most `keep`.
     pub seen: VecDeque<Estimate>,
     pub keep: usize,
@@ -28,6 +31,8 @@ pub(crate) enum Source {
     Builtin(Box<dyn Policy>),
     /// A built-in policy's commands plus the environment's joint offset.
     Residual(Box<dyn Policy>),
+    /// The environment's hit plans, executed by the product's IK and Ruckig.
+    Hit(Hitter),
 }
 
 pub(crate) struct Seat {
@@ -39,6 +44,7 @@ impl Policy for Seat {
     fn name(&self) -> &'static str {
         match &self.source {
             Source::Joint => "python",
+            Source::Hit(_) => "hit",
             Source::Builtin(p) => p.name(),
             Source::Residual(_) => "residual",
         }
@@ -66,19 +72,21 @@ impl Policy for Seat {
                 c.q.iter_mut().zip(&slot.offset).for_each(|(q, dq)| *q += dq);
                 Some(c)
             }
+            Source::Hit(h) => Some(h.tick(now_us, slot.hit.as_ref(), arm)),
         }
     }
 
     fn unreachable_plans(&self) -> u32 {
         match &self.source {
             Source::Joint => 0,
+            Source::Hit(h) => h.unreachable(),
             Source::Builtin(p) | Source::Residual(p) => p.unreachable_plans(),
         }
     }
 
     fn intent(&self) -> Option<control::Intent> {
         match &self.source {
-            Source::Joint => None,
+            Source::Joint | Source::Hit(_) => None,
             Source::Builtin(p) | Source::Residual(p) => p.intent(),
         }
     }

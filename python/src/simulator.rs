@@ -21,6 +21,20 @@ pub struct Simulator {
     traj_limits: TrajectoryLimits,
 }
 
+/// The limits the built-in policies' trajectories keep (the planner's: the URDF's, with each
+/// joint's acceleration capped by its torque at the ready pose).
+pub(crate) fn trajectory_limits(rig: &Rig) -> TrajectoryLimits {
+    Planner::new(
+        rig.cfg.policy.planner.clone(),
+        rig.chain.clone(),
+        rig.limits.clone(),
+        rig.ready_q.clone(),
+        Stamp::Capture,
+    )
+    .trajectory_limits()
+    .clone()
+}
+
 /// `name` as a vector of the arm's `n` joints, finite.
 fn joints(name: &str, v: &[f64], n: usize) -> PyResult<()> {
     if v.len() != n || !v.iter().all(|x| x.is_finite()) {
@@ -63,16 +77,7 @@ impl Simulator {
         let config_json = serde_json::to_string(&cfg).expect("the configuration serialises");
         let rig = Rig::new(cfg).map_err(|e| PyValueError::new_err(e.to_string()))?;
         check_tracker(&rig).map_err(|e| PyValueError::new_err(e.to_string()))?;
-        let p = &rig.cfg.policy;
-        let traj_limits = Planner::new(
-            p.planner.clone(),
-            rig.chain.clone(),
-            rig.limits.clone(),
-            rig.ready_q.clone(),
-            Stamp::Capture,
-        )
-        .trajectory_limits()
-        .clone();
+        let traj_limits = trajectory_limits(&rig);
         Ok(Self {
             rig: Arc::new(rig),
             config_json,

@@ -3,6 +3,7 @@
 //! actions go to.
 
 use crate::driven::{Seat, Slot, Source};
+use control::hit::{HitRequest, Hitter};
 use crate::guarded;
 use crate::observation::{Observation, row};
 use crate::simulator::Simulator;
@@ -36,7 +37,23 @@ pub(crate) enum ActionKind {
     Residual,
     /// No action: the built-in policy plays (for evaluation and comparison).
     Builtin,
+    /// A hit plan [t_hit (s since launch), bat centre x, y, z (m), face normal nx, ny, nz,
+    /// bat speed along the normal (m/s)], executed by the product's IK and Ruckig; a t_hit not
+    /// after now, or a zero normal, asks for nothing new.
+    Hit,
 }
+
+/// The hit action's bounds after t_hit: the bat centre's box (m), the normal's components,
+/// the speed (m/s).
+pub(crate) const HIT_BOUNDS: [(&str, f64, f64); 7] = [
+    ("x", -1.0, 1.0),
+    ("y", -2.6, -0.9),
+    ("z", -0.3, 1.0),
+    ("nx", -1.0, 1.0),
+    ("ny", -1.0, 1.0),
+    ("nz", -1.0, 1.0),
+    ("speed", 0.0, 8.0),
+];
 
 impl ActionKind {
     pub fn parse(s: &str) -> PyResult<Self> {
@@ -44,8 +61,9 @@ impl ActionKind {
             "joint" => Ok(Self::Joint),
             "residual" => Ok(Self::Residual),
             "builtin" => Ok(Self::Builtin),
+            "hit" => Ok(Self::Hit),
             _ => Err(PyValueError::new_err(format!(
-                "action={s:?} is unknown: allowed \"joint\", \"residual\", \"builtin\""
+                "action={s:?} is unknown: allowed \"joint\", \"hit\", \"residual\", \"builtin\""
             ))),
         }
     }
@@ -56,6 +74,7 @@ impl ActionKind {
             Self::Joint => 2 * dof,
             Self::Residual => dof,
             Self::Builtin => 0,
+            Self::Hit => 8,
         }
     }
 }
@@ -152,12 +171,19 @@ impl Runner {
         let seat_slot = slot.clone();
         let kind = settings.action;
         let builtin = settings.policy;
+        let traj_limits = crate::simulator::trajectory_limits(&rig);
         let policy = move |rig: &Rig| -> Box<dyn control::Policy> {
             let inner = || builtin_policy(rig, builtin.unwrap_or(rig.cfg.policy.name));
             let source = match kind {
                 ActionKind::Joint => Source::Joint,
                 ActionKind::Builtin => Source::Builtin(inner()),
                 ActionKind::Residual => Source::Residual(inner()),
+                ActionKind::Hit => Source::Hit(Hitter::new(
+                    rig.chain.clone(),
+                    rig.limits.clone(),
+                    traj_limits.clone(),
+                    rig.ready_q.clone(),
+                )),
             };
             Box::new(Seat {
                 slot: seat_slot.clone(),
@@ -209,6 +235,7 @@ impl Runner {
                     ActionKind::Joint => format!("q[0..{n}] then qd[0..{n}]"),
                     ActionKind::Residual => format!("dq[0..{n}]"),
                     ActionKind::Builtin => "none: the built-in policy plays".into(),
+                    ActionKind::Hit => "t_hit, x, y, z, nx, ny, nz, speed".into(),
                 }
             )));
         }
@@ -217,6 +244,11 @@ impl Runner {
             let (name, lo, hi) = match self.settings.action {
                 ActionKind::Joint if i < n => (format!("q[{i}]"), l.lower[i], l.upper[i]),
                 ActionKind::Joint => (format!("qd[{}]", i - n), -l.velocity[i - n], l.velocity[i - n]),
+                ActionKind::Hit if i == 0 => ("t_hit".into(), 0.0, self.rig().cfg.trial.max_duration_s),
+                ActionKind::Hit => {
+                    let (name, lo, hi) = HIT_BOUNDS[i - 1];
+                    (name.into(), lo, hi)
+                }
                 _ => (format!("dq[{i}]"), -RESIDUAL_MAX_RAD, RESIDUAL_MAX_RAD),
             };
             // a trajectory sampled at a limit may pass it by a rounding error: 1e-9 relative
@@ -238,6 +270,18 @@ impl Runner {
             ActionKind::Joint => slot.command = Some((a[..n].to_vec(), a[n..].to_vec())),
             ActionKind::Residual => slot.offset.copy_from_slice(a),
             ActionKind::Builtin => {}
+            ActionKind::Hit => {
+                let t_hit_us = (a[0] * 1e6).round() as i64;
+                let normal_ok = a[4..7].iter().map(|v| v * v).sum::<f64>() > 1e-18;
+                if t_hit_us > self.state().now_us() && normal_ok {
+                    slot.hit = Some(HitRequest {
+                        t_hit_us,
+                        bat_xyz: [a[1], a[2], a[3]],
+                        normal: [a[4], a[5], a[6]],
+                        speed: a[7],
+                    });
+                }
+            }
         }
     }
 
@@ -308,11 +352,17 @@ impl Runner {
         self.closest_m
     }
 
-    /// Distance from the return's landing point to the landing target (m), once landed.
+    /// Distance from the return's landing point to the landing target (m), once it landed on
+    /// the opponent's side (y > 0) of the table or the floor; infinite for a landing on the
+    /// robot's own side.
     pub fn landing_error_m(&self) -> Option<f64> {
         let t = self.rig().cfg.policy.planner.target_xy;
         let l = self.state().referee().landing()?;
-        Some(((l.p.x - t[0]).powi(2) + (l.p.y - t[1]).powi(2)).sqrt())
+        Some(if l.p.y > 0.0 {
+            ((l.p.x - t[0]).powi(2) + (l.p.y - t[1]).powi(2)).sqrt()
+        } else {
+            f64::INFINITY
+        })
     }
 
     pub fn failed(&self) -> bool {

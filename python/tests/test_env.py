@@ -14,7 +14,7 @@ import pingpong
 from conftest import pingpong_bin
 
 
-@pytest.mark.parametrize("action", ["joint", "residual", "builtin"])
+@pytest.mark.parametrize("action", ["joint", "hit", "residual", "builtin"])
 def test_env_checker_passes_for_every_action_space(action):
     env = pingpong.TableTennisEnv(action=action, perception="oracle")
     check_env(env, skip_render_check=False)
@@ -185,3 +185,24 @@ def test_render_draws_the_scene():
     # the ball's orange and the arm's blue are in the picture
     assert (np.all(img == (255, 140, 0), axis=-1)).sum() > 20
     assert (np.all(img == (70, 90, 200), axis=-1)).sum() > 50
+
+
+def test_hit_actions_are_executed_by_the_arm():
+    """action="hit": HitPolicy's plans (the bat where its fit predicts the ball, a vertical face,
+    no swing) meet most balls; holding (t_hit = 0: nothing new) meets none."""
+    from pingpong.policies import HitPolicy
+
+    env = pingpong.TableTennisEnv(action="hit", history=16)
+    hitter = HitPolicy(env)
+    contacts = {"hit": 0, "hold": 0}
+    for i in range(20):
+        for name in contacts:
+            obs, _ = env.reset(seed=2, options={"trial": i})
+            hitter.reset()
+            while True:
+                a = hitter.act(obs) if name == "hit" else hitter.hold
+                obs, r, term, trunc, info = env.step(a)
+                if term or trunc:
+                    break
+            contacts[name] += info["record"]["contact_t_s"] is not None
+    assert contacts["hold"] == 0 and contacts["hit"] >= 10, contacts
