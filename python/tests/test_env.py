@@ -189,7 +189,8 @@ def test_render_draws_the_scene():
 
 def test_hit_actions_are_executed_by_the_arm():
     """action="hit": HitPolicy's plans (the bat where its fit predicts the ball, a vertical face,
-    no swing) meet most balls; holding (t_hit = 0: nothing new) meets none."""
+    no swing) meet nearly every ball; holding the ready pose (t_hit = 0: nothing new) meets
+    only those that fly into the waiting bat."""
     from pingpong.policies import HitPolicy
 
     env = pingpong.TableTennisEnv(action="hit", history=16)
@@ -205,4 +206,4 @@ def test_hit_actions_are_executed_by_the_arm():
                 if term or trunc:
                     break
             contacts[name] += info["record"]["contact_t_s"] is not None
-    assert contacts["hold"] == 0 and contacts["hit"] >= 10, contacts
+    assert contacts["hit"] >= 18 and contacts["hold"] <= 8, contacts
