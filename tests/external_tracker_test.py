@@ -1,5 +1,5 @@
 """A Python tracker (numpy only) inside the product: the example numpy centroid tracker of
-experiments/python must reproduce the built-in centroid tracker byte for byte through a
+python/examples must reproduce the built-in centroid tracker byte for byte through a
 closed-loop batch and through `pingpong stare` on an exported sequence, the Python client
 must speak the same wire format as the Rust reference (`pingpong tracker-server`), and an
 exception in a tracker must end the run with its traceback."""
@@ -14,11 +14,11 @@ import pytest
 
 REPO = Path(__file__).resolve().parent.parent
 BIN = REPO / "target" / "release" / "pingpong"
-PY = REPO / "experiments" / "python"
+PY = REPO / "python"
 EXAMPLE = PY / "examples" / "centroid_tracker.py"
 pytestmark = pytest.mark.skipif(not BIN.exists(), reason=f"{BIN} missing: build it first")
 sys.path.insert(0, str(PY))
-import pingpong_tracker as pt  # noqa: E402
+import pingpong.tracker as pt  # noqa: E402
 
 
 def run(*args, ok=True):
@@ -109,7 +109,7 @@ def test_an_exception_in_the_tracker_ends_the_run_with_its_traceback(tmp_path):
     script.write_text(
         "import sys\n"
         f"sys.path.insert(0, {str(PY)!r})\n"
-        "import pingpong_tracker as pt\n"
+        "import pingpong.tracker as pt\n"
         "class Broken(pt.Tracker):\n"
         "    calls = 0\n"
         "    def track(self, window):\n"

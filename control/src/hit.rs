@@ -71,12 +71,14 @@ impl Hitter {
         {
             let n = Vector3::from(r.normal).normalize();
             let p = Vector3::from(r.bat_xyz);
-            let q = ik::solve_pose_qp(&self.chain, &self.limits, &self.ready_q, &self.ready_q, &p, &n)
-                .unwrap_or_else(|(q, _)| {
+            let q = ik::solve_pose_qp(&self.chain, &self.limits, &self.ready_q, &self.ready_q, &p, &n).unwrap_or_else(
+                |(q, _)| {
                     self.unreachable += 1;
                     q
-                });
-            let qd = ik::solve_velocity(&self.chain, &self.limits, &q, &(r.speed * n)).unwrap_or_else(|| vec![0.0; q.len()]);
+                },
+            );
+            let qd =
+                ik::solve_velocity(&self.chain, &self.limits, &q, &(r.speed * n)).unwrap_or_else(|| vec![0.0; q.len()]);
             let min_s = (r.t_hit_us - now_us) as f64 * 1e-6;
             // (a swing that cannot arrive in time arrives as soon as it can)
             if let Ok(t) = JointTrajectory::plan(now_us, &from(&self.traj), &q, &qd, &self.traj_limits, min_s) {

@@ -102,7 +102,7 @@ fn main() {
     report("rust centroid", d, r);
 
     // Python: the numpy example tracker, timed inside Python on the very same request body
-    let example = Path::new(env!("CARGO_MANIFEST_DIR")).join("python/examples/centroid_tracker.py");
+    let example = Path::new(env!("CARGO_MANIFEST_DIR")).join("../python/examples/centroid_tracker.py");
     let has_numpy = Command::new("python3")
         .args(["-c", "import numpy"])
         .output()
@@ -119,7 +119,7 @@ fn main() {
         r#"
 import sys, time
 sys.path.insert(0, {dir:?})
-import pingpong_tracker as pt
+import pingpong.tracker as pt
 from centroid_tracker import Centroid
 w = pt.decode_window(open({req:?}, "rb").read())
 t = Centroid(); t.hello([pt.Camera(0, 346, 260)], {WINDOW_US}); t.init(w)

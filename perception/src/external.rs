@@ -6,7 +6,7 @@
 //! carrying the camera id, the window bounds and the events as four arrays (t_us, x, y, p),
 //! each answered before the next is sent. [`serve`] is the tracker side in Rust (the reference
 //! implementation, used by `pingpong tracker-server`); the Python client is
-//! `experiments/python/pingpong_tracker`.
+//! `pingpong.tracker` (`python/pingpong/tracker.py`).
 //!
 //! A tracker that exits, stops answering within its timeout or sends anything but the
 //! expected reply is faulted ([`Tracker::fault`]): the process is killed and every later call

@@ -4,38 +4,48 @@
 tracker under STARE with its latency, the policy, the 200 Hz command latch) from Python;
 `BuiltinPolicy` plays the built-in policies on their observations; `Simulator` is the configured
 rig they share; `evaluate` plays a Python policy through the batch harness.
+`pingpong.tracker` is the external-tracker client (numpy only).
+
+The names load on first use, so `import pingpong.tracker` needs neither the native module nor
+Gymnasium (a tracker process runs from the source folder alone).
 """
 
-import gymnasium as _gym
+from importlib import import_module as _import
 
-from ._core import (
-    COMMAND_PERIOD_US,
-    POLICY_PERIOD_US,
-    BuiltinPolicy,
-    Simulator,
-    Trial,
-    perception_presets,
-    robots,
-    trial_seed,
-)
-from .env import TableTennisEnv, config_sets, make_simulator
-from .evaluate import evaluate
-from .vector import VectorEnv
+_NAMES = {
+    "COMMAND_PERIOD_US": "._core",
+    "POLICY_PERIOD_US": "._core",
+    "BuiltinPolicy": "._core",
+    "Simulator": "._core",
+    "Trial": "._core",
+    "perception_presets": "._core",
+    "robots": "._core",
+    "trial_seed": "._core",
+    "TableTennisEnv": ".env",
+    "config_sets": ".env",
+    "make_simulator": ".env",
+    "VectorEnv": ".vector",
+    "evaluate": ".evaluate",
+}
 
-__all__ = [
-    "COMMAND_PERIOD_US",
-    "POLICY_PERIOD_US",
-    "BuiltinPolicy",
-    "Simulator",
-    "TableTennisEnv",
-    "Trial",
-    "VectorEnv",
-    "config_sets",
-    "evaluate",
-    "make_simulator",
-    "perception_presets",
-    "robots",
-    "trial_seed",
-]
+__all__ = sorted(_NAMES)
 
-_gym.register(id="pingpong/TableTennis-v0", entry_point="pingpong.env:TableTennisEnv")
+
+def __getattr__(name):
+    if name in _NAMES:
+        value = getattr(_import(_NAMES[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'pingpong' has no attribute {name!r}")
+
+
+def __dir__():
+    return __all__
+
+
+try:  # the Gymnasium id, where Gymnasium is installed
+    import gymnasium as _gym
+
+    _gym.register(id="pingpong/TableTennis-v0", entry_point="pingpong.env:TableTennisEnv")
+except ImportError:
+    pass

@@ -3,10 +3,10 @@
 //! actions go to.
 
 use crate::driven::{Seat, Slot, Source};
-use control::hit::{HitRequest, Hitter};
 use crate::guarded;
 use crate::observation::{Observation, row};
 use crate::simulator::Simulator;
+use control::hit::{HitRequest, Hitter};
 use experiments::batch::{CSV_HEADER, csv_row};
 use experiments::config::PolicyKind;
 use experiments::trial::{

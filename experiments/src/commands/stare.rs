@@ -18,7 +18,7 @@ pub struct Args {
     #[arg(long, default_value = "centroid")]
     pub tracker: perception::TrackerKind,
     /// The external tracker's command line, split like a shell would (no shell runs),
-    /// e.g. "python3 experiments/python/examples/centroid_tracker.py".
+    /// e.g. "python3 python/examples/centroid_tracker.py".
     #[arg(long, value_name = "CMD")]
     pub tracker_command: Option<String>,
     /// How long the external tracker may take to start and answer the handshake (ms).

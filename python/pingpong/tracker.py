@@ -3,7 +3,7 @@
 
 Subclass :class:`Tracker`, implement ``init`` and ``track``, and call :func:`serve`::
 
-    import pingpong_tracker as pt
+    import pingpong.tracker as pt
 
     class MyTracker(pt.Tracker):
         name = "my-tracker"
@@ -223,7 +223,7 @@ def serve(tracker: Tracker, stdin: Optional[BinaryIO] = None, stdout: Optional[B
                 write_frame(out, bytes([ERROR]) + traceback.format_exc().encode())
                 return 1
     except (ProtocolError, BrokenPipeError) as e:
-        print(f"pingpong_tracker: {e}", file=sys.stderr)
+        print(f"pingpong.tracker: {e}", file=sys.stderr)
         return 1
     finally:
         sys.stdout = saved

@@ -6,9 +6,9 @@ margin, centre at the events' mean, size 4 standard deviations; densest 3x3-cell
 lost), plus the centre's velocity between calls as the optional answer. Run it with
 
     pingpong stare --dataset DIR --tracker external \
-        --tracker-command "python3 experiments/python/examples/centroid_tracker.py"
+        --tracker-command "python3 python/examples/centroid_tracker.py"
     pingpong batch --set perception.tracker.kind=external \
-        --set 'perception.tracker.command=["python3", "experiments/python/examples/centroid_tracker.py"]'
+        --set 'perception.tracker.command=["python3", "python/examples/centroid_tracker.py"]'
 """
 
 import os
@@ -18,7 +18,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 
 import numpy as np  # noqa: E402
 
-import pingpong_tracker as pt  # noqa: E402
+import pingpong.tracker as pt  # noqa: E402
 
 MARGIN_PX, MIN_EVENTS, MIN_SIZE_PX, CELL_PX = 8.0, 10, 3.0, 4
 SIZE_SMOOTHING, STDS_PER_SIZE = 0.25, 4.0
