@@ -7,6 +7,7 @@ use control::trajectory::{JointTrajectory, Sample, TrajectoryLimits};
 use experiments::config::{self, Sources};
 use experiments::trial::{Rig, check_tracker};
 use pyo3::exceptions::PyValueError;
+use numpy::PyArrayMethods;
 use pyo3::prelude::*;
 use std::sync::Arc;
 
@@ -176,6 +177,39 @@ impl Simulator {
         JointTrajectory::plan(0, &from, &target_q, &target_qd, &self.traj_limits, min_duration_s)
             .map(|traj| Motion { traj })
             .map_err(|e| PyValueError::new_err(format!("plan_motion: {e}")))
+    }
+
+    /// The ball alone over the table (no arm), from `state` [x, y, z, vx, vy, vz, wx, wy, wz]
+    /// for `duration_s` at step `dt_s`: what `pingpong ball` writes, as an (n + 1, 10) array
+    /// of [t, state] rows, computed in-process with the GIL released.
+    #[pyo3(signature = (state, duration_s, dt_s=0.001))]
+    fn ball_rollout<'py>(
+        &self,
+        py: Python<'py>,
+        state: [f64; 9],
+        duration_s: f64,
+        dt_s: f64,
+    ) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+        if !state.iter().all(|v| v.is_finite()) {
+            return Err(PyValueError::new_err(format!("state {state:?}: must be finite")));
+        }
+        if !(1e-6..=0.01).contains(&dt_s) || !(0.0..=600.0).contains(&duration_s) {
+            return Err(PyValueError::new_err(format!(
+                "dt_s = {dt_s}, duration_s = {duration_s}: allowed 1e-6 ..= 0.01 and 0 ..= 600"
+            )));
+        }
+        let s0 = sim::ball::BallState {
+            p: nalgebra::Vector3::new(state[0], state[1], state[2]),
+            v: nalgebra::Vector3::new(state[3], state[4], state[5]),
+            w: nalgebra::Vector3::new(state[6], state[7], state[8]),
+        };
+        let world = &self.rig.world;
+        let rows = py.detach(|| experiments::rollout::rollout(world, &s0, duration_s, dt_s));
+        let flat: Vec<f64> = rows
+            .iter()
+            .flat_map(|(t, b)| std::iter::once(*t).chain(b.p.iter().chain(b.v.iter()).chain(b.w.iter()).copied()))
+            .collect();
+        numpy::PyArray1::from_vec(py, flat).reshape([rows.len(), 10])
     }
 
     /// Whether perception runs on events (else the oracle).

@@ -307,6 +307,13 @@ impl Runner {
         r
     }
 
+    /// Runs the trial to its end inside Rust (no action: for `builtin`, and the benchmark's
+    /// loop without a Python call per step).
+    pub fn run_to_end(&mut self) -> PyResult<()> {
+        let horizon = self.state().horizon_us();
+        self.advance(horizon)
+    }
+
     /// One step: the action to the seat, then on to the next decision.
     pub fn step(&mut self, a: &[f64]) -> PyResult<()> {
         if self.failed {
@@ -555,6 +562,12 @@ impl Trial {
             None => Vec::new(),
         };
         py.detach(|| self.with(|r, _| r.step(&a)))
+    }
+
+    /// Runs the trial to its end in one call (the GIL released): the built-in policy's loop
+    /// with no Python per step (`action="builtin"`; with other actions the last one holds).
+    fn run_to_end(&self, py: Python<'_>) -> PyResult<()> {
+        py.detach(|| self.with(|r, _| r.run_to_end()))
     }
 
     /// The observation at the current decision, a dict of numpy arrays.

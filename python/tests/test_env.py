@@ -207,3 +207,20 @@ def test_hit_actions_are_executed_by_the_arm():
                     break
             contacts[name] += info["record"]["contact_t_s"] is not None
     assert contacts["hit"] >= 18 and contacts["hold"] <= 8, contacts
+
+
+def test_ball_rollout_is_pingpong_ball(tmp_path):
+    """Simulator.ball_rollout (the benchmark's in-process figure) is the rollout `pingpong ball`
+    writes: the same states to the CSV's printed precision."""
+    state = [0.0, -0.5, 0.3, 1.0, 0.5, 0.0, 0.0, 30.0, 0.0]
+    rows = pingpong.Simulator().ball_rollout(state, 1.0, 0.001)
+    assert rows.shape == (1001, 10) and rows[-1, 0] == pytest.approx(1.0)
+    out = tmp_path / "ball.csv"
+    subprocess.run([str(pingpong_bin()), "ball", "--state", ",".join(map(str, state)), "--duration", "1",
+                    "--out", str(out)], check=True, capture_output=True)
+    cli = np.loadtxt(out, delimiter=",", skiprows=5)  # 4 comment lines and the header
+    assert cli.shape == (1001, 10)
+    # the CSV prints 9 decimals (6 for t)
+    np.testing.assert_allclose(rows, cli, atol=1e-6)
+    with pytest.raises(ValueError, match="must be finite"):
+        pingpong.Simulator().ball_rollout([np.nan] * 9, 1.0)
