@@ -6,8 +6,8 @@ use control::planner::Planner;
 use control::trajectory::{JointTrajectory, Sample, TrajectoryLimits};
 use experiments::config::{self, Sources};
 use experiments::trial::{Rig, check_tracker};
-use pyo3::exceptions::PyValueError;
 use numpy::PyArrayMethods;
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use std::sync::Arc;
 
