@@ -9,6 +9,11 @@ use crate::policy::{ArmState, JointCommand};
 use crate::trajectory::{JointTrajectory, Sample, TrajectoryLimits};
 use nalgebra::Vector3;
 
+/// The fractions of the requested bat speed tried, in order, until a swing arrives on time.
+const SPEED_SCALES: [f64; 4] = [1.0, 0.6, 0.3, 0.0];
+/// A swing ending this much after the hit time still counts as on time (us).
+const ON_TIME_SLACK_US: i64 = 2_000;
+
 /// A hit: when, where the bat's centre is, which way its face points, and how fast the bat
 /// moves along that normal at the hit.
 #[derive(Clone, Debug, PartialEq)]
@@ -80,8 +85,22 @@ impl Hitter {
             let qd =
                 ik::solve_velocity(&self.chain, &self.limits, &q, &(r.speed * n)).unwrap_or_else(|| vec![0.0; q.len()]);
             let min_s = (r.t_hit_us - now_us) as f64 * 1e-6;
-            // (a swing that cannot arrive in time arrives as soon as it can)
-            if let Ok(t) = JointTrajectory::plan(now_us, &from(&self.traj), &q, &qd, &self.traj_limits, min_s) {
+            // A swing to the full speed may need a wind-up longer than the time left: then
+            // arrive on time with less speed (the pose matters more than the speed), and if
+            // not even a standing bat makes it, as soon as it can.
+            let start = from(&self.traj);
+            let mut best = None;
+            for scale in SPEED_SCALES {
+                let qd_s: Vec<f64> = qd.iter().map(|v| v * scale).collect();
+                if let Ok(t) = JointTrajectory::plan(now_us, &start, &q, &qd_s, &self.traj_limits, min_s) {
+                    let on_time = t.end_us() <= r.t_hit_us + ON_TIME_SLACK_US;
+                    best = Some(t);
+                    if on_time {
+                        break;
+                    }
+                }
+            }
+            if let Some(t) = best {
                 self.traj = Some(t);
                 self.returning = false;
             }
@@ -169,5 +188,36 @@ mod tests {
         // and after the swing, back at the ready pose
         assert!(q.iter().zip(&h.ready_q).all(|(a, b)| (a - b).abs() < 1e-6));
         assert_eq!(h.unreachable(), 0);
+    }
+
+    /// A request too close in time for a swing at full speed (it needs a wind-up): the bat
+    /// still arrives at the pose on time, with less speed, rather than late at full speed.
+    #[test]
+    fn a_late_request_arrives_on_time_with_less_speed() {
+        let (mut h, chain) = hitter();
+        let req = HitRequest {
+            t_hit_us: 150_000,
+            bat_xyz: [0.03, -1.5, 0.25],
+            normal: [0.0, 1.0, 0.0],
+            speed: 2.0,
+        };
+        let mut q = h.ready_q.clone();
+        let mut qd = vec![0.0; q.len()];
+        let mut at_hit = None;
+        for k in 0..=300 {
+            let t = k * 500;
+            let c = h.tick(t, Some(&req), &ArmState { q: &q, qd: &qd });
+            (q, qd) = (c.q, c.qd);
+            if t == req.t_hit_us - 500 {
+                at_hit = Some((q.clone(), qd.clone()));
+            }
+        }
+        let (qh, qdh) = at_hit.unwrap();
+        let (tip, j) = chain.jacobian(&qh);
+        let miss = (tip.translation.vector - Vector3::from(req.bat_xyz)).norm();
+        let v = (j.fixed_rows::<3>(0) * nalgebra::DVector::from_column_slice(&qdh)).dot(&Vector3::y());
+        // on time: at the pose to within what 0.5 ms at the reduced speed moves it, and slower
+        assert!(miss < 2e-3, "{miss} m off the pose at the hit time");
+        assert!(v < 0.9 * req.speed, "bat speed {v} m/s");
     }
 }

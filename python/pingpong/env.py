@@ -89,6 +89,11 @@ class TableTennisEnv(gym.Env):
     history:
         K, the estimates in ``obs["history"]`` (rows [valid, x, y, z, age_in, age_out], oldest
         first, zero rows before the first).
+    event_windows:
+        Also return, in ``info["event_windows"]``, the events each camera's tracker was given in
+        the cycle of the latest estimate: two (N, 4) int64 arrays of rows [t_us, x, y, on]
+        (empty before the first estimate and with the oracle), for end-to-end perception
+        learning.
     rerun:
         A path: every trial is written at its end as a rerun replay (.rrd), as
         ``pingpong batch --rerun`` writes one; ``{trial}`` in the path is the trial number.
@@ -107,6 +112,7 @@ class TableTennisEnv(gym.Env):
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 200}
+    # the picture: side and top views of the scene, then each camera's latest event window
 
     def __init__(
         self,
@@ -122,6 +128,7 @@ class TableTennisEnv(gym.Env):
         policy: str | None = None,
         render_mode: str | None = None,
         rerun: str | None = None,
+        event_windows: bool = False,
     ):
         if action not in ACTIONS:
             raise ValueError(f"action={action!r} is unknown: allowed {', '.join(map(repr, ACTIONS))}")
@@ -138,6 +145,7 @@ class TableTennisEnv(gym.Env):
         self.reward_kind = reward
         self.render_mode = render_mode
         self.rerun = None if rerun is None else str(rerun)
+        self.event_windows = bool(event_windows)
         # trials traced for a replay by evaluate() (rerun= traces them all)
         self.trace_trials: set[int] | None = None
         # the settings checked now, with the native side's messages
@@ -196,7 +204,8 @@ class TableTennisEnv(gym.Env):
             return None
         from .render import scene_picture
 
-        return scene_picture(self._trial)
+        camera = json.loads(self.simulator.config_json)["camera"]
+        return scene_picture(self._trial, (camera["width"], camera["height"]))
 
     # -- helpers ------------------------------------------------------------------------------
 
@@ -220,6 +229,8 @@ class TableTennisEnv(gym.Env):
     def _info(self) -> dict:
         t = self._trial
         info = {"trial": t.index, "seed": self._batch_seed, "time_s": t.time_s}
+        if self.event_windows:
+            info["event_windows"] = t.event_windows()
         if t.done:
             record = t.record()
             info["outcome"] = record["outcome"]

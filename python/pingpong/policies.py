@@ -111,19 +111,24 @@ def predict_crossing(history: np.ndarray, now: float, y_plane: float):
 
 
 class HitPolicy:
-    """A parametric hitting policy for `action="hit"`: the ball's crossing of the hitting plane
-    predicted from the estimate history (`predict_crossing`), and a hit there shaped by five
-    parameters theta = (dt_ms, dz_m, tilt, aim, speed): the hit time shifted by dt_ms, the bat
-    centre dz_m above the predicted ball (and behind it by the ball's radius and half the
-    blade), the face normal (aim * -x, 1, tilt) (aim turns the face toward the table's centre
-    line, tilt up), and the bat speed along the normal (m/s). `THETA0`, a vertical bat that
-    does not swing, is the weak start the learning example improves on."""
+    """A parametric hitting policy for `action="hit"`, on the mirror law: the ball's crossing of
+    the hitting plane predicted from the estimate history (`predict_crossing`), an outgoing
+    velocity that lands it on the target (`policy.target_xy`) after a flight of `flight_s`
+    (gravity only), and the face normal and bat speed that turn the incoming velocity into it
+    for a bat of restitution `restitution` (v_out = v_in + (1 + e) (s - n.v_in) n, so
+    n = (v_out - v_in) / |v_out - v_in| and s = |v_out - v_in| / (1 + e) + n.v_in). Its
+    parameters theta = (dt_ms, dz_m, flight_s, restitution): the hit time shifted by dt_ms and
+    the bat centre dz_m above the predicted ball (behind it by the ball's radius and half the
+    blade) correct the predictor's bias, the other two the return. `THETA0` is a weak start."""
 
-    THETA0 = np.array([0.0, 0.0, 0.0, 0.0, 0.0])
+    THETA0 = np.array([0.0, 0.0, 1.0, 0.3])
+    PARAMETERS = ("dt_ms", "dz_m", "flight_s", "restitution")
 
     def __init__(self, env, theta=None):
-        cfg = json.loads(env.simulator.config_json)["policy"]
+        sim = env.simulator
+        cfg = json.loads(sim.config_json)["policy"]
         self.y_plane = cfg["hit_plane_y"]
+        self.target = np.array([*sim.target_xy, BALL_RADIUS])
         self.theta = np.asarray(self.THETA0 if theta is None else theta, dtype=np.float64)
         self.low, self.high = env.action_space.low, env.action_space.high
         # t_hit = 0 asks for nothing new (the rest: any value in bounds)
@@ -143,13 +148,17 @@ class HitPolicy:
         pred = predict_crossing(h, obs["time"][0], self.y_plane)
         if pred is None:
             return self.hold
-        t_hit, ball, _ = pred
+        t_hit, ball, v_in = pred
         if self.last is not None and abs(t_hit - self.last[0]) < 3e-3 and np.abs(ball - self.last[1]).max() < 0.015:
             return self.last_action  # the same hit, to within 3 ms and 1.5 cm: no replan
         self.last = (t_hit, ball)
-        dt_ms, dz, tilt, aim, speed = self.theta
-        n = np.array([-aim * ball[0], 1.0, tilt])
-        n /= np.linalg.norm(n)
+        dt_ms, dz, flight, e = self.theta
+        flight, e = max(flight, 0.05), max(e, 0.05)
+        d = self.target - ball
+        v_out = np.array([d[0] / flight, d[1] / flight, d[2] / flight + 0.5 * G * flight])
+        dv = v_out - v_in
+        n = dv / np.linalg.norm(dv)
+        speed = np.linalg.norm(dv) / (1 + e) + n @ v_in
         bat = ball + np.array([0.0, 0.0, dz]) - (BALL_RADIUS + BLADE_HALF_THICKNESS) * n
         a = np.concatenate([[t_hit + dt_ms * 1e-3], bat, n, [speed]])
         self.last_action = np.clip(a, self.low, self.high)

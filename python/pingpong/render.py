@@ -1,11 +1,13 @@
 """The `rgb_array` picture of a trial: a side view (y-z) and a top view (x-y) of the table, the
-net, the ball, the bat and the arm's skeleton, drawn with numpy alone."""
+net, the ball, the bat and the arm's skeleton, then the event windows the two cameras' trackers
+had for the latest estimate (ON blue, OFF red), drawn with numpy alone."""
 
 from __future__ import annotations
 
 import numpy as np
 
-HEIGHT, WIDTH = 240, 640
+HEIGHT, SCENE_WIDTH, EVENTS_WIDTH = 240, 640, 160
+WIDTH = SCENE_WIDTH + 2 * EVENTS_WIDTH
 # the table frame: the playing surface at z = 0, 2.74 m along y, 1.525 m along x (ITTF)
 HALF_L, HALF_W, NET_H = 1.37, 0.7625, 0.1525
 TABLE = (40, 110, 60)
@@ -13,6 +15,7 @@ LINE = (235, 235, 235)
 BALL = (255, 140, 0)
 ARM = (70, 90, 200)
 BAT = (200, 30, 30)
+ON, OFF = (40, 80, 255), (230, 40, 40)
 
 
 def _disc(img, cx, cy, r, colour):
@@ -27,11 +30,26 @@ def _segment(img, a, b, colour, r=2):
         _disc(img, a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1]), r, colour)
 
 
-def scene_picture(trial) -> np.ndarray:
-    """An (HEIGHT, WIDTH, 3) uint8 picture of the trial's true scene now."""
+def _events(panel, events, size):
+    """The events of one window on the camera's pixel grid, scaled into the panel."""
+    w, h = size
+    scale = min(panel.shape[1] / w, panel.shape[0] / h)
+    panel[: int(h * scale), : int(w * scale)] = 30
+    if len(events):
+        xs = np.minimum((events[:, 1] * scale).astype(int), panel.shape[1] - 1)
+        ys = np.minimum((events[:, 2] * scale).astype(int), panel.shape[0] - 1)
+        panel[ys, xs] = np.where(events[:, 3:4] == 1, ON, OFF)
+
+
+def scene_picture(trial, sensor=(346, 260)) -> np.ndarray:
+    """An (HEIGHT, WIDTH, 3) uint8 picture of the trial's true scene now and of its cameras'
+    latest event windows (`sensor`: the cameras' width and height in pixels)."""
     ball, bat, normal, skeleton = trial.scene()
     img = np.full((HEIGHT, WIDTH, 3), 250, dtype=np.uint8)
-    half = WIDTH // 2
+    for k, events in enumerate(trial.event_windows()):
+        x0 = SCENE_WIDTH + k * EVENTS_WIDTH
+        _events(img[:, x0 + 2 : x0 + EVENTS_WIDTH - 2], events, sensor)
+    half = SCENE_WIDTH // 2
     scale = half / 4.2  # metres to pixels: y in [-2.1, 2.1] fills a panel
 
     def side(p):  # y to the right, z up; the table top at 60 % of the height

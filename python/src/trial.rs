@@ -12,6 +12,7 @@ use experiments::config::PolicyKind;
 use experiments::trial::{
     COMMAND_PERIOD_US, Components, POLICY_PERIOD_US, Rig, Trace, TrialRecord, TrialState, builtin_policy,
 };
+use numpy::PyArrayMethods;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -384,6 +385,23 @@ impl Runner {
         (record, trace)
     }
 
+    /// The events each camera's tracker was given in the cycle of the latest estimate: per
+    /// camera, rows [t_us, x, y, on] (empty before the first estimate and with the oracle).
+    pub fn event_windows(&self) -> Vec<Vec<[i64; 4]>> {
+        let s = self.state();
+        let Some(e) = s.latest_estimate() else {
+            return vec![Vec::new(), Vec::new()];
+        };
+        (0..2)
+            .map(|k| {
+                s.event_window(k, e.t_in_us)
+                    .iter()
+                    .map(|v| [v.t_us, v.x as i64, v.y as i64, v.on as i64])
+                    .collect()
+            })
+            .collect()
+    }
+
     /// The true scene now: the ball's centre, the bat's centre and face normal, the arm's
     /// skeleton (base to tip), for pictures.
     pub fn scene(&self) -> ([f64; 3], [f64; 3], [f64; 3], Vec<[f64; 3]>) {
@@ -632,6 +650,20 @@ impl Trial {
     #[getter]
     fn failed(&self) -> bool {
         self.with(|r, _| r.failed())
+    }
+
+    /// The events each camera's tracker was given in the cycle of the latest estimate: two
+    /// (N, 4) int64 arrays of rows [t_us, x, y, on] (empty before the first estimate and with
+    /// the oracle).
+    fn event_windows<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, numpy::PyArray2<i64>>>> {
+        self.with(|r, _| r.event_windows())
+            .into_iter()
+            .map(|rows| {
+                let n = rows.len();
+                let flat: Vec<i64> = rows.into_iter().flatten().collect();
+                numpy::PyArray1::from_vec(py, flat).reshape([n, 4])
+            })
+            .collect()
     }
 
     /// The true scene now, for pictures: (ball centre, bat centre, bat normal, arm skeleton

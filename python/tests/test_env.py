@@ -177,24 +177,35 @@ def test_iiwa_robot_has_seven_joints():
     assert obs["q"].shape == (7,)
 
 
-def test_render_draws_the_scene():
-    env = pingpong.TableTennisEnv(perception="oracle", action="builtin", render_mode="rgb_array")
-    env.reset(seed=1)
+def test_render_draws_the_scene_and_the_event_windows():
+    env = pingpong.TableTennisEnv(action="builtin", render_mode="rgb_array", event_windows=True)
+    obs, info = env.reset(seed=1)
+    assert [w.shape for w in info["event_windows"]] == [(0, 4), (0, 4)]  # no estimate yet
+    while not obs["has_estimate"]:
+        obs, _, _, _, info = env.step(np.zeros(0))
+    left, right = info["event_windows"]
+    # the windows of the latest estimate's cycle: events within W = 10 ms before its t_in, on
+    # the 346x260 sensor, both polarities
+    t_in_us = round((obs["time"][0] - obs["estimate_age"][0]) * 1e6)
+    for w in (left, right):
+        assert len(w) > 20
+        assert (w[:, 0] <= t_in_us).all() and (w[:, 0] >= t_in_us - 10_000).all()
+        assert (w[:, 1] < 346).all() and (w[:, 2] < 260).all() and set(w[:, 3]) == {0, 1}
     img = env.render()
-    assert img.shape == (240, 640, 3) and img.dtype == np.uint8
-    # the ball's orange and the arm's blue are in the picture
-    assert (np.all(img == (255, 140, 0), axis=-1)).sum() > 20
-    assert (np.all(img == (70, 90, 200), axis=-1)).sum() > 50
+    assert img.shape == (240, 960, 3) and img.dtype == np.uint8
+    # the ball's orange, the arm's blue, and ON and OFF events are in the picture
+    for colour, least in (((255, 140, 0), 20), ((70, 90, 200), 50), ((40, 80, 255), 5), ((230, 40, 40), 5)):
+        assert np.all(img == colour, axis=-1).sum() >= least, colour
 
 
 def test_hit_actions_are_executed_by_the_arm():
-    """action="hit": HitPolicy's plans (the bat where its fit predicts the ball, a vertical face,
-    no swing) meet nearly every ball; holding the ready pose (t_hit = 0: nothing new) meets
+    """action="hit": HitPolicy's plans (the bat where its fit predicts the ball, swung by the
+    mirror law) meet nearly every ball; holding the ready pose (t_hit = 0: nothing new) meets
     only those that fly into the waiting bat."""
     from pingpong.policies import HitPolicy
 
     env = pingpong.TableTennisEnv(action="hit", history=16)
-    hitter = HitPolicy(env)
+    hitter = HitPolicy(env, [0.0, 0.0, 0.5, 0.85])  # a 0.5 s return, the planner's bat restitution
     contacts = {"hit": 0, "hold": 0}
     for i in range(20):
         for name in contacts:

@@ -121,6 +121,12 @@ impl PerceptionState {
         }
     }
 
+    /// The events camera `k`'s window of a cycle sampled at `t_in` held (empty for the oracle,
+    /// or before they were synthesised): what its tracker was given.
+    pub fn window(&self, k: usize, t_in: i64) -> &[Event] {
+        self.streams.get(k).map_or(&[], |s| s.window(t_in, self.window_us))
+    }
+
     /// When the next cycle starts after the one sampled at `t_in` published at `t_out`.
     pub fn schedule_after(&mut self, t_in: i64, t_out: i64) {
         self.next_start_us = self.sampling.next_start(t_in, t_out, self.min_period_us);

@@ -393,6 +393,12 @@ impl<'r> TrialState<'r> {
         self.latest.as_ref()
     }
 
+    /// The events camera `camera` (0 left, 1 right) gave its tracker in the cycle sampled at
+    /// `t_in_us` (e.g. the latest estimate's): empty with the oracle.
+    pub fn event_window(&self, camera: usize, t_in_us: i64) -> &[vocabulary::Event] {
+        self.perception.window(camera, t_in_us)
+    }
+
     pub fn referee(&self) -> &Referee {
         &self.referee
     }
