@@ -137,6 +137,7 @@ mod tests {
     use super::*;
     use crate::estimator::Stamp;
     use crate::planner::{Planner, PlannerConfig};
+    use nalgebra::Isometry3;
 
     /// The RM65-class arm of the planner's tests, and the hitter with the planner's limits.
     fn hitter() -> (Hitter, Chain) {
@@ -154,6 +155,30 @@ mod tests {
         (h, chain)
     }
 
+    /// What the bat does 0.5 ms before the hit when the arm follows the hitter's commands
+    /// exactly from the ready pose until `t_end_us`: (bat pose, bat velocity), and the joint
+    /// positions at the end.
+    fn follow(
+        h: &mut Hitter,
+        chain: &Chain,
+        req: &HitRequest,
+        t_end_us: i64,
+    ) -> (Isometry3<f64>, Vector3<f64>, Vec<f64>) {
+        let mut q = h.ready_q.clone();
+        let mut qd = vec![0.0; q.len()];
+        let mut at_hit = None;
+        for t in (0..=t_end_us).step_by(500) {
+            let c = h.tick(t, Some(req), &ArmState { q: &q, qd: &qd });
+            (q, qd) = (c.q, c.qd);
+            if t == req.t_hit_us - 500 {
+                let (tip, j) = chain.jacobian(&q);
+                at_hit = Some((tip, j.fixed_rows::<3>(0) * nalgebra::DVector::from_column_slice(&qd)));
+            }
+        }
+        let (tip, v) = at_hit.expect("the run passes the hit time");
+        (tip, v, q)
+    }
+
     /// Following its own commands, the arm reaches the requested bat pose at the hit time,
     /// with the bat moving at the requested speed along the requested normal.
     #[test]
@@ -165,25 +190,12 @@ mod tests {
             normal: [0.0, 1.0, 0.2],
             speed: 1.5,
         };
-        let mut q = h.ready_q.clone();
-        let mut qd = vec![0.0; q.len()];
-        let mut at_hit = None;
-        for k in 0..=3000 {
-            let t = k * 500;
-            let c = h.tick(t, Some(&req), &ArmState { q: &q, qd: &qd });
-            (q, qd) = (c.q, c.qd);
-            if t == req.t_hit_us - 500 {
-                at_hit = Some((q.clone(), qd.clone()));
-            }
-        }
-        let (qh, qdh) = at_hit.unwrap();
-        let (tip, j) = chain.jacobian(&qh);
+        let (tip, v, q) = follow(&mut h, &chain, &req, 1_500_000);
         let n = Vector3::from(req.normal).normalize();
         // 0.5 ms before the hit, the bat is within 1.5 mm of its pose (1.5 m/s x 0.5 ms = 0.75 mm)
         let miss = (tip.translation.vector - Vector3::from(req.bat_xyz)).norm();
         assert!(miss < 1.5e-3, "{miss} m off, unreachable {}", h.unreachable());
         assert!((tip.rotation * crate::ik::TIP_NORMAL).dot(&n) > (1.0f64).to_radians().cos());
-        let v = j.fixed_rows::<3>(0) * nalgebra::DVector::from_column_slice(&qdh);
         assert!((v - 1.5 * n).norm() < 0.05, "bat velocity {v:?}");
         // and after the swing, back at the ready pose
         assert!(q.iter().zip(&h.ready_q).all(|(a, b)| (a - b).abs() < 1e-6));
@@ -201,23 +213,10 @@ mod tests {
             normal: [0.0, 1.0, 0.0],
             speed: 2.0,
         };
-        let mut q = h.ready_q.clone();
-        let mut qd = vec![0.0; q.len()];
-        let mut at_hit = None;
-        for k in 0..=300 {
-            let t = k * 500;
-            let c = h.tick(t, Some(&req), &ArmState { q: &q, qd: &qd });
-            (q, qd) = (c.q, c.qd);
-            if t == req.t_hit_us - 500 {
-                at_hit = Some((q.clone(), qd.clone()));
-            }
-        }
-        let (qh, qdh) = at_hit.unwrap();
-        let (tip, j) = chain.jacobian(&qh);
+        let (tip, v, _) = follow(&mut h, &chain, &req, 150_000);
         let miss = (tip.translation.vector - Vector3::from(req.bat_xyz)).norm();
-        let v = (j.fixed_rows::<3>(0) * nalgebra::DVector::from_column_slice(&qdh)).dot(&Vector3::y());
         // on time: at the pose to within what 0.5 ms at the reduced speed moves it, and slower
         assert!(miss < 2e-3, "{miss} m off the pose at the hit time");
-        assert!(v < 0.9 * req.speed, "bat speed {v} m/s");
+        assert!(v.y < 0.9 * req.speed, "bat speed {} m/s", v.y);
     }
 }

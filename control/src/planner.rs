@@ -154,6 +154,18 @@ pub struct Planner {
     last_hit_plan_us: i64,
     /// Count of hit plans whose target pose was out of reach.
     pub unreachable: u32,
+    /// A correction applied to every hit it plans (zero: none).
+    offset: PlanOffset,
+}
+
+/// A correction of the planner's hits (a residual policy's action): the hit time shifted,
+/// the hit point moved, the face tilted up about the table's x axis, the bat speed changed.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PlanOffset {
+    pub dt_us: i64,
+    pub position_m: [f64; 3],
+    pub tilt_rad: f64,
+    pub speed_m_s: f64,
 }
 
 /// The ready pose is out of the arm's reach from the IK seed: by how much.
@@ -213,7 +225,13 @@ impl Planner {
             estimate_pending: false,
             last_hit_plan_us: i64::MIN / 2,
             unreachable: 0,
+            offset: PlanOffset::default(),
         }
+    }
+
+    /// The correction every later hit plan gets (the plans made so far keep theirs).
+    pub fn set_offset(&mut self, offset: PlanOffset) {
+        self.offset = offset;
     }
 
     pub fn ready_q(&self) -> &[f64] {
@@ -277,9 +295,16 @@ impl Planner {
         let dv = v_out - at.v;
         let mut n = dv.normalize();
         let mut s = dv.norm() / (1.0 + e) + n.dot(&at.v);
+        // a residual's correction (none by default: then these lines change nothing)
+        let off = self.offset;
+        if off.tilt_rad != 0.0 {
+            n = nalgebra::Rotation3::from_axis_angle(&Vector3::x_axis(), off.tilt_rad) * n;
+        }
+        s += off.speed_m_s;
+        let p_hit = at.p + Vector3::from(off.position_m);
         // IK from the ready pose each time: a warm start from an earlier, noisier plan can
         // leave the solver on a worse branch.
-        let mut pose = self.hit_pose(&self.ready_q, &at.p, &n);
+        let mut pose = self.hit_pose(&self.ready_q, &p_hit, &n);
         // The arm's joint speeds cap the bat's: if the swing needs more than the arm can give
         // at the hit pose (with 20 % to spare for timing), re-aim the face for the speed it has.
         let s_max = 0.8 * ik::max_speed(&self.chain, &self.limits, pose.as_ref().unwrap_or_else(|q| q), &n);
@@ -287,14 +312,14 @@ impl Planner {
             s = s_max;
             if let Some(n2) = normal_for_speed(&at.p, &at.v, s, e, &target, &prev.map_or(n, |p| p.normal)) {
                 n = n2;
-                pose = self.hit_pose(pose.as_ref().unwrap_or_else(|q| q), &at.p, &n);
+                pose = self.hit_pose(pose.as_ref().unwrap_or_else(|q| q), &p_hit, &n);
             }
         }
         let reachable = pose.is_ok();
         let q = pose.unwrap_or_else(|q| q);
         let qd = ik::solve_velocity(&self.chain, &self.limits, &q, &(s * n)).unwrap_or_else(|| vec![0.0; q.len()]);
         let plan = HitPlan {
-            t_hit_us: (at.t * 1e6).round() as i64,
+            t_hit_us: (at.t * 1e6).round() as i64 + off.dt_us,
             q,
             qd,
             ball: at,

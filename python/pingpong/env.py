@@ -24,6 +24,14 @@ ACTIONS = ("joint", "hit", "residual", "builtin")
 # nx, ny, nz, bat speed along the normal (m/s)
 HIT_LOW = (-1.0, -2.6, -0.3, -1.0, -1.0, -1.0, 0.0)
 HIT_HIGH = (1.0, -0.9, 1.0, 1.0, 1.0, 1.0, 8.0)
+# the residual action's bounds (the native side's): dt_ms, dx, dy, dz (m), tilt (rad), dspeed (m/s)
+RESIDUAL_HIGH = (30.0, 0.1, 0.1, 0.1, 0.5, 2.0)
+
+
+def check_choice(name: str, value, allowed) -> None:
+    """ValueError naming the argument unless `value` is one of `allowed`."""
+    if value not in allowed:
+        raise ValueError(f"{name}={value!r} is unknown: allowed {', '.join(map(repr, allowed))}")
 
 
 def config_sets(config: Mapping[str, Any], prefix: str = "") -> list[str]:
@@ -75,9 +83,11 @@ class TableTennisEnv(gym.Env):
         launch), bat centre x, y, z (m), face normal nx, ny, nz (any length), bat speed along
         the normal (m/s)], executed by the product's IK and Ruckig as planner-kf executes its
         own: a new plan replans the swing, after t_hit the arm returns to the ready pose; a
-        t_hit not after now (or a zero normal) asks for nothing new. ``"residual"``: a joint position offset
-        [dq (n)] (within +-0.25 rad) added to every command of the built-in policy (`policy`,
-        default the configured ``planner-kf``). ``"builtin"``: no action (an empty array); the
+        t_hit not after now (or a zero normal) asks for nothing new. ``"residual"``: a correction of the built-in planner's hit plans
+        (`policy`, default the configured ``planner-kf``; ``planner`` too) [dt_ms (the hit time,
+        +-30), dx, dy, dz (the hit point, +-0.1 m), tilt (the face about the table's x axis,
+        +-0.5 rad), dspeed (the bat speed, +-2 m/s)], taken by every plan after it; all zeros
+        is planner-kf exactly. ``"builtin"``: no action (an empty array); the
         built-in policy plays.
     observe:
         ``"estimate"``: the latest estimate perception has published. ``"truth"``: the true
@@ -130,10 +140,8 @@ class TableTennisEnv(gym.Env):
         rerun: str | None = None,
         event_windows: bool = False,
     ):
-        if action not in ACTIONS:
-            raise ValueError(f"action={action!r} is unknown: allowed {', '.join(map(repr, ACTIONS))}")
-        if reward not in REWARDS:
-            raise ValueError(f"reward={reward!r} is unknown: allowed {', '.join(map(repr, REWARDS))}")
+        check_choice("action", action, ACTIONS)
+        check_choice("reward", reward, REWARDS)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode={render_mode!r} is unknown: allowed None, 'rgb_array'")
         if not isinstance(history, int) or isinstance(history, bool) or history < 0:
@@ -247,7 +255,8 @@ def action_space(sim: _core.Simulator, action: str) -> spaces.Box:
             np.array((0.0, *HIT_LOW)), np.array((sim.horizon_s, *HIT_HIGH)), dtype=np.float64
         )
     if action == "residual":
-        return spaces.Box(-0.25, 0.25, shape=(sim.dof,), dtype=np.float64)
+        high = np.array(RESIDUAL_HIGH)
+        return spaces.Box(-high, high, dtype=np.float64)
     return spaces.Box(0.0, 0.0, shape=(0,), dtype=np.float64)
 
 

@@ -12,7 +12,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv as _GymVectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _core
-from .env import ACTIONS, REWARDS, action_space, make_simulator, observation_space
+from .env import ACTIONS, REWARDS, action_space, check_choice, make_simulator, observation_space
 
 
 class VectorEnv(_GymVectorEnv):
@@ -35,10 +35,8 @@ class VectorEnv(_GymVectorEnv):
         policy: str | None = None,
         threads: int = 1,
     ):
-        if action not in ACTIONS:
-            raise ValueError(f"action={action!r} is unknown: allowed {', '.join(map(repr, ACTIONS))}")
-        if reward not in REWARDS:
-            raise ValueError(f"reward={reward!r} is unknown: allowed {', '.join(map(repr, REWARDS))}")
+        check_choice("action", action, ACTIONS)
+        check_choice("reward", reward, REWARDS)
         for name, v in (("num_envs", num_envs), ("threads", threads)):
             if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or v < 1:
                 raise ValueError(f"{name}={v!r}: expected an int >= 1")

@@ -3,6 +3,7 @@
 //! policy has been shown (the observation's history).
 
 use control::hit::{HitRequest, Hitter};
+use control::planner::{PlanOffset, Planner};
 use control::{ArmState, JointCommand, Policy};
 use std::collections::VecDeque;
 use std::sync::{Arc, Mutex};
@@ -14,8 +15,8 @@ use vocabulary::Estimate;
 pub(crate) struct Slot {
     /// The joint action for the next tick: (q, qd), stamped with the tick's time.
     pub command: Option<(Vec<f64>, Vec<f64>)>,
-    /// The residual action: a joint offset added to every command of the inner policy.
-    pub offset: Vec<f64>,
+    /// The residual action: the correction of the planner's hits.
+    pub offset: PlanOffset,
     /// The hit action: the hit the arm is to swing at.
     pub hit: Option<HitRequest>,
     /// The distinct estimates ticks have seen, oldest first, at most `keep`.
@@ -29,8 +30,8 @@ pub(crate) enum Source {
     Joint,
     /// A built-in policy, unchanged (the environment's actions are ignored).
     Builtin(Box<dyn Policy>),
-    /// A built-in policy's commands plus the environment's joint offset.
-    Residual(Box<dyn Policy>),
+    /// The built-in planner, its hits corrected by the environment's residual.
+    Residual(Box<Planner>),
     /// The environment's hit plans, executed by the product's IK and Ruckig.
     Hit(Hitter),
 }
@@ -68,9 +69,8 @@ impl Policy for Seat {
             Source::Joint => slot.command.take().map(|(q, qd)| JointCommand { t_us: now_us, q, qd }),
             Source::Builtin(p) => p.tick(now_us, estimate, arm),
             Source::Residual(p) => {
-                let mut c = p.tick(now_us, estimate, arm)?;
-                c.q.iter_mut().zip(&slot.offset).for_each(|(q, dq)| *q += dq);
-                Some(c)
+                p.set_offset(slot.offset);
+                p.tick(now_us, estimate, arm)
             }
             Source::Hit(h) => Some(h.tick(now_us, slot.hit.as_ref(), arm)),
         }
@@ -80,14 +80,16 @@ impl Policy for Seat {
         match &self.source {
             Source::Joint => 0,
             Source::Hit(h) => h.unreachable(),
-            Source::Builtin(p) | Source::Residual(p) => p.unreachable_plans(),
+            Source::Builtin(p) => p.unreachable_plans(),
+            Source::Residual(p) => p.unreachable_plans(),
         }
     }
 
     fn intent(&self) -> Option<control::Intent> {
         match &self.source {
             Source::Joint | Source::Hit(_) => None,
-            Source::Builtin(p) | Source::Residual(p) => p.intent(),
+            Source::Builtin(p) => p.intent(),
+            Source::Residual(p) => p.intent(),
         }
     }
 }

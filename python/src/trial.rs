@@ -6,7 +6,9 @@ use crate::driven::{Seat, Slot, Source};
 use crate::guarded;
 use crate::observation::{Observation, row};
 use crate::simulator::Simulator;
+use control::estimator::Stamp;
 use control::hit::{HitRequest, Hitter};
+use control::planner::{PlanOffset, Planner};
 use experiments::batch::{CSV_HEADER, csv_row};
 use experiments::config::PolicyKind;
 use experiments::trial::{
@@ -29,12 +31,29 @@ self_cell::self_cell!(
     }
 );
 
+/// The built-in planner of kind `kind` (planner-kf or planner) with the rig's parameters.
+fn planner_of(rig: &Rig, kind: PolicyKind) -> Planner {
+    let stamp = if kind == PolicyKind::Planner {
+        Stamp::Arrival
+    } else {
+        Stamp::Capture
+    };
+    Planner::new(
+        rig.cfg.policy.planner.clone(),
+        rig.chain.clone(),
+        rig.limits.clone(),
+        rig.ready_q.clone(),
+        stamp,
+    )
+}
+
 /// How the environment's actions drive the arm.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum ActionKind {
     /// Joint position and velocity targets, the servo's command: [q (n), qd (n)].
     Joint,
-    /// A joint position offset on a built-in policy's commands: [dq (n)].
+    /// A correction of the built-in planner's hit plans: [dt_ms, dx, dy, dz (m), tilt (rad),
+    /// dspeed (m/s)].
     Residual,
     /// No action: the built-in policy plays (for evaluation and comparison).
     Builtin,
@@ -73,15 +92,23 @@ impl ActionKind {
     pub fn width(self, dof: usize) -> usize {
         match self {
             Self::Joint => 2 * dof,
-            Self::Residual => dof,
+            Self::Residual => 6,
             Self::Builtin => 0,
             Self::Hit => 8,
         }
     }
 }
 
-/// Bound of the residual action's joint offsets (rad).
-pub(crate) const RESIDUAL_MAX_RAD: f64 = 0.25;
+/// The residual action's elements and bounds: the hit time (ms), the hit point (m), the
+/// face's tilt about x (rad), the bat speed (m/s).
+pub(crate) const RESIDUAL_BOUNDS: [(&str, f64, f64); 6] = [
+    ("dt_ms", -30.0, 30.0),
+    ("dx", -0.1, 0.1),
+    ("dy", -0.1, 0.1),
+    ("dz", -0.1, 0.1),
+    ("tilt", -0.5, 0.5),
+    ("dspeed", -2.0, 2.0),
+];
 
 /// What the ball is observed as.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -166,19 +193,23 @@ impl Runner {
     pub fn new(rig: Arc<Rig>, settings: &Settings, seed: u64, index: usize, tracing: bool) -> PyResult<Self> {
         let slot = Arc::new(Mutex::new(Slot {
             keep: settings.history,
-            offset: vec![0.0; rig.ready_q.len()],
             ..Default::default()
         }));
         let seat_slot = slot.clone();
         let kind = settings.action;
         let builtin = settings.policy;
         let traj_limits = crate::simulator::trajectory_limits(&rig);
+        let kind_of = move |rig: &Rig| builtin.unwrap_or(rig.cfg.policy.name);
+        if kind == ActionKind::Residual && kind_of(&rig) == PolicyKind::PaperBlocker {
+            return Err(PyValueError::new_err(
+                "action=\"residual\" corrects the planner's hits: policy must be planner-kf or planner, not paper-blocker",
+            ));
+        }
         let policy = move |rig: &Rig| -> Box<dyn control::Policy> {
-            let inner = || builtin_policy(rig, builtin.unwrap_or(rig.cfg.policy.name));
             let source = match kind {
                 ActionKind::Joint => Source::Joint,
-                ActionKind::Builtin => Source::Builtin(inner()),
-                ActionKind::Residual => Source::Residual(inner()),
+                ActionKind::Builtin => Source::Builtin(builtin_policy(rig, kind_of(rig))),
+                ActionKind::Residual => Source::Residual(Box::new(planner_of(rig, kind_of(rig)))),
                 ActionKind::Hit => Source::Hit(Hitter::new(
                     rig.chain.clone(),
                     rig.limits.clone(),
@@ -234,7 +265,7 @@ impl Runner {
                 a.len(),
                 match self.settings.action {
                     ActionKind::Joint => format!("q[0..{n}] then qd[0..{n}]"),
-                    ActionKind::Residual => format!("dq[0..{n}]"),
+                    ActionKind::Residual => "dt_ms, dx, dy, dz, tilt, dspeed".into(),
                     ActionKind::Builtin => "none: the built-in policy plays".into(),
                     ActionKind::Hit => "t_hit, x, y, z, nx, ny, nz, speed".into(),
                 }
@@ -250,7 +281,10 @@ impl Runner {
                     let (name, lo, hi) = HIT_BOUNDS[i - 1];
                     (name.into(), lo, hi)
                 }
-                _ => (format!("dq[{i}]"), -RESIDUAL_MAX_RAD, RESIDUAL_MAX_RAD),
+                _ => {
+                    let (name, lo, hi) = RESIDUAL_BOUNDS[i];
+                    (name.into(), lo, hi)
+                }
             };
             // a trajectory sampled at a limit may pass it by a rounding error: 1e-9 relative
             let slack = |b: f64| 1e-9 * b.abs().max(1.0);
@@ -269,7 +303,14 @@ impl Runner {
         let mut slot = self.slot.lock().expect("slot");
         match self.settings.action {
             ActionKind::Joint => slot.command = Some((a[..n].to_vec(), a[n..].to_vec())),
-            ActionKind::Residual => slot.offset.copy_from_slice(a),
+            ActionKind::Residual => {
+                slot.offset = PlanOffset {
+                    dt_us: (a[0] * 1e3).round() as i64,
+                    position_m: [a[1], a[2], a[3]],
+                    tilt_rad: a[4],
+                    speed_m_s: a[5],
+                }
+            }
             ActionKind::Builtin => {}
             ActionKind::Hit => {
                 let t_hit_us = (a[0] * 1e6).round() as i64;

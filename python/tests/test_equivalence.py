@@ -53,6 +53,29 @@ def test_builtin_action_replays_the_batch_row_for_row(batch_rows):
     same_rows(play(env, None, TRIALS, SEED), batch_rows)
 
 
+def test_a_zero_residual_is_planner_kf_and_a_biased_one_costs_returns(batch_rows):
+    """action="residual": all zeros replays the batch row for row (the planner's unreachable
+    plans counted too); the bat 8 cm too high on every plan returns fewer balls."""
+    env = pingpong.TableTennisEnv(action="residual")
+    zero = np.zeros(6)
+
+    class Fixed:
+        def __init__(self, a):
+            self.a = a
+
+        def act(self, obs):
+            return self.a
+
+        def reset(self):
+            pass
+
+    same_rows(play(env, Fixed(zero), TRIALS, SEED), batch_rows)
+    high = play(env, Fixed(np.array([0.0, 0.0, 0.0, 0.08, 0.0, 0.0])), TRIALS, SEED)
+    base = sum(r["outcome"] == "legal_return" for r in batch_rows)
+    ours = sum(r["outcome"] == "legal_return" for r in high)
+    assert ours <= base - 5, (base, ours)
+
+
 def test_planner_kf_from_python_gives_the_batch_outcomes(batch_rows):
     """planner-kf exposed to Python, acting on the observation alone at every 500 us tick
     (decision_hz=2000) with joint actions: the same trials as the batch (the seated policy
