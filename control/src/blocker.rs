@@ -85,14 +85,7 @@ impl Policy for Blocker {
                     self.unreachable += 1;
                     q
                 });
-                let from = match &self.traj {
-                    Some(t) => t.at(now_us),
-                    None => Sample {
-                        q: arm.q.to_vec(),
-                        qd: vec![0.0; q.len()],
-                        qdd: vec![0.0; q.len()],
-                    },
-                };
+                let from = Sample::from_trajectory_or_rest(self.traj.as_ref(), now_us, arm.q);
                 if let Ok(t) = JointTrajectory::plan(now_us, &from, &q, &vec![0.0; q.len()], &self.traj_limits, 0.0) {
                     self.traj = Some(t);
                 }

@@ -62,14 +62,7 @@ impl Hitter {
     /// future) replans the swing from where the arm's trajectory is now; after the hit time the
     /// arm returns to the ready pose; with no request yet it holds the ready pose.
     pub fn tick(&mut self, now_us: i64, request: Option<&HitRequest>, arm: &ArmState) -> JointCommand {
-        let from = |traj: &Option<JointTrajectory>| match traj {
-            Some(t) => t.at(now_us),
-            None => Sample {
-                q: arm.q.to_vec(),
-                qd: vec![0.0; arm.q.len()],
-                qdd: vec![0.0; arm.q.len()],
-            },
-        };
+        let from = |traj: &Option<JointTrajectory>| Sample::from_trajectory_or_rest(traj.as_ref(), now_us, arm.q);
         if let Some(r) = request
             && r.t_hit_us > now_us
             && self.current.as_ref() != Some(r)

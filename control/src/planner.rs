@@ -382,14 +382,7 @@ impl Planner {
     }
 
     fn current_sample(&self, now_us: i64, arm: &ArmState) -> Sample {
-        match &self.traj {
-            Some(t) => t.at(now_us),
-            None => Sample {
-                q: arm.q.to_vec(),
-                qd: vec![0.0; arm.q.len()],
-                qdd: vec![0.0; arm.q.len()],
-            },
-        }
+        Sample::from_trajectory_or_rest(self.traj.as_ref(), now_us, arm.q)
     }
 }
 

@@ -30,6 +30,21 @@ pub struct Sample {
     pub qdd: Vec<f64>,
 }
 
+impl Sample {
+    /// Where the arm's trajectory is at `now_us` or, with none yet, the measured pose `q` at
+    /// rest: the start of the next plan.
+    pub fn from_trajectory_or_rest(traj: Option<&JointTrajectory>, now_us: i64, q: &[f64]) -> Self {
+        match traj {
+            Some(t) => t.at(now_us),
+            None => Sample {
+                q: q.to_vec(),
+                qd: vec![0.0; q.len()],
+                qdd: vec![0.0; q.len()],
+            },
+        }
+    }
+}
+
 /// Ruckig found no trajectory for the input (its error, as it reports it).
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 #[error("ruckig: {0}")]

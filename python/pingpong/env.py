@@ -34,6 +34,18 @@ def check_choice(name: str, value, allowed) -> None:
         raise ValueError(f"{name}={value!r} is unknown: allowed {', '.join(map(repr, allowed))}")
 
 
+def reward_of(kind: str, legal_return, closest_m, landing_error_m, done):
+    """The reward of a step (scalars, or arrays over a vector environment's trials): see
+    TableTennisEnv's `reward`. `landing_error_m` is NaN before a landing; `closest_m` is 0 once
+    the bat met the ball."""
+    legal = np.asarray(legal_return, dtype=np.float64)
+    if kind == "sparse":
+        return legal * done
+    hit = np.asarray(closest_m) == 0.0
+    landing = np.nan_to_num(landing_error_m, nan=3.0)
+    return (legal + np.where(hit, 0.5 - np.minimum(landing, 3.0), -np.minimum(closest_m, 1.0))) * done
+
+
 def config_sets(config: Mapping[str, Any], prefix: str = "") -> list[str]:
     """A nested dict of configuration keys as the CLI's `--set KEY=VALUE` overrides.
 
@@ -223,16 +235,8 @@ class TableTennisEnv(gym.Env):
         return self._trial
 
     def _reward(self, t: _core.Trial, done: bool) -> float:
-        if self.reward_kind == "sparse":
-            return 1.0 if (t.legal_return and done) else 0.0
-        if not done:
-            return 0.0
-        r = 1.0 if t.legal_return else 0.0
-        if t.closest_m == 0.0:  # hit: the bonus, less how far from the target it landed
-            r += 0.5 - min(3.0 if t.landing_error_m is None else t.landing_error_m, 3.0)
-        else:
-            r -= min(t.closest_m, 1.0)
-        return r
+        landing = math.nan if t.landing_error_m is None else t.landing_error_m
+        return float(reward_of(self.reward_kind, t.legal_return, t.closest_m, landing, done))
 
     def _info(self) -> dict:
         t = self._trial

@@ -12,7 +12,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv as _GymVectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _core
-from .env import ACTIONS, REWARDS, action_space, check_choice, make_simulator, observation_space
+from .env import ACTIONS, REWARDS, action_space, check_choice, make_simulator, observation_space, reward_of
 
 
 class VectorEnv(_GymVectorEnv):
@@ -74,15 +74,8 @@ class VectorEnv(_GymVectorEnv):
         a = np.ascontiguousarray(np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1))
         obs, status = self._batch.step(a)
         done = status["terminated"] | status["truncated"]
-        if self.reward_kind == "sparse":
-            reward = (status["legal_return"] & done).astype(np.float64)
-        else:
-            hit = status["closest_m"] == 0.0
-            landing = np.nan_to_num(status["landing_error_m"], nan=3.0)
-            reward = (
-                status["legal_return"].astype(np.float64)
-                + np.where(hit, 0.5 - np.minimum(landing, 3.0), -np.minimum(status["closest_m"], 1.0))
-            ) * done
+        reward = reward_of(self.reward_kind, status["legal_return"], status["closest_m"],
+                           status["landing_error_m"], done)
         info = {"trial": status["trial"].astype(np.int64)}
         return obs, reward, status["terminated"], status["truncated"], info
 
