@@ -206,6 +206,8 @@ pub struct Totals {
     hits: usize,
     arm_table_trials: usize,
     latency_ms: Running,
+    /// Each cycle's output rate, 1 / latency (Hz): the statistic Fig. 5c reports.
+    output_rate_hz: Running,
     cycles: u64,
     estimates: u64,
     simulated_s: f64,
@@ -226,6 +228,11 @@ impl Totals {
         self.hits += usize::from(r.outcome.is_hit());
         self.arm_table_trials += usize::from(r.arm_table_steps > 0);
         r.latencies_ms.iter().for_each(|x| self.latency_ms.push(*x));
+        // a zero-latency oracle has no rate of its own (the cycle period bounds it)
+        r.latencies_ms
+            .iter()
+            .filter(|&&x| x > 0.0)
+            .for_each(|x| self.output_rate_hz.push(1000.0 / x));
         self.cycles += u64::from(r.cycles);
         self.estimates += u64::from(r.estimates);
         self.simulated_s += r.duration_s;
@@ -237,10 +244,11 @@ impl Totals {
         let returns = self.outcomes[0];
         let (lo, hi) = wilson95(returns, n);
         let sim_s = self.simulated_s;
-        let lat = self
-            .latency_ms
-            .moments()
-            .map(|(mean, min, max, std)| json!({"mean": mean, "min": min, "max": max, "std": std}));
+        let stats = |r: &Running| {
+            r.moments()
+                .map(|(mean, min, max, std)| json!({"mean": mean, "min": min, "max": max, "std": std}))
+        };
+        let lat = stats(&self.latency_ms);
         let outcomes: serde_json::Map<String, serde_json::Value> = OUTCOMES
             .iter()
             .zip(self.outcomes)
@@ -263,6 +271,7 @@ impl Totals {
                 "estimates": self.estimates,
                 "rate_hz": if sim_s > 0.0 { self.cycles as f64 / sim_s } else { 0.0 },
                 "latency_ms": lat,
+                "output_rate_hz": stats(&self.output_rate_hz),
             },
             "policy": rig.cfg.policy.name,
             "config": rig.cfg,

@@ -13,7 +13,15 @@ pub const DEFAULT_TOML: &str = include_str!("../configs/default.toml");
 /// The paper's scenario (`pingpong reproduce`), an overlay on the defaults.
 pub const PAPER_TOML: &str = include_str!("../configs/paper.toml");
 
-/// Built-in perception presets (`--perception NAME`): name -> TOML overlay.
+/// Preset names kept for an earlier name: (alias, the preset it stands for, why).
+pub const PRESET_ALIASES: &[(&str, &str, &str)] = &[(
+    "mixformer-40hz",
+    "mixformer-37hz",
+    "the paper's text calls its middle condition ~40 Hz; its figure measured 36.9 Hz",
+)];
+
+/// Built-in perception presets (`--perception NAME`): name -> TOML overlay (aliases included,
+/// see [`PRESET_ALIASES`]).
 pub fn perception_presets() -> BTreeMap<&'static str, &'static str> {
     BTreeMap::from([
         ("events", include_str!("../configs/perception/events.toml")),
@@ -23,8 +31,12 @@ pub fn perception_presets() -> BTreeMap<&'static str, &'static str> {
             include_str!("../configs/perception/mixformer-23hz.toml"),
         ),
         (
+            "mixformer-37hz",
+            include_str!("../configs/perception/mixformer-37hz.toml"),
+        ),
+        (
             "mixformer-40hz",
-            include_str!("../configs/perception/mixformer-40hz.toml"),
+            include_str!("../configs/perception/mixformer-37hz.toml"),
         ),
         (
             "mixformer-55hz",
@@ -126,6 +138,10 @@ pub enum LatencyKind {
     Profile,
     Fixed,
     Measured,
+    /// A speed distribution fitted to a reported rate's mean, std, min and max.
+    Speed,
+    /// Per-cycle latencies replayed from a file.
+    Trace,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -139,6 +155,14 @@ pub struct LatencyConfig {
     pub fixed_ms: f64,
     pub multiplier: f64,
     pub init_ms: f64,
+    /// speed: the per-cycle output rate's statistics (Hz).
+    pub speed_mean_hz: f64,
+    pub speed_std_hz: f64,
+    pub speed_min_hz: f64,
+    pub speed_max_hz: f64,
+    /// trace: the file (relative to the working directory) and how its rows are replayed.
+    pub trace: String,
+    pub trace_order: perception::latency::TraceOrder,
 }
 
 pub use perception::TrackerKind;
@@ -265,10 +289,26 @@ fn ms_to_us(ms: f64) -> i64 {
 }
 
 impl LatencyConfig {
-    /// The perception crate's latency model for this configuration.
-    pub fn model(&self) -> perception::LatencyModel {
+    /// The perception crate's latency model for this configuration; a trace is read (and
+    /// checked) from its file here.
+    pub fn model(&self) -> Result<perception::LatencyModel, ConfigError> {
         use perception::LatencyModel as M;
-        match self.model {
+        Ok(match self.model {
+            LatencyKind::Speed => M::Speed(perception::latency::SpeedStats {
+                mean_hz: self.speed_mean_hz,
+                std_hz: self.speed_std_hz,
+                min_hz: self.speed_min_hz,
+                max_hz: self.speed_max_hz,
+            }),
+            LatencyKind::Trace if self.trace.is_empty() => {
+                return Err(ConfigError(
+                    "perception.latency.trace: model = \"trace\" needs the trace file's path".into(),
+                ));
+            }
+            LatencyKind::Trace => M::Trace(
+                perception::latency::LatencyTrace::read(self.trace.as_ref(), self.trace_order)
+                    .map_err(|e| ConfigError(format!("perception.latency.trace: {e}")))?,
+            ),
             LatencyKind::Profile => M::Profile {
                 mean_us: self.mean_ms * 1000.0,
                 sigma_us: self.sigma_ms * 1000.0,
@@ -281,7 +321,7 @@ impl LatencyConfig {
             LatencyKind::Measured => M::Measured {
                 multiplier: self.multiplier,
             },
-        }
+        })
     }
 }
 
@@ -334,9 +374,23 @@ impl Config {
             range(&format!("perception.latency.{k}"), v, 0.0, 10000.0)?;
         }
         range("perception.latency.multiplier", l.multiplier, 1e-3, 1e3)?;
-        l.model()
-            .validate()
-            .map_err(|m| ConfigError(format!("perception.latency: {m}")))?;
+        for (k, v) in [
+            ("speed_mean_hz", l.speed_mean_hz),
+            ("speed_std_hz", l.speed_std_hz),
+            ("speed_min_hz", l.speed_min_hz),
+            ("speed_max_hz", l.speed_max_hz),
+        ] {
+            range(&format!("perception.latency.{k}"), v, 0.0, 100_000.0)?;
+        }
+        l.model()?.validate().map_err(|m| {
+            // a speed model's fields are named speed_* in the file
+            let field = if l.model == LatencyKind::Speed {
+                format!("speed_{}", m.field)
+            } else {
+                m.field.to_string()
+            };
+            ConfigError(format!("perception.latency.{field} must be {}, got {}", m.rule, m.value))
+        })?;
         let t = &p.tracker;
         range("perception.tracker.search_margin_px", t.search_margin_px, 0.0, 1000.0)?;
         range("perception.tracker.min_events", t.min_events as f64, 1.0, 1e6)?;

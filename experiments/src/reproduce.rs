@@ -7,11 +7,26 @@ use crate::stats::wilson95;
 use crate::trial::Rig;
 use sim::outcome::Outcome;
 
-/// A condition of Fig. 5c: its perception preset and the paper's result (hits / 20).
+/// A condition of Fig. 5c: its perception preset, the paper's result (hits / 20) and the
+/// tracker speed the paper measured (its figure's table: mean, std, min, max in Hz).
 pub struct Condition {
     pub preset: &'static str,
     pub label: &'static str,
     pub paper_hits: u32,
+    pub paper_speed: Speed,
+}
+
+/// A measured tracker speed (Hz).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Speed {
+    pub mean: f64,
+    pub std: f64,
+    pub min: f64,
+    pub max: f64,
+}
+
+const fn speed(mean: f64, min: f64, max: f64, std: f64) -> Speed {
+    Speed { mean, std, min, max }
 }
 
 /// The five conditions, in the paper's order (docs/reference.md §1).
@@ -20,26 +35,31 @@ pub const CONDITIONS: [Condition; 5] = [
         preset: "mixformer-23hz",
         label: "MixFormer 23.0 Hz",
         paper_hits: 0,
+        paper_speed: speed(23.0, 12.4, 37.0, 4.7),
     },
     Condition {
-        preset: "mixformer-40hz",
-        label: "MixFormer ~40 Hz",
+        preset: "mixformer-37hz",
+        label: "MixFormer 36.9 Hz",
         paper_hits: 5,
+        paper_speed: speed(36.9, 17.5, 59.5, 8.8),
     },
     Condition {
         preset: "mixformer-55hz",
         label: "MixFormer 55.3 Hz",
         paper_hits: 7,
+        paper_speed: speed(55.3, 10.6, 95.0, 17.2),
     },
     Condition {
         preset: "mixformer-frames-40hz",
         label: "MixFormer* 40 Hz frames",
         paper_hits: 2,
+        paper_speed: speed(39.9, 19.0, 83.7, 9.2),
     },
     Condition {
         preset: "keeptrack-33hz",
         label: "KeepTrack 33.2 Hz",
         paper_hits: 1,
+        paper_speed: speed(33.2, 20.9, 44.1, 4.3),
     },
 ];
 
@@ -241,6 +261,36 @@ pub fn svg(rs: &[ConditionResult]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn each_preset_draws_the_speeds_the_paper_measured() {
+        // 100,000 cycles of each condition's preset, through the configuration as a run
+        // builds it, against Fig. 5c's table: the tolerances (mean 2 %, std 10 %)
+        // are 20-60 standard errors wide at this n, so they test the fit, not the luck
+        for c in &CONDITIONS {
+            let cfg = config::load(&Sources {
+                scenario: Some(("paper scenario", config::PAPER_TOML)),
+                perception: Some(c.preset),
+                ..Sources::default()
+            })
+            .unwrap();
+            let mut lat = perception::Latency::new(cfg.perception.latency.model().unwrap(), 0, 11);
+            let hz: Vec<f64> = (0..100_000)
+                .map(|_| 1e6 / lat.cycle_us(std::time::Duration::ZERO) as f64)
+                .collect();
+            let (mean, min, max, std) = crate::stats::moments(&hz).unwrap();
+            let p = c.paper_speed;
+            assert!((mean - p.mean).abs() < 0.02 * p.mean, "{}: mean {mean}", c.preset);
+            assert!((std - p.std).abs() < 0.10 * p.std, "{}: std {std}", c.preset);
+            // inside the measured range (whole-us latencies move a rate by < 0.01 Hz), and
+            // reaching near both ends: within 12 % of the span, since the frames condition's
+            // fastest measured cycle (83.7 Hz, 4.8 std above its mean) lies in a tail a
+            // single-peaked density reaches rarely (100,000 draws: 76.7 Hz)
+            let span = p.max - p.min;
+            assert!(min >= p.min - 0.01 && max <= p.max + 0.01, "{}: {min}-{max}", c.preset);
+            assert!(min < p.min + 0.12 * span && max > p.max - 0.12 * span, "{}: {min}-{max}", c.preset);
+        }
+    }
 
     #[test]
     fn the_figure_rasterises_to_a_png_of_its_size() {

@@ -96,6 +96,9 @@ impl ConfigArgs {
 pub fn load(cfg: &ConfigArgs, perception: Option<&str>, extra: &[String]) -> Result<Config, CliError> {
     let file_text = cfg.file()?;
     let sets: Vec<String> = cfg.sets.iter().chain(extra).cloned().collect();
+    if let Some((alias, name, why)) = config::PRESET_ALIASES.iter().find(|a| Some(a.0) == perception) {
+        eprintln!("note: --perception {alias} is an alias of {name} ({why})");
+    }
     let src = Sources {
         robot: cfg.robot.as_deref(),
         file: file_text.as_ref().map(|(p, t)| (p.as_str(), t.as_str())),

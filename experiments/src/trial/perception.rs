@@ -60,7 +60,7 @@ impl PerceptionState {
         };
         let latency_seed = rand::Rng::next_u64(&mut rng(seed, Stream::Latency));
         let latency = Latency::new(
-            p.latency.model(),
+            rig.latency.clone(),
             (p.latency.init_ms * 1000.0).round() as i64,
             latency_seed,
         );

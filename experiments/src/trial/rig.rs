@@ -38,6 +38,8 @@ pub struct Rig {
     pub cameras: [Pinhole; 2],
     /// The policy's ready pose, solved once.
     pub ready_q: Vec<f64>,
+    /// The perception latency model (a trace read once, shared by every trial).
+    pub latency: perception::LatencyModel,
     /// The cameras' static images (rays and static radiance), rendered on first use and
     /// shared by every trial.
     images: OnceLock<[Arc<StaticImage>; 2]>,
@@ -146,6 +148,7 @@ impl Rig {
                 )));
             }
         }
+        let latency = cfg.perception.latency.model()?;
         Ok(Self {
             cfg,
             world,
@@ -154,6 +157,7 @@ impl Rig {
             limits,
             cameras,
             ready_q,
+            latency,
             images: OnceLock::new(),
         })
     }

@@ -1,8 +1,15 @@
 //! Perception latency on the virtual clock: how long after sampling a cycle's output appears.
 //!
-//! STARE stamps each output at `t_in + latency`. The latency is either simulated (fixed, or a
-//! seeded normal profile, so runs are reproducible bit for bit) or the measured wall time of
+//! STARE stamps each output at `t_in + latency`. The latency is either simulated (fixed, a
+//! seeded normal profile, a speed distribution fitted to a paper's reported rates, or a
+//! recorded trace replayed, so runs are reproducible bit for bit) or the measured wall time of
 //! the tracker call scaled by a speed multiplier (to emulate a slower or faster machine).
+
+mod speed;
+mod trace;
+
+pub use speed::{SpeedDistribution, SpeedStats};
+pub use trace::{LatencyTrace, TraceError, TraceOrder, format_trace};
 
 use std::time::Duration;
 
@@ -28,6 +35,11 @@ pub enum LatencyModel {
     Measured {
         multiplier: f64,
     },
+    /// Each cycle's speed (outputs per second) drawn from a Beta fitted to these statistics;
+    /// latency = 1 / speed (seeded).
+    Speed(SpeedStats),
+    /// Latencies replayed from a recorded trace, in order or drawn (seeded).
+    Trace(LatencyTrace),
 }
 
 /// A latency parameter out of its range: the field, the rule it breaks and its value.
@@ -75,16 +87,21 @@ impl LatencyModel {
                 invalid("multiplier", "finite and > 0", multiplier)
             }
             LatencyModel::Measured { .. } => Ok(()),
+            LatencyModel::Speed(stats) => stats.shape().map(|_| ()),
+            LatencyModel::Trace(_) => Ok(()),
         }
     }
 
-    /// The nominal mean latency (us) for reports: the profile's unclipped mean; `None` for a
-    /// measured model, whose mean is only known after the run.
+    /// The nominal mean latency (us) for reports: the profile's unclipped mean, a speed
+    /// distribution's E[1 / speed], a trace's mean; `None` for a measured model, whose mean is
+    /// only known after the run.
     pub fn mean_us(&self) -> Option<f64> {
-        match *self {
-            LatencyModel::Fixed { latency_us } => Some(latency_us as f64),
-            LatencyModel::Profile { mean_us, .. } => Some(mean_us),
+        match self {
+            LatencyModel::Fixed { latency_us } => Some(*latency_us as f64),
+            LatencyModel::Profile { mean_us, .. } => Some(*mean_us),
             LatencyModel::Measured { .. } => None,
+            LatencyModel::Speed(stats) => SpeedDistribution::new(*stats).ok().map(|d| d.mean_latency_us()),
+            LatencyModel::Trace(t) => Some(t.mean_us()),
         }
     }
 }
@@ -96,6 +113,10 @@ pub struct Latency {
     model: LatencyModel,
     init_us: i64,
     rng: ChaCha8Rng,
+    /// The fitted sampler of a `Speed` model.
+    speed: Option<SpeedDistribution>,
+    /// The next row of a `Trace` replayed in sequence.
+    cursor: usize,
 }
 
 impl Latency {
@@ -114,10 +135,16 @@ impl Latency {
         if init_us < 0 {
             invalid("init_us", ">= 0", init_us)?;
         }
+        let speed = match &model {
+            LatencyModel::Speed(stats) => Some(SpeedDistribution::new(*stats)?),
+            _ => None,
+        };
         Ok(Self {
             model,
             init_us,
             rng: ChaCha8Rng::seed_from_u64(seed),
+            speed,
+            cursor: 0,
         })
     }
 
@@ -129,9 +156,26 @@ impl Latency {
     /// The one exception is `Fixed { latency_us: 0 }`, a zero-latency oracle, which returns 0;
     /// the scheduler bounds its rate separately. Only `Measured` reads `measured`.
     pub fn cycle_us(&mut self, measured: Duration) -> i64 {
-        match self.model {
-            LatencyModel::Fixed { latency_us } => latency_us,
-            LatencyModel::Profile {
+        match &self.model {
+            LatencyModel::Speed(stats) => {
+                let hz = self.speed.as_ref().expect("built with the model").sample_hz(&mut self.rng);
+                let (lo, hi) = ((1e6 / stats.max_hz).round(), (1e6 / stats.min_hz).round());
+                ((1e6 / hz).round().clamp(lo, hi) as i64).max(1)
+            }
+            LatencyModel::Trace(t) => {
+                let rows = t.latencies_us();
+                let k = match t.order() {
+                    TraceOrder::Sequence => {
+                        let k = self.cursor % rows.len();
+                        self.cursor += 1;
+                        k
+                    }
+                    TraceOrder::Draw => self.rng.random_range(0..rows.len()),
+                };
+                rows[k]
+            }
+            &LatencyModel::Fixed { latency_us } => latency_us,
+            &LatencyModel::Profile {
                 mean_us,
                 sigma_us,
                 min_us,
@@ -141,7 +185,7 @@ impl Latency {
                 let x = (mean_us + sigma_us * z).clamp(min_us as f64, max_us as f64);
                 (x.round() as i64).clamp(min_us, max_us)
             }
-            LatencyModel::Measured { multiplier } => {
+            &LatencyModel::Measured { multiplier } => {
                 ((measured.as_secs_f64() * 1e6 * multiplier).round() as i64).max(1)
             }
         }
@@ -242,6 +286,50 @@ mod tests {
         assert_eq!(m.cycle_us(Duration::from_micros(4_000)), 10_000);
         assert_eq!(m.cycle_us(Duration::from_nanos(1_234_400)), 3_086); // 3086.0 us
         assert_eq!(m.cycle_us(Duration::ZERO), 1, "at least one microsecond");
+    }
+
+    #[test]
+    fn a_speed_model_draws_rates_with_the_fitted_moments() {
+        // the 23.0 Hz condition of Fig. 5c: mean 23.0, std 4.7 on [12.4, 37.0]
+        let stats = SpeedStats {
+            mean_hz: 23.0,
+            std_hz: 4.7,
+            min_hz: 12.4,
+            max_hz: 37.0,
+        };
+        let n = 50_000;
+        let lat = draws(LatencyModel::Speed(stats), 9, n);
+        let hz: Vec<f64> = lat.iter().map(|&l| 1e6 / l as f64).collect();
+        let m = hz.iter().sum::<f64>() / n as f64;
+        let s = (hz.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
+        // the SEs of a sample mean and std (the Beta's kurtosis is below the normal's, so the
+        // normal SE of the std is conservative); whole-us rounding moves a rate by < 0.001 Hz
+        assert!((m - 23.0).abs() < 4.0 * 4.7 / (n as f64).sqrt(), "mean {m}");
+        assert!((s - 4.7).abs() < 4.0 * 4.7 / (2.0 * n as f64).sqrt(), "std {s}");
+        let (lo, hi) = (hz.iter().cloned().fold(f64::MAX, f64::min), hz.iter().cloned().fold(0.0, f64::max));
+        assert!(lo >= 12.4 - 1e-3 && hi <= 37.0 + 1e-3, "support {lo} {hi}");
+        let mean_lat = lat.iter().sum::<i64>() as f64 / n as f64;
+        let nominal = LatencyModel::Speed(stats).mean_us().unwrap();
+        assert!((mean_lat - nominal).abs() < 0.01 * nominal, "{mean_lat} vs E[1/S] {nominal}");
+    }
+
+    #[test]
+    fn a_trace_replays_in_sequence_or_draws_its_rows() {
+        let t = |order| LatencyTrace::new(vec![10_000, 20_000, 90_000], order).unwrap();
+        let seq = draws(LatencyModel::Trace(t(TraceOrder::Sequence)), 1, 7);
+        assert_eq!(seq, [10_000, 20_000, 90_000, 10_000, 20_000, 90_000, 10_000]);
+        let model = LatencyModel::Trace(t(TraceOrder::Draw));
+        let n = 30_000;
+        let d = draws(model.clone(), 4, n);
+        assert_eq!(d, draws(model.clone(), 4, n), "seeded");
+        assert_ne!(d, draws(model, 5, n));
+        for row in [10_000, 20_000, 90_000] {
+            // each row a binomial(n, 1/3) share: SE 0.0027
+            let f = d.iter().filter(|&&x| x == row).count() as f64 / n as f64;
+            assert!((f - 1.0 / 3.0).abs() < 0.011, "{row}: {f}");
+        }
+        assert!(LatencyTrace::new(vec![], TraceOrder::Draw).is_none());
+        assert!(LatencyTrace::new(vec![5, 0], TraceOrder::Draw).is_none());
     }
 
     #[test]
