@@ -83,7 +83,7 @@ fn the_7_dof_arm_plays() {
     assert_eq!(rig.chain.dof(), 7);
     let recs = experiments::batch::run(&rig, 8, 5, 2, false);
     assert!(
-        recs.iter().filter(|r| r.outcome.is_hit()).count() >= 4,
+        recs.iter().filter(|r| r.outcome.touched_bat()).count() >= 4,
         "{:?}",
         recs.iter().map(|r| r.outcome).collect::<Vec<_>>()
     );

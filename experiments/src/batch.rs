@@ -204,6 +204,7 @@ pub struct Totals {
     trials: usize,
     outcomes: [usize; 5],
     hits: usize,
+    bat_contacts: usize,
     arm_table_trials: usize,
     latency_ms: Running,
     /// Each cycle's output rate, 1 / latency (Hz): the statistic Fig. 5c reports.
@@ -225,7 +226,8 @@ impl Totals {
     pub fn add(&mut self, r: &TrialRecord) {
         self.trials += 1;
         self.outcomes[OUTCOMES.iter().position(|o| *o == r.outcome).expect("an outcome")] += 1;
-        self.hits += usize::from(r.outcome.is_hit());
+        self.hits += usize::from(r.hit.is_some());
+        self.bat_contacts += usize::from(r.outcome.touched_bat());
         self.arm_table_trials += usize::from(r.arm_table_steps > 0);
         r.latencies_ms.iter().for_each(|x| self.latency_ms.push(*x));
         // a zero-latency oracle has no rate of its own (the cycle period bounds it)
@@ -258,6 +260,7 @@ impl Totals {
             "trials": n,
             "seed": seed,
             "hits": self.hits,
+            "bat_contacts": self.bat_contacts,
             "returns": returns,
             "success_rate": if n > 0 { returns as f64 / n as f64 } else { 0.0 },
             "ci95": [lo, hi],
@@ -290,7 +293,7 @@ fn opt(v: Option<f64>) -> String {
     v.map_or(String::new(), |x| format!("{x:.6}"))
 }
 
-pub const CSV_HEADER: &str = "trial,seed,launch_x,launch_y,launch_z,launch_vx,launch_vy,launch_vz,launch_wx,launch_wy,launch_wz,outcome,duration_s,bounce_t_s,bounce_x,bounce_y,contact_t_s,contact_x,contact_y,contact_z,landing_x,landing_y,est_error_at_contact_m,cycles,estimates,events,latency_mean_ms,unreachable_plans,arm_table_t_s,arm_table_steps";
+pub const CSV_HEADER: &str = "trial,seed,launch_x,launch_y,launch_z,launch_vx,launch_vy,launch_vz,launch_wx,launch_wy,launch_wz,outcome,hit,duration_s,bounce_t_s,bounce_x,bounce_y,contact_t_s,contact_x,contact_y,contact_z,landing_x,landing_y,est_error_at_contact_m,cycles,estimates,events,latency_mean_ms,unreachable_plans,arm_table_t_s,arm_table_steps";
 
 /// The header and one row per trial.
 pub fn csv(records: &[TrialRecord]) -> String {
@@ -312,6 +315,7 @@ pub fn csv_row(r: &TrialRecord) -> String {
         format!("{:.6},{:.6},{:.6}", s.v.x, s.v.y, s.v.z),
         format!("{:.6},{:.6},{:.6}", s.w.x, s.w.y, s.w.z),
         r.outcome.as_str().to_string(),
+        u8::from(r.hit.is_some()).to_string(),
         format!("{:.6}", r.duration_s),
         t(&r.bounce),
         opt(r.bounce.map(|c| c.p.x)),
@@ -362,7 +366,7 @@ pub fn table(summary: &serde_json::Value) -> String {
         100.0 * ci[0].as_f64().unwrap_or(0.0),
         100.0 * ci[1].as_f64().unwrap_or(0.0)
     );
-    s += &format!("hits          {}\n", g("hits"));
+    s += &format!("hits          {} (bat contacts {})\n", g("hits"), g("bat_contacts"));
     let outs = summary["outcomes"]
         .as_object()
         .map(|o| o.iter().map(|(k, v)| format!("{k} {v}")).collect::<Vec<_>>().join(", "))

@@ -389,7 +389,10 @@ impl Config {
             } else {
                 m.field.to_string()
             };
-            ConfigError(format!("perception.latency.{field} must be {}, got {}", m.rule, m.value))
+            ConfigError(format!(
+                "perception.latency.{field} must be {}, got {}",
+                m.rule, m.value
+            ))
         })?;
         let t = &p.tracker;
         range("perception.tracker.search_margin_px", t.search_margin_px, 0.0, 1000.0)?;

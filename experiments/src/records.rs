@@ -98,6 +98,7 @@ pub fn encode(r: &TrialRecord) -> String {
     e.f(r.duration_s);
     e.contact(r.bounce.as_ref());
     e.contact(r.contact.as_ref());
+    e.contact(r.hit.as_ref());
     e.contact(r.landing.as_ref());
     match r.est_error_at_contact_m {
         None => e.0.push(0),
@@ -141,7 +142,7 @@ pub fn decode(line: &str) -> Option<TrialRecord> {
     };
     let outcome = *OUTCOMES.get(d.u()? as usize)?;
     let duration_s = d.f()?;
-    let (bounce, contact, landing) = (d.contact()?, d.contact()?, d.contact()?);
+    let (bounce, contact, hit, landing) = (d.contact()?, d.contact()?, d.contact()?, d.contact()?);
     let est_error_at_contact_m = if d.u()? == 1 { Some(d.f()?) } else { None };
     let (cycles, estimates, events, unreachable_plans) = (d.u()? as u32, d.u()? as u32, d.u()?, d.u()? as u32);
     let n = d.u()? as usize;
@@ -156,6 +157,7 @@ pub fn decode(line: &str) -> Option<TrialRecord> {
         duration_s,
         bounce,
         contact,
+        hit,
         landing,
         est_error_at_contact_m,
         cycles,

@@ -1,10 +1,12 @@
 //! `pingpong reproduce`: the paper's perception-latency vs success experiment (Fig. 5c), five
-//! conditions on the paper's scenario, in batches of 20 trials, with Wilson 95 % intervals.
+//! conditions on the paper's scenario, in batches of 20 trials: hits as the paper counts them
+//! and legal returns, with Wilson 95 % intervals, each condition's 20-trial prediction
+//! interval against the paper's count, and the three findings' significance.
 
 use crate::batch;
 use crate::config::{self, ConfigError, Sources};
-use crate::stats::wilson95;
-use crate::trial::Rig;
+use crate::stats::{Z_ONE_SIDED_95, binomial_prediction95, two_proportion_z, wilson95};
+use crate::trial::{Rig, TrialRecord};
 use sim::outcome::Outcome;
 
 /// A condition of Fig. 5c: its perception preset, the paper's result (hits / 20) and the
@@ -65,18 +67,63 @@ pub const CONDITIONS: [Condition; 5] = [
 
 pub const TRIALS_PER_BATCH: usize = 20;
 
+/// A count over the batches: per batch of 20, in total, and its Wilson 95 % interval.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tally {
+    pub per_batch: Vec<usize>,
+    pub total: usize,
+    pub ci95: (f64, f64),
+}
+
+impl Tally {
+    fn of(records: &[TrialRecord], counts: impl Fn(&TrialRecord) -> bool) -> Self {
+        let per_batch: Vec<usize> = records
+            .chunks(TRIALS_PER_BATCH)
+            .map(|b| b.iter().filter(|r| counts(r)).count())
+            .collect();
+        let total = per_batch.iter().sum();
+        Self {
+            per_batch,
+            total,
+            ci95: wilson95(total, records.len()),
+        }
+    }
+}
+
 /// One condition's result.
 pub struct ConditionResult {
     pub preset: &'static str,
     pub label: &'static str,
     pub paper_hits: u32,
-    /// Legal returns in each batch of 20.
-    pub per_batch: Vec<usize>,
-    pub returns: usize,
     pub trials: usize,
-    pub ci95: (f64, f64),
-    pub rate_hz: f64,
+    /// The paper's success: hits (the ball sent back toward the launcher).
+    pub hits: Tally,
+    /// The stricter field's success: legal returns.
+    pub returns: Tally,
+    /// The tracker's measured output rate, per cycle (1 / latency).
+    pub speed: Speed,
     pub latency_ms: f64,
+}
+
+impl ConditionResult {
+    pub fn hit_rate(&self) -> f64 {
+        self.hits.total as f64 / self.trials as f64
+    }
+
+    pub fn return_rate(&self) -> f64 {
+        self.returns.total as f64 / self.trials as f64
+    }
+
+    /// The 95 % prediction interval of a 20-trial batch at our hit rate.
+    pub fn prediction95(&self) -> (usize, usize) {
+        binomial_prediction95(TRIALS_PER_BATCH, self.hit_rate())
+    }
+
+    /// Whether the paper's 20-trial count is inside [`Self::prediction95`].
+    pub fn paper_inside(&self) -> bool {
+        let (lo, hi) = self.prediction95();
+        (lo..=hi).contains(&(self.paper_hits as usize))
+    }
 }
 
 /// The rig of every condition: the paper scenario, the user's robot, file and `--set`s, the preset.
@@ -117,76 +164,150 @@ pub fn run(
             eprintln!("{} ...", c.label);
         }
         let recs = batch::run(&rig, batches * TRIALS_PER_BATCH, seed, threads, progress);
-        let per_batch: Vec<usize> = recs
-            .chunks(TRIALS_PER_BATCH)
-            .map(|b| b.iter().filter(|r| r.outcome == Outcome::LegalReturn).count())
-            .collect();
-        let returns: usize = per_batch.iter().sum();
         let s = batch::summary(&rig, &recs, seed);
+        let p = &s["perception"];
+        let r = |k: &str| p["output_rate_hz"][k].as_f64().unwrap_or(0.0);
         out.push(ConditionResult {
             preset: c.preset,
             label: c.label,
             paper_hits: c.paper_hits,
-            per_batch,
-            returns,
             trials: recs.len(),
-            ci95: wilson95(returns, recs.len()),
-            rate_hz: s["perception"]["rate_hz"].as_f64().unwrap_or(0.0),
-            latency_ms: s["perception"]["latency_ms"]["mean"].as_f64().unwrap_or(0.0),
+            hits: Tally::of(&recs, |r| r.hit.is_some()),
+            returns: Tally::of(&recs, |r| r.outcome == Outcome::LegalReturn),
+            speed: speed(r("mean"), r("min"), r("max"), r("std")),
+            latency_ms: p["latency_ms"]["mean"].as_f64().unwrap_or(0.0),
         });
     }
     Ok(out)
 }
 
+/// A finding of Fig. 5c as an order between two conditions' hit rates, `low` below `high`.
+pub struct Finding {
+    pub what: &'static str,
+    pub low: &'static str,
+    pub high: &'static str,
+}
+
+/// The paper's three findings (docs/reference.md §1).
+pub const FINDINGS: [Finding; 3] = [
+    Finding {
+        what: "success rises with tracker rate",
+        low: "mixformer-23hz",
+        high: "mixformer-55hz",
+    },
+    Finding {
+        what: "continuous sampling beats 40 Hz frames at a similar rate",
+        low: "mixformer-frames-40hz",
+        high: "mixformer-37hz",
+    },
+    Finding {
+        what: "the slower, more accurate tracker loses",
+        low: "keeptrack-33hz",
+        high: "mixformer-55hz",
+    },
+];
+
+impl Finding {
+    /// The one-sided two-proportion z of the order in `rs` (None if a condition is absent).
+    pub fn z(&self, rs: &[ConditionResult]) -> Option<f64> {
+        let get = |p: &str| rs.iter().find(|r| r.preset == p);
+        let (a, b) = (get(self.low)?, get(self.high)?);
+        Some(two_proportion_z(a.hits.total, a.trials, b.hits.total, b.trials))
+    }
+}
+
+fn per20(k: usize, n: usize) -> f64 {
+    TRIALS_PER_BATCH as f64 * k as f64 / n as f64
+}
+
 pub fn table(rs: &[ConditionResult]) -> String {
     let mut s = format!(
-        "{:<26} {:>8} {:>9} {:>10} {:>14} {:>17}\n",
-        "condition", "rate Hz", "lat ms", "paper /20", "ours /20", "Wilson 95 %"
+        "{:<24} {:>16} {:>6} {:>8} {:>10} {:>9} {:>7} {:>8} {:>10}\n",
+        "condition", "speed Hz", "paper", "hits/20", "Wilson", "PI95/20", "inside", "ret/20", "Wilson"
     );
     for r in rs {
-        let per20 = 20.0 * r.returns as f64 / r.trials as f64;
+        let (lo, hi) = r.prediction95();
         s += &format!(
-            "{:<26} {:>8.1} {:>9.2} {:>10} {:>14.1} {:>8.0}-{:.0} %\n",
+            "{:<24} {:>9.1} +-{:>4.1} {:>6} {:>8.1} {:>4.0}-{:<3.0}% {:>5}-{:<3} {:>7} {:>8.1} {:>4.0}-{:<3.0}%\n",
             r.label,
-            r.rate_hz,
-            r.latency_ms,
+            r.speed.mean,
+            r.speed.std,
             r.paper_hits,
-            per20,
-            100.0 * r.ci95.0,
-            100.0 * r.ci95.1
+            per20(r.hits.total, r.trials),
+            100.0 * r.hits.ci95.0,
+            100.0 * r.hits.ci95.1,
+            lo,
+            hi,
+            if r.paper_inside() { "yes" } else { "NO" },
+            per20(r.returns.total, r.trials),
+            100.0 * r.returns.ci95.0,
+            100.0 * r.returns.ci95.1,
         );
+    }
+    let batches = rs.first().map_or(0, |r| r.hits.per_batch.len());
+    s += &format!(
+        "(speed: the tracker's measured output rate per cycle, mean +- std; paper and hits: hits / 20, ours the mean of {batches} batch{}; PI95: a 20-trial batch at our hit rate; ret: legal returns)\n",
+        if batches == 1 { "" } else { "es" }
+    );
+    for f in &FINDINGS {
+        if let Some(z) = f.z(rs) {
+            s += &format!(
+                "{}: {} < {}, z = {z:.2} ({})\n",
+                f.what,
+                f.low,
+                f.high,
+                if z > Z_ONE_SIDED_95 {
+                    "significant at 5 %, one-sided"
+                } else {
+                    "not significant at 5 %"
+                }
+            );
+        }
     }
     s
 }
 
 pub fn csv(rs: &[ConditionResult]) -> String {
     let mut s = String::from(
-        "preset,condition,paper_hits_per_20,trials,returns,success_rate,ci95_low,ci95_high,rate_hz,latency_mean_ms,per_batch\n",
+        "preset,condition,paper_hits_per_20,trials,hits,hit_rate,hits_ci95_low,hits_ci95_high,hits_per_20,pi95_low_per_20,pi95_high_per_20,paper_inside_pi95,returns,return_rate,returns_ci95_low,returns_ci95_high,speed_mean_hz,speed_std_hz,speed_min_hz,speed_max_hz,latency_mean_ms,per_batch_hits,per_batch_returns\n",
     );
+    let join = |v: &[usize]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(" ");
     for r in rs {
-        let pb: Vec<String> = r.per_batch.iter().map(|x| x.to_string()).collect();
+        let (lo, hi) = r.prediction95();
         s += &format!(
-            "{},{},{},{},{},{:.6},{:.6},{:.6},{:.3},{:.3},{}\n",
+            "{},{},{},{},{},{:.6},{:.6},{:.6},{:.3},{},{},{},{},{:.6},{:.6},{:.6},{:.3},{:.3},{:.3},{:.3},{:.3},{},{}\n",
             r.preset,
             r.label,
             r.paper_hits,
             r.trials,
-            r.returns,
-            r.returns as f64 / r.trials as f64,
-            r.ci95.0,
-            r.ci95.1,
-            r.rate_hz,
+            r.hits.total,
+            r.hit_rate(),
+            r.hits.ci95.0,
+            r.hits.ci95.1,
+            per20(r.hits.total, r.trials),
+            lo,
+            hi,
+            r.paper_inside(),
+            r.returns.total,
+            r.return_rate(),
+            r.returns.ci95.0,
+            r.returns.ci95.1,
+            r.speed.mean,
+            r.speed.std,
+            r.speed.min,
+            r.speed.max,
             r.latency_ms,
-            pb.join(" ")
+            join(&r.hits.per_batch),
+            join(&r.returns.per_batch),
         );
     }
     s
 }
 
-/// Fig. 5c as an SVG bar chart: our success rate per condition with its Wilson interval, and
-/// the paper's hits/20 as markers.
+/// Fig. 5c as an SVG bar chart: our hit rate per condition with its Wilson interval and each
+/// batch's hits / 20 as dots, the paper's hits / 20 and our legal-return rate as markers.
 pub fn svg(rs: &[ConditionResult]) -> String {
-    let (w, h, left, bottom, top) = (920.0, 420.0, 70.0, 110.0, 40.0);
+    let (w, h, left, bottom, top) = (920.0, 440.0, 70.0, 130.0, 40.0);
     let plot_h = h - bottom - top;
     let y = |rate: f64| top + plot_h * (1.0 - rate);
     let bw = (w - left - 30.0) / rs.len() as f64;
@@ -194,7 +315,7 @@ pub fn svg(rs: &[ConditionResult]) -> String {
         "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
     );
     s += &format!(
-        "<text x=\"{}\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">Robotic ping-pong: success rate vs perception (Fig. 5c)</text>\n",
+        "<text x=\"{}\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">Robotic ping-pong: hits vs perception (Fig. 5c)</text>\n",
         w / 2.0
     );
     for k in 0..=5 {
@@ -211,23 +332,37 @@ pub fn svg(rs: &[ConditionResult]) -> String {
     }
     for (i, r) in rs.iter().enumerate() {
         let x0 = left + i as f64 * bw + 0.2 * bw;
-        let rate = r.returns as f64 / r.trials as f64;
+        let rate = r.hit_rate();
         s += &format!(
             "<rect x=\"{x0:.1}\" y=\"{:.1}\" width=\"{:.1}\" height=\"{:.1}\" fill=\"#4a78c2\"/>\n",
             y(rate),
             0.6 * bw,
             y(0.0) - y(rate)
         );
+        // each batch's hits / 20, spread across the bar's width so equal counts stay visible
+        let n = r.hits.per_batch.len();
+        for (j, &k) in r.hits.per_batch.iter().enumerate() {
+            let xj = x0 + 0.6 * bw * (j as f64 + 0.5) / n as f64;
+            s += &format!(
+                "<circle cx=\"{xj:.1}\" cy=\"{:.1}\" r=\"2.5\" fill=\"#9db7e3\" stroke=\"#27477a\" stroke-width=\"0.6\"/>\n",
+                y(k as f64 / TRIALS_PER_BATCH as f64)
+            );
+        }
         let xc = x0 + 0.3 * bw;
         s += &format!(
             "<line x1=\"{xc:.1}\" x2=\"{xc:.1}\" y1=\"{:.1}\" y2=\"{:.1}\" stroke=\"black\" stroke-width=\"1.5\"/>\n",
-            y(r.ci95.0),
-            y(r.ci95.1)
+            y(r.hits.ci95.0),
+            y(r.hits.ci95.1)
         );
         let paper = r.paper_hits as f64 / 20.0;
         s += &format!(
             "<circle cx=\"{xc:.1}\" cy=\"{:.1}\" r=\"5\" fill=\"#e07b24\"/>\n",
             y(paper)
+        );
+        let (xr, yr) = (x0 + 0.6 * bw + 10.0, y(r.return_rate()));
+        s += &format!(
+            "<path d=\"M{xr:.1},{:.1} l5,5 l-5,5 l-5,-5 z\" fill=\"#2e8b57\"/>\n",
+            yr - 5.0
         );
         s += &format!(
             "<text x=\"{xc:.1}\" y=\"{:.1}\" text-anchor=\"middle\">{}</text>\n",
@@ -235,24 +370,33 @@ pub fn svg(rs: &[ConditionResult]) -> String {
             r.label
         );
         s += &format!(
-            "<text x=\"{xc:.1}\" y=\"{:.1}\" text-anchor=\"middle\" fill=\"#555\">{:.1} Hz, n = {}</text>\n",
+            "<text x=\"{xc:.1}\" y=\"{:.1}\" text-anchor=\"middle\" fill=\"#555\">{:.1} +- {:.1} Hz, n = {}</text>\n",
             y(0.0) + 34.0,
-            r.rate_hz,
+            r.speed.mean,
+            r.speed.std,
             r.trials
         );
     }
+    let ly = h - 50.0;
     s += &format!(
-        "<rect x=\"{left}\" y=\"{}\" width=\"12\" height=\"12\" fill=\"#4a78c2\"/><text x=\"{}\" y=\"{}\">simulated (Wilson 95 % interval)</text>\n",
-        h - 40.0,
+        "<rect x=\"{left}\" y=\"{}\" width=\"12\" height=\"12\" fill=\"#4a78c2\"/><text x=\"{}\" y=\"{}\">simulated hits (Wilson 95 %; dots: each batch of 20)</text>\n",
+        ly - 10.0,
         left + 18.0,
-        h - 30.0
+        ly
     );
     s += &format!(
         "<circle cx=\"{}\" cy=\"{}\" r=\"5\" fill=\"#e07b24\"/><text x=\"{}\" y=\"{}\">paper, hits / 20</text>\n",
-        left + 286.0,
-        h - 34.0,
-        left + 296.0,
-        h - 30.0
+        left + 376.0,
+        ly - 4.0,
+        left + 386.0,
+        ly
+    );
+    s += &format!(
+        "<path d=\"M{},{} l5,5 l-5,5 l-5,-5 z\" fill=\"#2e8b57\"/><text x=\"{}\" y=\"{}\">simulated legal returns</text>\n",
+        left + 526.0,
+        ly - 9.0,
+        left + 536.0,
+        ly
     );
     s += "</svg>\n";
     s
@@ -288,21 +432,29 @@ mod tests {
             // single-peaked density reaches rarely (100,000 draws: 76.7 Hz)
             let span = p.max - p.min;
             assert!(min >= p.min - 0.01 && max <= p.max + 0.01, "{}: {min}-{max}", c.preset);
-            assert!(min < p.min + 0.12 * span && max > p.max - 0.12 * span, "{}: {min}-{max}", c.preset);
+            assert!(
+                min < p.min + 0.12 * span && max > p.max - 0.12 * span,
+                "{}: {min}-{max}",
+                c.preset
+            );
         }
     }
 
     #[test]
     fn the_figure_rasterises_to_a_png_of_its_size() {
+        let tally = |k| Tally {
+            per_batch: vec![k],
+            total: k,
+            ci95: wilson95(k, 20),
+        };
         let r = ConditionResult {
             preset: "p",
             label: "L",
             paper_hits: 5,
-            per_batch: vec![4],
-            returns: 4,
             trials: 20,
-            ci95: wilson95(4, 20),
-            rate_hz: 40.0,
+            hits: tally(6),
+            returns: tally(4),
+            speed: speed(40.0, 20.0, 60.0, 9.0),
             latency_ms: 25.0,
         };
         let png = crate::output::png_from_svg(&svg(&[r])).unwrap();
@@ -312,6 +464,6 @@ mod tests {
             u32::from_be_bytes(png[16..20].try_into().unwrap()),
             u32::from_be_bytes(png[20..24].try_into().unwrap()),
         );
-        assert_eq!((w, h), (920, 420));
+        assert_eq!((w, h), (920, 440));
     }
 }

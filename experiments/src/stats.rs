@@ -17,6 +17,46 @@ pub fn wilson95(k: usize, n: usize) -> (f64, f64) {
     ((centre - half).max(0.0), (centre + half).min(1.0))
 }
 
+/// The central 95 % prediction interval of a binomial(n, p) count: the smallest k_lo with
+/// P(X <= k_lo) >= 0.025 and the smallest k_hi with P(X <= k_hi) >= 0.975, so that at most
+/// 2.5 % of the mass lies on either side outside [k_lo, k_hi].
+pub fn binomial_prediction95(n: usize, p: f64) -> (usize, usize) {
+    let p = p.clamp(0.0, 1.0);
+    let mut cdf = 0.0;
+    let mut lo = None;
+    // pmf by the ratio P(k+1) / P(k) = (n - k) p / ((k + 1) (1 - p)), from P(0) = (1 - p)^n
+    let mut pmf = (1.0 - p).powi(n as i32);
+    for k in 0..=n {
+        if k > 0 {
+            pmf = if p >= 1.0 {
+                if k == n { 1.0 } else { 0.0 }
+            } else {
+                pmf * (n - k + 1) as f64 * p / (k as f64 * (1.0 - p))
+            };
+        }
+        cdf += pmf;
+        if lo.is_none() && cdf >= 0.025 - 1e-12 {
+            lo = Some(k);
+        }
+        if cdf >= 0.975 - 1e-12 {
+            return (lo.unwrap_or(k), k);
+        }
+    }
+    (lo.unwrap_or(n), n)
+}
+
+/// The one-sided two-proportion z statistic for "a/n_a < b/n_b" (pooled variance); the
+/// difference is significant at 5 % when z > 1.645 (the normal's 95th percentile).
+pub fn two_proportion_z(a: usize, n_a: usize, b: usize, n_b: usize) -> f64 {
+    let (pa, pb) = (a as f64 / n_a as f64, b as f64 / n_b as f64);
+    let pool = (a + b) as f64 / (n_a + n_b) as f64;
+    let se = (pool * (1.0 - pool) * (1.0 / n_a as f64 + 1.0 / n_b as f64)).sqrt();
+    if se == 0.0 { 0.0 } else { (pb - pa) / se }
+}
+
+/// z of a one-sided test at 5 %.
+pub const Z_ONE_SIDED_95: f64 = 1.644_853_626_951_472;
+
 /// Mean, min, max and (population) standard deviation; None for no data.
 pub fn moments(xs: &[f64]) -> Option<(f64, f64, f64, f64)> {
     if xs.is_empty() {
@@ -84,6 +124,26 @@ mod tests {
         let (lo, hi) = wilson95(0, 20);
         assert_eq!(lo, 0.0);
         assert!((hi - 0.161).abs() < 1e-3, "{hi}");
+    }
+
+    #[test]
+    fn binomial_prediction_intervals_match_the_quantiles() {
+        // binomial(20, 0.35): P(X <= 2) = 0.0121, P(X <= 3) = 0.0444, P(X <= 10) = 0.9468,
+        // P(X <= 11) = 0.9804 (binomial table), so the interval is [3, 11]
+        assert_eq!(binomial_prediction95(20, 0.35), (3, 11));
+        // binomial(20, 0.05): P(X = 0) = 0.358, P(X <= 3) = 0.9841 > 0.975 >= P(X <= 2) = 0.9245
+        assert_eq!(binomial_prediction95(20, 0.05), (0, 3));
+        assert_eq!(binomial_prediction95(20, 0.0), (0, 0));
+        assert_eq!(binomial_prediction95(20, 1.0), (20, 20));
+        assert_eq!(binomial_prediction95(20, 0.5), (6, 14));
+    }
+
+    #[test]
+    fn the_two_proportion_z_of_a_textbook_case() {
+        // 10/100 vs 20/100: pooled 0.15, SE sqrt(0.15 0.85 0.02) = 0.050498, z = 1.9803
+        assert!((two_proportion_z(10, 100, 20, 100) - 1.980_295).abs() < 1e-5);
+        assert!(two_proportion_z(20, 100, 10, 100) < 0.0);
+        assert_eq!(two_proportion_z(0, 20, 0, 20), 0.0);
     }
 
     #[test]

@@ -340,7 +340,7 @@ impl Runner {
             self.failed = true;
         }
         let s = self.state();
-        let d = if s.referee().hit().is_some() {
+        let d = if s.referee().bat_contact().is_some() {
             0.0
         } else {
             (s.arm().bat().center.coords - s.ball().p).norm()

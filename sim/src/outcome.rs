@@ -1,6 +1,7 @@
 //! The referee: classifies a trial from its contacts by the field's definition of a legal
 //! return — one bounce on the robot's side, a bat contact, then a landing on the opponent's
-//! half (docs/reference.md §4).
+//! half (docs/reference.md §4) — and records the paper's success, a hit: a bat contact after
+//! which the ball leaves toward the launcher's side, whatever happens after.
 
 use crate::table::{self, Side};
 use nalgebra::Vector3;
@@ -61,7 +62,8 @@ impl Outcome {
             Outcome::Miss => "miss",
         }
     }
-    pub fn is_hit(&self) -> bool {
+    /// Whether the ball touched the bat (in whatever direction it left).
+    pub fn touched_bat(&self) -> bool {
         matches!(self, Outcome::LegalReturn | Outcome::Out | Outcome::Net)
     }
 }
@@ -70,6 +72,9 @@ impl Outcome {
 #[derive(Clone, Debug, Default)]
 pub struct Referee {
     bounces_before_hit: u32,
+    /// The first bat contact.
+    contact: Option<Contact>,
+    /// The first bat contact that sent the ball toward the launcher (+y): the paper's hit.
     hit: Option<Contact>,
     landing: Option<Contact>,
     outcome: Option<Outcome>,
@@ -85,7 +90,13 @@ impl Referee {
         if self.outcome.is_some() {
             return self.outcome;
         }
-        let decided = match (self.hit.is_some(), c.kind) {
+        // The paper counts hits, "the robot hits the ball back" (Fig. 5c): any bat contact the
+        // ball leaves toward the launcher's half, whatever happens after (net, out, a bounce
+        // at the robot's feet). The legal return below is the stricter, field's definition.
+        if c.kind == ContactKind::Bat && self.hit.is_none() && c.v_out.y > 0.0 {
+            self.hit = Some(*c);
+        }
+        let decided = match (self.contact.is_some(), c.kind) {
             // A return may touch the net assembly (cord or post) on its way over or around it
             // (ITTF Handbook 2.7.1); an incoming ball that does flies on to the robot.
             (_, ContactKind::NetCord | ContactKind::NetPost) => None,
@@ -98,7 +109,7 @@ impl Referee {
                 Side::Opponent => Some(Outcome::Miss),
             },
             (false, ContactKind::Bat) => {
-                self.hit = Some(*c);
+                self.contact = Some(*c);
                 None
             }
             (false, ContactKind::Net | ContactKind::Floor | ContactKind::TableSide) => Some(Outcome::Miss),
@@ -121,7 +132,7 @@ impl Referee {
     /// The outcome so far; at the end of a trial an undecided one is a miss (never hit) or
     /// out (hit but never landed).
     pub fn finish(&mut self) -> Outcome {
-        *self.outcome.get_or_insert(if self.hit.is_some() {
+        *self.outcome.get_or_insert(if self.contact.is_some() {
             Outcome::Out
         } else {
             Outcome::Miss
@@ -131,6 +142,11 @@ impl Referee {
     pub fn outcome(&self) -> Option<Outcome> {
         self.outcome
     }
+    /// The first bat contact, in whatever direction the ball left.
+    pub fn bat_contact(&self) -> Option<&Contact> {
+        self.contact.as_ref()
+    }
+    /// The paper's hit: the first bat contact after which the ball left toward the launcher.
     pub fn hit(&self) -> Option<&Contact> {
         self.hit.as_ref()
     }
@@ -142,6 +158,42 @@ impl Referee {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn bat(y: f64, vy_out: f64) -> Contact {
+        Contact {
+            v_out: Vector3::new(0.0, vy_out, 1.0),
+            ..c(ContactKind::Bat, y)
+        }
+    }
+
+    #[test]
+    fn a_hit_is_a_bat_contact_the_ball_leaves_toward_the_launcher() {
+        use ContactKind::*;
+        let run = |seq: &[Contact]| {
+            let mut r = Referee::new();
+            seq.iter().for_each(|c| {
+                r.on_contact(c);
+            });
+            (r.finish(), r.hit().map(|c| c.v_out.y))
+        };
+        let t = |y| c(Table, y);
+        // hit back into the net, or out, or a volley: a hit, not a legal return
+        assert_eq!(run(&[t(-0.7), bat(-1.5, 3.0), c(Net, 0.0)]), (Outcome::Net, Some(3.0)));
+        assert_eq!(run(&[t(-0.7), bat(-1.5, 0.2), t(-0.4)]), (Outcome::Out, Some(0.2)));
+        assert_eq!(run(&[bat(-1.2, 2.0), t(0.8)]), (Outcome::Out, Some(2.0)));
+        assert_eq!(
+            run(&[t(-0.7), bat(-1.5, 3.0), t(0.8)]),
+            (Outcome::LegalReturn, Some(3.0))
+        );
+        // a touch that lets the ball fly on past the robot is not one
+        assert_eq!(run(&[t(-0.7), bat(-1.5, -4.0), c(Floor, -2.5)]), (Outcome::Out, None));
+        // a second touch of the same swing that sends it back is
+        assert_eq!(
+            run(&[t(-0.7), bat(-1.5, -0.5), bat(-1.5, 2.5), c(Floor, 1.0)]),
+            (Outcome::Out, Some(2.5))
+        );
+        assert_eq!(run(&[t(-0.7), t(-1.2)]), (Outcome::DoubleBounce, None));
+    }
 
     fn c(kind: ContactKind, y: f64) -> Contact {
         Contact {

@@ -13,8 +13,9 @@ use std::time::Instant;
 /// of 20 trials; writes fig5c.csv, fig5c.svg and fig5c.png.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Batches of 20 trials per condition.
-    #[arg(long, default_value_t = 1)]
+    /// Batches of 20 trials per condition: 10 by default, enough for the three findings to
+    /// be significant; 1 is the paper's single batch.
+    #[arg(long, default_value_t = 10)]
     pub batches: usize,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,

@@ -61,7 +61,10 @@ pub struct TrialRecord {
     pub outcome: Outcome,
     pub duration_s: f64,
     pub bounce: Option<Contact>,
+    /// The first bat contact.
     pub contact: Option<Contact>,
+    /// The paper's hit: the first bat contact after which the ball left toward the launcher.
+    pub hit: Option<Contact>,
     pub landing: Option<Contact>,
     /// Distance from the latest published estimate to the true ball at the bat contact.
     pub est_error_at_contact_m: Option<f64>,

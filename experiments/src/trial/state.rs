@@ -240,7 +240,7 @@ impl<'r> TrialState<'r> {
                     w: next.w,
                 },
             );
-            if c.kind == ContactKind::Bat && self.referee.hit().is_none() {
+            if c.kind == ContactKind::Bat && self.referee.bat_contact().is_none() {
                 self.est_error_at_contact = self.latest.as_ref().map(|e| (Vector3::from(e.xyz) - c.p).norm());
             }
             if self.referee.on_contact(c).is_some() {
@@ -423,7 +423,8 @@ impl<'r> TrialState<'r> {
             outcome,
             duration_s: self.end_us.min(self.t_max_us) as f64 * 1e-6,
             bounce,
-            contact: self.referee.hit().copied(),
+            contact: self.referee.bat_contact().copied(),
+            hit: self.referee.hit().copied(),
             landing: self.referee.landing().copied(),
             est_error_at_contact_m: self.est_error_at_contact,
             cycles: self.cycles,

@@ -158,7 +158,11 @@ impl Latency {
     pub fn cycle_us(&mut self, measured: Duration) -> i64 {
         match &self.model {
             LatencyModel::Speed(stats) => {
-                let hz = self.speed.as_ref().expect("built with the model").sample_hz(&mut self.rng);
+                let hz = self
+                    .speed
+                    .as_ref()
+                    .expect("built with the model")
+                    .sample_hz(&mut self.rng);
                 let (lo, hi) = ((1e6 / stats.max_hz).round(), (1e6 / stats.min_hz).round());
                 ((1e6 / hz).round().clamp(lo, hi) as i64).max(1)
             }
@@ -306,11 +310,17 @@ mod tests {
         // normal SE of the std is conservative); whole-us rounding moves a rate by < 0.001 Hz
         assert!((m - 23.0).abs() < 4.0 * 4.7 / (n as f64).sqrt(), "mean {m}");
         assert!((s - 4.7).abs() < 4.0 * 4.7 / (2.0 * n as f64).sqrt(), "std {s}");
-        let (lo, hi) = (hz.iter().cloned().fold(f64::MAX, f64::min), hz.iter().cloned().fold(0.0, f64::max));
+        let (lo, hi) = (
+            hz.iter().cloned().fold(f64::MAX, f64::min),
+            hz.iter().cloned().fold(0.0, f64::max),
+        );
         assert!(lo >= 12.4 - 1e-3 && hi <= 37.0 + 1e-3, "support {lo} {hi}");
         let mean_lat = lat.iter().sum::<i64>() as f64 / n as f64;
         let nominal = LatencyModel::Speed(stats).mean_us().unwrap();
-        assert!((mean_lat - nominal).abs() < 0.01 * nominal, "{mean_lat} vs E[1/S] {nominal}");
+        assert!(
+            (mean_lat - nominal).abs() < 0.01 * nominal,
+            "{mean_lat} vs E[1/S] {nominal}"
+        );
     }
 
     #[test]

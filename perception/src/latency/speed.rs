@@ -60,7 +60,11 @@ impl SpeedStats {
             return Err(err("max_hz", format!("finite and > min_hz ({min_hz})"), max_hz));
         }
         if !(mean_hz > min_hz && mean_hz < max_hz) {
-            return Err(err("mean_hz", format!("inside (min_hz, max_hz) = ({min_hz}, {max_hz})"), mean_hz));
+            return Err(err(
+                "mean_hz",
+                format!("inside (min_hz, max_hz) = ({min_hz}, {max_hz})"),
+                mean_hz,
+            ));
         }
         let max_std = self.max_std_hz();
         if !(std_hz.is_finite() && std_hz >= 0.0 && std_hz <= max_std) {
@@ -180,7 +184,10 @@ mod tests {
         let at_bound = stats(55.3, 0.0, 10.6, 95.0);
         let bound = at_bound.max_std_hz();
         let (a, b) = stats(55.3, bound, 10.6, 95.0).shape().unwrap().unwrap();
-        assert!((a.min(b) - 1.0).abs() < 1e-9, "at the bound the smaller shape is 1: {a} {b}");
+        assert!(
+            (a.min(b) - 1.0).abs() < 1e-9,
+            "at the bound the smaller shape is 1: {a} {b}"
+        );
         assert_eq!(at_bound.shape().unwrap(), None, "zero std: a constant speed");
     }
 

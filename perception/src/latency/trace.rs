@@ -196,11 +196,21 @@ mod tests {
 
     #[test]
     fn both_formats_comments_and_headers_parse() {
-        assert_eq!(parse("18000\n  20500 \n\n# slow one\n94000\n"), Ok(vec![18_000, 20_500, 94_000]));
-        assert_eq!(parse("# from stare\nt_us,latency_us\n0,18000\n18000,21000.4\n"), Ok(vec![18_000, 21_000]));
+        assert_eq!(
+            parse("18000\n  20500 \n\n# slow one\n94000\n"),
+            Ok(vec![18_000, 20_500, 94_000])
+        );
+        assert_eq!(
+            parse("# from stare\nt_us,latency_us\n0,18000\n18000,21000.4\n"),
+            Ok(vec![18_000, 21_000])
+        );
         assert_eq!(parse("latency_us\n5\n"), Ok(vec![5]));
         let text = format_trace("a test", [(0, 17_000), (17_000, 25_000)]);
-        assert_eq!(parse(&text), Ok(vec![17_000, 25_000]), "what format_trace writes reads back");
+        assert_eq!(
+            parse(&text),
+            Ok(vec![17_000, 25_000]),
+            "what format_trace writes reads back"
+        );
     }
 
     #[test]
@@ -231,7 +241,9 @@ mod tests {
         std::fs::write(&p, "10000\n\n1e400\n").unwrap();
         let e = LatencyTrace::read(&p, TraceOrder::Draw).unwrap_err().to_string();
         assert!(e.contains("bad.csv, line 3: latency_us \"1e400\""), "{e}");
-        let e = LatencyTrace::read(&dir.join("absent.csv"), TraceOrder::Draw).unwrap_err().to_string();
+        let e = LatencyTrace::read(&dir.join("absent.csv"), TraceOrder::Draw)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("absent.csv: cannot read"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
