@@ -338,8 +338,25 @@ pub fn csv_row(r: &TrialRecord) -> String {
     row.join(",") + "\n"
 }
 
+/// One trial's run of a latency trace: its name and its cycles' latencies (us).
+pub fn trace_run(r: &TrialRecord) -> (String, Vec<i64>) {
+    // the record keeps whole-us latencies in ms: x 1000 and rounding is exact
+    let us = r.latencies_ms.iter().map(|ms| (ms * 1000.0).round() as i64).collect();
+    (format!("trial {} (seed {})", r.trial, r.seed), us)
+}
+
+/// A measured batch's per-cycle latencies, trial by trial, as a trace file that
+/// `perception.latency.model = "trace"` replays.
+pub fn latency_trace(runs: &[(String, Vec<i64>)], multiplier: f64) -> String {
+    perception::latency::format_trace(
+        &format!("pingpong batch, perception.latency.model = \"measured\", multiplier {multiplier}"),
+        runs.iter().map(|(n, l)| (n.clone(), l.as_slice())),
+    )
+}
+
 /// Writes a complete batch's `summary.json` and `trials.csv` into `out` (atomically), as
-/// `pingpong batch` does, and returns the summary.
+/// `pingpong batch` does, and with a measured latency model `latency_trace.csv`; returns the
+/// summary.
 pub fn write_outputs(out: &Path, rig: &Rig, seed: u64, records: &[TrialRecord]) -> std::io::Result<serde_json::Value> {
     let mut s = summary(rig, records, seed);
     s["complete"] = json!(true);
@@ -348,6 +365,13 @@ pub fn write_outputs(out: &Path, rig: &Rig, seed: u64, records: &[TrialRecord]) 
         (serde_json::to_string_pretty(&s).expect("summary serialises") + "\n").as_bytes(),
     )?;
     crate::output::write_atomic(&out.join("trials.csv"), csv(records).as_bytes())?;
+    if let perception::LatencyModel::Measured { multiplier } = rig.latency {
+        let runs: Vec<_> = records.iter().map(trace_run).collect();
+        crate::output::write_atomic(
+            &out.join("latency_trace.csv"),
+            latency_trace(&runs, multiplier).as_bytes(),
+        )?;
+    }
     Ok(s)
 }
 

@@ -138,9 +138,15 @@ fn sensor_of(seq: &Sequence) -> SensorSize {
     }
 }
 
-/// Runs the tracker on one sequence; returns one predicted box per GT row, row 0 the
-/// initialisation box.
-pub fn run_sequence(seq: &Sequence, spec: &RunSpec) -> Result<Vec<BBox>, RunError> {
+/// One sequence's run: one predicted box per GT row (row 0 the initialisation box), and the
+/// latency (us) of every tracker cycle, in order (the asynchronous mode's base cycles).
+pub struct SequenceRun {
+    pub boxes: Vec<BBox>,
+    pub latencies_us: Vec<i64>,
+}
+
+/// Runs the tracker on one sequence.
+pub fn run_sequence(seq: &Sequence, spec: &RunSpec) -> Result<SequenceRun, RunError> {
     let mut tracker = tracker_for(seq, spec)?;
     let e = &spec.enhancements;
     if e.cas {
@@ -160,6 +166,7 @@ pub fn run_sequence(seq: &Sequence, spec: &RunSpec) -> Result<Vec<BBox>, RunErro
     let t_end = (seq.gt_times_s.last().copied().unwrap_or(0.0) * 1e6).round() as i64;
     let mut latency =
         Latency::try_new(spec.latency.clone(), spec.init_us, spec.seed).map_err(|e| RunError::Input(e.to_string()))?;
+    latency.keep_log();
     let boxes = match spec.mode {
         Mode::Stare => {
             let out = match &e.asynchronous {
@@ -226,7 +233,10 @@ pub fn run_sequence(seq: &Sequence, spec: &RunSpec) -> Result<Vec<BBox>, RunErro
     if let Some(row0) = boxes.first_mut() {
         *row0 = first;
     }
-    Ok(boxes)
+    Ok(SequenceRun {
+        boxes,
+        latencies_us: latency.take_log(),
+    })
 }
 
 /// A tracker's fault mid-sequence.

@@ -634,3 +634,116 @@ fn every_tracker_searches_the_whole_imx636_sensor() {
         "circle-fit {fit} against the centroid's {centroid}"
     );
 }
+
+#[test]
+fn a_measured_stare_writes_a_trace_that_batches_replay_deterministically() {
+    let ds = dataset("trace");
+    let out = tmp("trace-out");
+    // the centroid's wall time x 2000: microseconds become a slow tracker's milliseconds
+    stare(&ds, &out, &["--tracker", "centroid", "--latency", "measured:2000"]);
+    let trace = out.join("latency_trace.csv");
+    let text = std::fs::read_to_string(&trace).unwrap();
+    let rows: Vec<i64> = text
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .map(|l| l.parse().unwrap())
+        .collect();
+    assert!(
+        text.contains("# sequence circle_a") && text.contains("# sequence circle_b"),
+        "{text:.200}"
+    );
+    // every cycle of 3.5 s of sequences, each at least a microsecond
+    assert!(rows.len() > 20 && rows.iter().all(|&l| l >= 1), "{} rows", rows.len());
+    let batch = |order: &str, threads: &str, name: &str| {
+        let dir = tmp(name);
+        let o = pingpong()
+            .args(["batch", "--trials", "6", "--seed", "4", "--threads", threads, "--out"])
+            .arg(&dir)
+            .args(["--set", "perception.latency.model=\"trace\"", "--set"])
+            .arg(format!("perception.latency.trace={:?}", trace.display().to_string()))
+            .args(["--set", &format!("perception.latency.trace_order=\"{order}\"")])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let read = |f: &str| std::fs::read(dir.join(f)).unwrap();
+        let s: serde_json::Value = serde_json::from_slice(&read("summary.json")).unwrap();
+        (read("summary.json"), read("trials.csv"), s)
+    };
+    let (lo, hi) = (*rows.iter().min().unwrap() as f64, *rows.iter().max().unwrap() as f64);
+    for order in ["sequence", "draw"] {
+        let a = batch(order, "1", &format!("trace-{order}-1"));
+        let b = batch(order, "2", &format!("trace-{order}-2"));
+        let c = batch(order, "2", &format!("trace-{order}-2b"));
+        assert!(
+            a.0 == b.0 && a.1 == b.1 && b.0 == c.0 && b.1 == c.1,
+            "{order}: outputs differ"
+        );
+        // the replayed latencies are the trace's
+        let l = &a.2["perception"]["latency_ms"];
+        let (min, max) = (l["min"].as_f64().unwrap() * 1e3, l["max"].as_f64().unwrap() * 1e3);
+        assert!(
+            min >= lo - 0.5 && max <= hi + 0.5,
+            "{order}: {min}-{max} outside {lo}-{hi}"
+        );
+    }
+    // in sequence, every trial replays the trace from its first row: trial 0's cycles are
+    // rows 0.. (its latency mean is the mean of its first `cycles` rows)
+    let (_, csv, _) = batch("sequence", "2", "trace-seq-rows");
+    let csv = String::from_utf8(csv).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let row: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
+    let col = |k: &str| row[header.iter().position(|h| *h == k).unwrap()];
+    let cycles: usize = col("cycles").parse().unwrap();
+    let mean_ms: f64 = col("latency_mean_ms").parse().unwrap();
+    let want = rows.iter().cycle().take(cycles).sum::<i64>() as f64 / cycles as f64 / 1e3;
+    assert!((mean_ms - want).abs() < 1e-5, "{mean_ms} vs {want}");
+    // a measured batch writes its own trace: a row per cycle of every trial
+    let dir = tmp("trace-measured-batch");
+    let o = pingpong()
+        .args(["batch", "--trials", "3", "--out"])
+        .arg(&dir)
+        .args(["--set", "perception.latency.model=\"measured\""])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.join("summary.json")).unwrap()).unwrap();
+    let text = std::fs::read_to_string(dir.join("latency_trace.csv")).unwrap();
+    let n = text.lines().filter(|l| !l.starts_with('#')).count();
+    assert_eq!(n as u64, s["perception"]["cycles"].as_u64().unwrap());
+    assert_eq!(text.matches("# trial ").count(), 3);
+}
+
+#[test]
+fn a_bad_trace_is_named_by_file_and_line() {
+    let dir = tmp("bad-trace");
+    std::fs::create_dir_all(&dir).unwrap();
+    for (text, what) in [
+        ("", "no latencies"),
+        ("18000\n-3\n", "line 2: latency_us -3"),
+        ("18000\n\nslow\n", "line 3: latency_us \"slow\""),
+        ("NaN\n", "line 1: latency_us \"NaN\""),
+    ] {
+        let f = dir.join("trace.csv");
+        std::fs::write(&f, text).unwrap();
+        let out = dir.join("out");
+        let o = pingpong()
+            .args(["batch", "--trials", "1", "--out"])
+            .arg(&out)
+            .args(["--set", "perception.latency.model=\"trace\"", "--set"])
+            .arg(format!("perception.latency.trace={:?}", f.display().to_string()))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{text:?}: {err}");
+        assert!(err.contains("trace.csv") && err.contains(what), "{text:?}: {err}");
+        assert!(!out.exists(), "nothing written");
+    }
+    let o = pingpong()
+        .args(["batch", "--trials", "1", "--out"])
+        .arg(dir.join("out"))
+        .args(["--set", "perception.latency.model=\"trace\""])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("perception.latency.trace"));
+}

@@ -67,8 +67,16 @@ pub fn run(args: Args) -> Result<(), CliError> {
         .map_err(|e| bad_input(format!("{}: {e}", csv_path.display())))?;
     let mut csv_error = csv.write(format!("{}\n", batch::CSV_HEADER).as_bytes()).err();
     let mut totals = batch::Totals::default();
+    let measured = match rig.latency {
+        perception::LatencyModel::Measured { multiplier } => Some(multiplier),
+        _ => None,
+    };
+    let mut trace_runs = Vec::new();
     let sink = |r: TrialRecord| {
         totals.add(&r);
+        if measured.is_some() {
+            trace_runs.push(batch::trace_run(&r));
+        }
         if let Err(e) = csv.write(batch::csv_row(&r).as_bytes()) {
             csv_error.get_or_insert(e);
         }
@@ -104,6 +112,11 @@ pub fn run(args: Args) -> Result<(), CliError> {
         None => csv.commit(),
     };
     csv_done.map_err(|e| failed(format!("writing {}: {e}", csv_path.display())))?;
+    // a measured batch's cycles, replayable by perception.latency.model = "trace"
+    if let Some(multiplier) = measured {
+        let text = batch::latency_trace(&trace_runs, multiplier);
+        write(&out.join("latency_trace.csv"), text.as_bytes())?;
+    }
     if let Some((trial, message)) = stopped {
         return Err(CliError::TrackerFault(format!(
             "trial {trial}: {message}\nthe batch is incomplete: {} of {trials} trials kept in {} (\"complete\": false) and {}; fix the tracker and run again with --resume",

@@ -126,12 +126,13 @@ pub fn run(args: Args) -> Result<(), CliError> {
     // Everything is read and run before anything is written; only a faulted external
     // tracker writes early: the sequences it finished, marked incomplete.
     let mut preds = Vec::new();
+    let mut traces = Vec::new();
     let mut rows = Vec::new();
     let mut failed = None;
     for (i, name) in names.iter().enumerate() {
         let seq = perception::dataset::load_sequence(&dataset, name).map_err(bad_input)?;
-        let boxes = match ev::run_sequence(&seq, &spec) {
-            Ok(b) => b,
+        let ev::SequenceRun { boxes, latencies_us } = match ev::run_sequence(&seq, &spec) {
+            Ok(run) => run,
             Err(ev::RunError::Input(m)) => return Err(bad_input(m)),
             // a tracker that never ran is bad configuration; one that ran before, a fault
             Err(ev::RunError::Start(m)) if i == 0 => return Err(bad_input(format!("--tracker-command: {m}"))),
@@ -145,6 +146,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         let scores = ev::score(&seq.gt, &rows_f, &out.join(format!("{name}.txt"))).map_err(bad_input)?;
         rows.push((name.clone(), scores));
         preds.push((name.clone(), text));
+        traces.push((format!("sequence {name}"), latencies_us));
         if interactive() {
             eprint!("\rsequence {}/{}", i + 1, names.len());
         }
@@ -155,6 +157,15 @@ pub fn run(args: Args) -> Result<(), CliError> {
         write(&out.join(format!("{name}.txt")), text.as_bytes())?;
     }
     write(&out.join("metrics.csv"), t.csv().as_bytes())?;
+    // a measured run's cycles, replayable by perception.latency.model = "trace"
+    if let perception::LatencyModel::Measured { multiplier } = spec.latency {
+        let origin = format!(
+            "pingpong stare --tracker {} --latency measured:{multiplier}",
+            spec.tracker
+        );
+        let text = perception::latency::format_trace(&origin, traces.iter().map(|(n, l)| (n.clone(), l.as_slice())));
+        write(&out.join("latency_trace.csv"), text.as_bytes())?;
+    }
     let done: Vec<&String> = preds.iter().map(|(n, _)| n).collect();
     let status = match &failed {
         None => serde_json::json!({ "complete": true, "sequences": done }),

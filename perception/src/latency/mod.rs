@@ -117,6 +117,8 @@ pub struct Latency {
     speed: Option<SpeedDistribution>,
     /// The next row of a `Trace` replayed in sequence.
     cursor: usize,
+    /// Every cycle's latency so far, when kept (see [`Latency::keep_log`]).
+    log: Option<Vec<i64>>,
 }
 
 impl Latency {
@@ -145,6 +147,7 @@ impl Latency {
             rng: ChaCha8Rng::seed_from_u64(seed),
             speed,
             cursor: 0,
+            log: None,
         })
     }
 
@@ -156,6 +159,25 @@ impl Latency {
     /// The one exception is `Fixed { latency_us: 0 }`, a zero-latency oracle, which returns 0;
     /// the scheduler bounds its rate separately. Only `Measured` reads `measured`.
     pub fn cycle_us(&mut self, measured: Duration) -> i64 {
+        let l = self.draw_us(measured);
+        if let Some(log) = &mut self.log {
+            log.push(l);
+        }
+        l
+    }
+
+    /// Keeps every cycle's latency from now on, to be written as a trace
+    /// ([`format_trace`]) that a `Trace` model replays.
+    pub fn keep_log(&mut self) {
+        self.log.get_or_insert_with(Vec::new);
+    }
+
+    /// The latencies kept since [`Latency::keep_log`] (emptied).
+    pub fn take_log(&mut self) -> Vec<i64> {
+        self.log.as_mut().map(std::mem::take).unwrap_or_default()
+    }
+
+    fn draw_us(&mut self, measured: Duration) -> i64 {
         match &self.model {
             LatencyModel::Speed(stats) => {
                 let hz = self

@@ -171,12 +171,16 @@ enum ParseError {
     Empty,
 }
 
-/// A trace file's text from measured cycles: `t_us,latency_us` rows under a comment naming
-/// where they were measured, readable by [`LatencyTrace::read`].
-pub fn format_trace(origin: &str, cycles: impl IntoIterator<Item = (i64, i64)>) -> String {
-    let mut s = format!("# latency trace: {origin}\nt_us,latency_us\n");
-    for (t, l) in cycles {
-        s += &format!("{t},{l}\n");
+/// A trace file's text: runs of per-cycle latencies (us), one per line, each run under a
+/// comment naming it, after a first comment saying where they were measured; readable by
+/// [`LatencyTrace::read`], which replays the runs' cycles in file order.
+pub fn format_trace<'a>(origin: &str, runs: impl IntoIterator<Item = (String, &'a [i64])>) -> String {
+    let mut s = format!("# latency trace (us per cycle): {origin}\n");
+    for (name, cycles) in runs {
+        s += &format!("# {name}\n");
+        for l in cycles {
+            s += &format!("{l}\n");
+        }
     }
     s
 }
@@ -205,10 +209,11 @@ mod tests {
             Ok(vec![18_000, 21_000])
         );
         assert_eq!(parse("latency_us\n5\n"), Ok(vec![5]));
-        let text = format_trace("a test", [(0, 17_000), (17_000, 25_000)]);
+        let runs: [(String, &[i64]); 2] = [("run 0".into(), &[17_000, 25_000]), ("run 1".into(), &[9])];
+        let text = format_trace("a test", runs);
         assert_eq!(
             parse(&text),
-            Ok(vec![17_000, 25_000]),
+            Ok(vec![17_000, 25_000, 9]),
             "what format_trace writes reads back"
         );
     }
