@@ -160,6 +160,8 @@ pub struct LatencyConfig {
     pub speed_std_hz: f64,
     pub speed_min_hz: f64,
     pub speed_max_hz: f64,
+    /// speed: a factor on all four (a faster or slower tracker of the same relative spread).
+    pub speed_scale: f64,
     /// trace: the file (relative to the working directory) and how its rows are replayed.
     pub trace: String,
     pub trace_order: perception::latency::TraceOrder,
@@ -295,10 +297,10 @@ impl LatencyConfig {
         use perception::LatencyModel as M;
         Ok(match self.model {
             LatencyKind::Speed => M::Speed(perception::latency::SpeedStats {
-                mean_hz: self.speed_mean_hz,
-                std_hz: self.speed_std_hz,
-                min_hz: self.speed_min_hz,
-                max_hz: self.speed_max_hz,
+                mean_hz: self.speed_mean_hz * self.speed_scale,
+                std_hz: self.speed_std_hz * self.speed_scale,
+                min_hz: self.speed_min_hz * self.speed_scale,
+                max_hz: self.speed_max_hz * self.speed_scale,
             }),
             LatencyKind::Trace if self.trace.is_empty() => {
                 return Err(ConfigError(
@@ -382,6 +384,7 @@ impl Config {
         ] {
             range(&format!("perception.latency.{k}"), v, 0.0, 100_000.0)?;
         }
+        range("perception.latency.speed_scale", l.speed_scale, 0.01, 100.0)?;
         l.model()?.validate().map_err(|m| {
             // a speed model's fields are named speed_* in the file
             let field = if l.model == LatencyKind::Speed {

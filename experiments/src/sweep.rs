@@ -150,6 +150,12 @@ pub struct PointResult {
     pub ci95: [f64; 2],
     pub rate_hz: f64,
     pub latency_mean_ms: f64,
+    /// Hits as the paper counts them (the ball sent back toward the launcher), with their
+    /// Wilson interval (absent from points stored before hits were counted).
+    #[serde(default)]
+    pub hits: usize,
+    #[serde(default)]
+    pub hits_ci95: [f64; 2],
 }
 
 impl PointResult {
@@ -166,6 +172,11 @@ impl PointResult {
             ci95: [f(&s["ci95"][0]), f(&s["ci95"][1])],
             rate_hz: f(&s["perception"]["rate_hz"]),
             latency_mean_ms: f(&s["perception"]["latency_ms"]["mean"]),
+            hits: s["hits"].as_u64().unwrap_or(0) as usize,
+            hits_ci95: {
+                let (lo, hi) = crate::stats::wilson95(s["hits"].as_u64().unwrap_or(0) as usize, records.len());
+                [lo, hi]
+            },
         }
     }
 }
@@ -288,11 +299,24 @@ pub fn merge(dirs: &[PathBuf]) -> Result<(Spec, Vec<PointResult>), SweepError> {
 }
 
 pub fn csv(key: &str, rs: &[PointResult]) -> String {
-    let mut s = format!("{key},policy,trials,returns,success_rate,ci95_low,ci95_high,rate_hz,latency_mean_ms\n");
+    let mut s = format!(
+        "{key},policy,trials,returns,success_rate,ci95_low,ci95_high,rate_hz,latency_mean_ms,hits,hits_ci95_low,hits_ci95_high\n"
+    );
     for r in rs {
         s += &format!(
-            "{},{},{},{},{:.6},{:.6},{:.6},{:.3},{:.3}\n",
-            r.value, r.policy, r.trials, r.returns, r.success_rate, r.ci95[0], r.ci95[1], r.rate_hz, r.latency_mean_ms
+            "{},{},{},{},{:.6},{:.6},{:.6},{:.3},{:.3},{},{:.6},{:.6}\n",
+            r.value,
+            r.policy,
+            r.trials,
+            r.returns,
+            r.success_rate,
+            r.ci95[0],
+            r.ci95[1],
+            r.rate_hz,
+            r.latency_mean_ms,
+            r.hits,
+            r.hits_ci95[0],
+            r.hits_ci95[1]
         );
     }
     s
@@ -495,6 +519,8 @@ mod tests {
             ci95: [rate * 0.8, (rate * 1.2).min(1.0)],
             rate_hz: 50.0,
             latency_mean_ms: 20.0,
+            hits: 0,
+            hits_ci95: [0.0, 0.2],
         };
         let rs = [
             r("10", "planner", 0.9),
