@@ -13,6 +13,14 @@ pub const DEFAULT_TOML: &str = include_str!("../configs/default.toml");
 /// The paper's scenario (`pingpong reproduce`), an overlay on the defaults.
 pub const PAPER_TOML: &str = include_str!("../configs/paper.toml");
 
+/// The paper's scenarios (`reproduce --scenario NAME`): name -> TOML overlay. `paper` is the
+/// rig of Fig. 5a (one arc from the machine to the bat); `paper-table` bounces the ball on the
+/// robot's half first.
+pub const SCENARIOS: &[(&str, &str)] = &[
+    ("paper", PAPER_TOML),
+    ("paper-table", include_str!("../configs/paper-table.toml")),
+];
+
 /// Preset names kept for an earlier name: (alias, the preset it stands for, why).
 pub const PRESET_ALIASES: &[(&str, &str, &str)] = &[(
     "mixformer-40hz",

@@ -5,7 +5,7 @@
 
 use crate::batch;
 use crate::config::{self, ConfigError, Sources};
-use crate::stats::{Z_ONE_SIDED_95, binomial_prediction95, two_proportion_z, wilson95};
+use crate::stats::{Z_ONE_SIDED_95, binomial_prediction95, mcnemar_z, two_proportion_z, wilson95};
 use crate::trial::{Rig, TrialRecord};
 use sim::outcome::Outcome;
 
@@ -100,6 +100,8 @@ pub struct ConditionResult {
     pub hits: Tally,
     /// The stricter field's success: legal returns.
     pub returns: Tally,
+    /// Each trial's hit, in trial order (trial i of every condition shares its launch).
+    pub hit_per_trial: Vec<bool>,
     /// The tracker's measured output rate, per cycle (1 / latency).
     pub speed: Speed,
     pub latency_ms: f64,
@@ -126,17 +128,30 @@ impl ConditionResult {
     }
 }
 
-/// The rig of every condition: the paper scenario, the user's robot, file and `--set`s, the preset.
+/// The rig of every condition: the paper scenario named `scenario` (see
+/// [`config::SCENARIOS`]), the user's robot, file and `--set`s, the preset.
 pub fn rigs(
+    scenario: &str,
     robot: Option<&str>,
     file: Option<(&str, &str)>,
     sets: &[String],
 ) -> Result<Vec<(&'static Condition, Rig)>, ConfigError> {
+    let text = config::SCENARIOS
+        .iter()
+        .find(|(n, _)| *n == scenario)
+        .map(|(_, t)| *t)
+        .ok_or_else(|| {
+            let names: Vec<&str> = config::SCENARIOS.iter().map(|(n, _)| *n).collect();
+            ConfigError(format!(
+                "--scenario {scenario:?} is unknown: allowed {}",
+                names.join(", ")
+            ))
+        })?;
     CONDITIONS
         .iter()
         .map(|c| {
             let cfg = config::load(&Sources {
-                scenario: Some(("paper scenario", config::PAPER_TOML)),
+                scenario: Some(("paper scenario", text)),
                 robot,
                 file,
                 perception: Some(c.preset),
@@ -148,8 +163,10 @@ pub fn rigs(
 }
 
 /// Runs every condition: `batches` x 20 trials, batch b of every condition on the same launch
-/// seeds (paired conditions), on the paper scenario plus the user's file and `--set`s.
+/// seeds (paired conditions), on the paper scenario `scenario` plus the user's file and `--set`s.
+#[allow(clippy::too_many_arguments)]
 pub fn run(
+    scenario: &str,
     robot: Option<&str>,
     file: Option<(&str, &str)>,
     sets: &[String],
@@ -159,7 +176,7 @@ pub fn run(
     progress: bool,
 ) -> Result<Vec<ConditionResult>, ConfigError> {
     let mut out = Vec::new();
-    for (c, rig) in rigs(robot, file, sets)? {
+    for (c, rig) in rigs(scenario, robot, file, sets)? {
         if progress {
             eprintln!("{} ...", c.label);
         }
@@ -173,6 +190,7 @@ pub fn run(
             paper_hits: c.paper_hits,
             trials: recs.len(),
             hits: Tally::of(&recs, |r| r.hit.is_some()),
+            hit_per_trial: recs.iter().map(|r| r.hit.is_some()).collect(),
             returns: Tally::of(&recs, |r| r.outcome == Outcome::LegalReturn),
             speed: speed(r("mean"), r("min"), r("max"), r("std")),
             latency_ms: p["latency_ms"]["mean"].as_f64().unwrap_or(0.0),
@@ -208,11 +226,22 @@ pub const FINDINGS: [Finding; 3] = [
 ];
 
 impl Finding {
-    /// The one-sided two-proportion z of the order in `rs` (None if a condition is absent).
+    /// McNemar's one-sided z of the order in `rs` on hits: the conditions run the same
+    /// launches, so the test compares them trial by trial (None if a condition is absent).
     pub fn z(&self, rs: &[ConditionResult]) -> Option<f64> {
         let get = |p: &str| rs.iter().find(|r| r.preset == p);
         let (a, b) = (get(self.low)?, get(self.high)?);
-        Some(two_proportion_z(a.hits.total, a.trials, b.hits.total, b.trials))
+        let pairs = a.hit_per_trial.iter().zip(&b.hit_per_trial);
+        let only_low = pairs.clone().filter(|(x, y)| **x && !**y).count();
+        let only_high = pairs.filter(|(x, y)| !**x && **y).count();
+        Some(mcnemar_z(only_low, only_high))
+    }
+
+    /// The unpaired two-proportion z of the same order on legal returns.
+    pub fn z_returns(&self, rs: &[ConditionResult]) -> Option<f64> {
+        let get = |p: &str| rs.iter().find(|r| r.preset == p);
+        let (a, b) = (get(self.low)?, get(self.high)?);
+        Some(two_proportion_z(a.returns.total, a.trials, b.returns.total, b.trials))
     }
 }
 
@@ -249,21 +278,26 @@ pub fn table(rs: &[ConditionResult]) -> String {
         "(speed: the tracker's measured output rate per cycle, mean +- std; paper and hits: hits / 20, ours the mean of {batches} batch{}; PI95: a 20-trial batch at our hit rate; ret: legal returns)\n",
         if batches == 1 { "" } else { "es" }
     );
+    let verdict = |z: f64| {
+        if z > Z_ONE_SIDED_95 {
+            "significant"
+        } else {
+            "not significant"
+        }
+    };
     for f in &FINDINGS {
-        if let Some(z) = f.z(rs) {
+        if let (Some(z), Some(zr)) = (f.z(rs), f.z_returns(rs)) {
             s += &format!(
-                "{}: {} < {}, z = {z:.2} ({})\n",
+                "{}: {} < {}: hits z = {z:.2} ({}, paired McNemar), legal returns z = {zr:.2} ({})\n",
                 f.what,
                 f.low,
                 f.high,
-                if z > Z_ONE_SIDED_95 {
-                    "significant at 5 %, one-sided"
-                } else {
-                    "not significant at 5 %"
-                }
+                verdict(z),
+                verdict(zr)
             );
         }
     }
+    s += "(one-sided at 5 %: z > 1.645)\n";
     s
 }
 
@@ -454,6 +488,7 @@ mod tests {
             trials: 20,
             hits: tally(6),
             returns: tally(4),
+            hit_per_trial: vec![false; 20],
             speed: speed(40.0, 20.0, 60.0, 9.0),
             latency_ms: 25.0,
         };

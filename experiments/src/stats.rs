@@ -54,6 +54,18 @@ pub fn two_proportion_z(a: usize, n_a: usize, b: usize, n_b: usize) -> f64 {
     if se == 0.0 { 0.0 } else { (pb - pa) / se }
 }
 
+/// McNemar's z for paired trials (the same launches under two conditions): with `b` pairs
+/// where only the first condition succeeded and `c` where only the second did, the
+/// continuity-corrected z = (c - b - 1) / sqrt(b + c) tests "the second succeeds more often"
+/// (McNemar 1947; Edwards' correction). Zero when no pair is discordant.
+pub fn mcnemar_z(b: usize, c: usize) -> f64 {
+    if b + c == 0 {
+        return 0.0;
+    }
+    let d = c as f64 - b as f64;
+    (d - d.signum()) / ((b + c) as f64).sqrt()
+}
+
 /// z of a one-sided test at 5 %.
 pub const Z_ONE_SIDED_95: f64 = 1.644_853_626_951_472;
 
@@ -144,6 +156,15 @@ mod tests {
         assert!((two_proportion_z(10, 100, 20, 100) - 1.980_295).abs() < 1e-5);
         assert!(two_proportion_z(20, 100, 10, 100) < 0.0);
         assert_eq!(two_proportion_z(0, 20, 0, 20), 0.0);
+    }
+
+    #[test]
+    fn mcnemar_of_a_textbook_case() {
+        // 5 pairs for the first, 15 for the second: (15 - 5 - 1) / sqrt(20) = 2.0125
+        assert!((mcnemar_z(5, 15) - 2.012_461).abs() < 1e-6);
+        assert!((mcnemar_z(15, 5) + 2.012_461).abs() < 1e-6);
+        assert_eq!(mcnemar_z(0, 0), 0.0);
+        assert_eq!(mcnemar_z(3, 3), 0.0);
     }
 
     #[test]

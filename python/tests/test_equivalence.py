@@ -92,11 +92,11 @@ def test_planner_kf_from_python_gives_the_batch_outcomes(batch_rows):
 
 def test_numpy_blocker_matches_the_rust_blocker_within_sampling_error(tmp_path):
     """The paper's blocker in a few numpy lines (pingpong.policies.NumpyBlocker) against the
-    Rust paper-blocker, on the paper's scenario (where a blocker returns balls): their
-    legal-return and bat-contact Wilson intervals overlap over 100 trials."""
+    Rust paper-blocker, on the paper scenario's table variant (where a blocker's returns land
+    legally): their legal-return and bat-contact Wilson intervals overlap over 100 trials."""
     from pingpong.policies import NumpyBlocker
 
-    n, paper = 100, str(ROOT / "experiments" / "configs" / "paper.toml")
+    n, paper = 100, str(ROOT / "experiments" / "configs" / "paper-table.toml")
     blocker = 'policy.name="paper-blocker"'
     rows = run_batch(tmp_path, "--trials", str(n), "--seed", "3", "--config", paper, "--set", blocker, "--threads", "2")
     env = pingpong.TableTennisEnv(config=paper, sets=[blocker], action="joint")

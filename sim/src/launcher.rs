@@ -1,10 +1,12 @@
 //! The launcher: sends balls from the far (+y) end toward the robot's half.
 //!
-//! A launch is sampled as (origin, bounce point on the robot's half, flight time to the
-//! bounce, spin), each uniform within its configured range, and the launch velocity is solved
-//! by shooting through the full flight model (drag and Magnus), so the ball really bounces at
-//! the sampled point. Launches whose flight would not clear the net by `net_margin` are
-//! resampled from the same seeded stream.
+//! A launch is sampled as (origin, aim point, flight time to the aim point, spin), each
+//! uniform within its configured range, and the launch velocity is solved by shooting through
+//! the full flight model (drag and Magnus), so the ball really passes the sampled point. The
+//! aim point is a bounce on the robot's half (`aim = "bounce"`, a rally's serve-like ball) or
+//! a point in the air at the robot (`aim = "direct"`: one arc from the machine to the bat, as
+//! the paper's rig shoots, Fig. 5a). Launches whose flight would not clear the net by
+//! `net_margin` are resampled from the same seeded stream.
 
 use crate::ball::{BallModel, BallState, RADIUS};
 use crate::table;
@@ -22,9 +24,16 @@ pub struct LauncherConfig {
     pub origin_y: [f64; 2],
     /// Height above the table surface.
     pub origin_z: [f64; 2],
+    /// Where the ball is aimed: a bounce on the robot's half, or straight at the robot.
+    pub aim: Aim,
+    /// The aim point's x (both aims).
     pub bounce_x: [f64; 2],
+    /// The bounce's y on the robot's half (`aim = "bounce"`).
     pub bounce_y: [f64; 2],
-    /// Flight time from launch to the bounce (s).
+    /// The aim point's y and height (`aim = "direct"`): e.g. the robot's hitting plane.
+    pub target_y: [f64; 2],
+    pub target_z: [f64; 2],
+    /// Flight time from launch to the aim point (s).
     pub flight_time_s: [f64; 2],
     /// Spin about x (rad/s; positive is topspin for a ball flying toward -y).
     pub spin_x: [f64; 2],
@@ -43,12 +52,35 @@ impl Default for LauncherConfig {
             origin_x: [-0.15, 0.15],
             origin_y: [1.45, 1.55],
             origin_z: [0.20, 0.30],
+            aim: Aim::Bounce,
             bounce_x: [-0.30, 0.30],
             bounce_y: [-0.85, -0.55],
+            target_y: [-1.50, -1.50],
+            target_z: [0.15, 0.45],
             flight_time_s: [0.40, 0.50],
             spin_x: [-30.0, 30.0],
             spin_z: [-20.0, 20.0],
             net_margin: 0.02,
+        }
+    }
+}
+
+/// What a parametric launch is aimed at.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Aim {
+    /// A bounce on the robot's half (`bounce_x`, `bounce_y`), reached at the flight time.
+    Bounce,
+    /// A point in the air (`bounce_x`, `target_y`, `target_z`): no bounce before the robot.
+    Direct,
+}
+
+impl Aim {
+    /// Table bounces on the robot's half a legal return needs before the bat.
+    pub fn bounces_before_hit(self) -> u32 {
+        match self {
+            Aim::Bounce => 1,
+            Aim::Direct => 0,
         }
     }
 }
@@ -65,6 +97,7 @@ pub enum LaunchSource {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Launch {
     pub state: BallState,
+    /// The aim point the flight passes at `flight_time_s`: the bounce, or the direct target.
     pub bounce: Vector3<f64>,
     pub flight_time_s: f64,
 }
@@ -78,6 +111,15 @@ fn uniform<R: Rng>(rng: &mut R, r: [f64; 2]) -> f64 {
 }
 
 impl LauncherConfig {
+    /// Table bounces on the robot's half a legal return needs before the bat: real rallies'
+    /// balls and bounce-aimed launches 1, direct shots 0.
+    pub fn bounces_before_hit(&self) -> u32 {
+        match self.source {
+            LaunchSource::Rallies => 1,
+            LaunchSource::Parametric => self.aim.bounces_before_hit(),
+        }
+    }
+
     pub fn validate(&self) -> Result<(), vocabulary::FieldError> {
         let ranges = [
             ("origin_x", self.origin_x, -0.76, 0.76),
@@ -85,6 +127,8 @@ impl LauncherConfig {
             ("origin_z", self.origin_z, 0.03, 1.0),
             ("bounce_x", self.bounce_x, -0.74, 0.74),
             ("bounce_y", self.bounce_y, -1.35, -0.05),
+            ("target_y", self.target_y, -3.0, -0.05),
+            ("target_z", self.target_z, 0.03, 1.5),
             ("flight_time_s", self.flight_time_s, 0.15, 2.0),
             ("spin_x", self.spin_x, -1000.0, 1000.0),
             ("spin_z", self.spin_z, -1000.0, 1000.0),
@@ -128,7 +172,14 @@ impl LauncherConfig {
                 uniform(rng, self.origin_y),
                 uniform(rng, self.origin_z),
             );
-            let bounce = Vector3::new(uniform(rng, self.bounce_x), uniform(rng, self.bounce_y), RADIUS);
+            let bounce = match self.aim {
+                Aim::Bounce => Vector3::new(uniform(rng, self.bounce_x), uniform(rng, self.bounce_y), RADIUS),
+                Aim::Direct => Vector3::new(
+                    uniform(rng, self.bounce_x),
+                    uniform(rng, self.target_y),
+                    uniform(rng, self.target_z),
+                ),
+            };
             let t = uniform(rng, self.flight_time_s);
             let w = Vector3::new(uniform(rng, self.spin_x), 0.0, uniform(rng, self.spin_z));
             if let Some(v) = solve_launch(model, &p0, &w, &bounce, t) {
@@ -207,6 +258,36 @@ mod tests {
             assert!(l.bounce.y >= cfg.bounce_y[0] && l.bounce.y <= cfg.bounce_y[1]);
             let speed = l.state.v.norm();
             assert!((3.0..8.0).contains(&speed), "speed {speed}");
+        }
+    }
+
+    #[test]
+    fn direct_launches_pass_their_target_in_one_arc_above_the_table() {
+        let m = BallModel::default();
+        let cfg = LauncherConfig {
+            aim: Aim::Direct,
+            flight_time_s: [0.42, 0.48],
+            ..LauncherConfig::default()
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        for _ in 0..50 {
+            let l = cfg.sample_parametric(&m, &mut rng);
+            assert!((fly(&m, &l.state, l.flight_time_s).p - l.bounce).norm() < 1e-4);
+            assert!(
+                l.bounce.y == -1.5 && (0.15..=0.45).contains(&l.bounce.z),
+                "{:?}",
+                l.bounce
+            );
+            // above the table (z = 0) all the way: the flight never touches it before the robot
+            let n = 200;
+            let lowest = (0..=n)
+                .map(|k| fly(&m, &l.state, l.flight_time_s * k as f64 / n as f64).p.z)
+                .fold(f64::INFINITY, f64::min);
+            assert!(lowest > RADIUS, "lowest {lowest}");
+            // 3.0 m in 0.42-0.48 s against drag: the 7.5-9.9 m/s launches of the table variant
+            // (0.28-0.32 s to a bounce 2.0-2.4 m away)
+            let speed = l.state.v.norm();
+            assert!((7.3..9.9).contains(&speed), "speed {speed}");
         }
     }
 

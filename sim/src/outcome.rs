@@ -40,7 +40,8 @@ pub struct Contact {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, PartialOrd, Ord, Hash)]
 #[serde(rename_all = "snake_case")]
 pub enum Outcome {
-    /// Bat contact after one bounce on the robot's side, then a landing on the opponent's half.
+    /// Bat contact after the required bounces on the robot's side (one for a served ball, none
+    /// for a ball machine shooting straight at the robot), then a landing on the opponent's half.
     LegalReturn,
     /// Hit, but it landed elsewhere (own half, floor), was a volley, or never landed.
     Out,
@@ -71,6 +72,9 @@ impl Outcome {
 /// The classifier's running state.
 #[derive(Clone, Debug, Default)]
 pub struct Referee {
+    /// Bounces on the robot's half a legal return needs before the bat: 1 for a served ball,
+    /// 0 for a ball machine shooting straight at the robot.
+    required_bounces: u32,
     bounces_before_hit: u32,
     /// The first bat contact.
     contact: Option<Contact>,
@@ -81,8 +85,17 @@ pub struct Referee {
 }
 
 impl Referee {
+    /// The field's rule: one bounce on the robot's half before the bat.
     pub fn new() -> Self {
-        Self::default()
+        Self::with_bounces(1)
+    }
+
+    /// A referee whose legal return needs `required_bounces` bounces before the bat.
+    pub fn with_bounces(required_bounces: u32) -> Self {
+        Self {
+            required_bounces,
+            ..Self::default()
+        }
     }
 
     /// Feeds one contact; returns the outcome once it is decided.
@@ -116,7 +129,7 @@ impl Referee {
             (true, ContactKind::Bat) => None, // a second touch of the same swing
             (true, ContactKind::Table) => {
                 self.landing = Some(*c);
-                let legal = self.bounces_before_hit == 1 && table::side(c.p.y) == Side::Opponent;
+                let legal = self.bounces_before_hit == self.required_bounces && table::side(c.p.y) == Side::Opponent;
                 Some(if legal { Outcome::LegalReturn } else { Outcome::Out })
             }
             (true, ContactKind::Net) => Some(Outcome::Net),
@@ -193,6 +206,22 @@ mod tests {
             (Outcome::Out, Some(2.5))
         );
         assert_eq!(run(&[t(-0.7), t(-1.2)]), (Outcome::DoubleBounce, None));
+    }
+
+    #[test]
+    fn a_direct_shot_is_returned_legally_without_a_bounce() {
+        use ContactKind::*;
+        let run = |seq: &[Contact]| {
+            let mut r = Referee::with_bounces(0);
+            seq.iter().for_each(|c| {
+                r.on_contact(c);
+            });
+            r.finish()
+        };
+        assert_eq!(run(&[bat(-1.5, 3.0), c(Table, 0.8)]), Outcome::LegalReturn);
+        assert_eq!(run(&[c(Table, -0.7), bat(-1.5, 3.0), c(Table, 0.8)]), Outcome::Out);
+        assert_eq!(run(&[bat(-1.5, 3.0), c(Table, -0.4)]), Outcome::Out);
+        assert_eq!(run(&[c(Floor, -2.5)]), Outcome::Miss);
     }
 
     fn c(kind: ContactKind, y: f64) -> Contact {

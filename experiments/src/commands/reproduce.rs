@@ -19,6 +19,10 @@ pub struct Args {
     pub batches: usize,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// The paper's scenario: paper (Fig. 5a: one arc from the machine to the bat) or
+    /// paper-table (the ball bounces on the robot's half first).
+    #[arg(long, default_value = "paper")]
+    pub scenario: String,
     #[arg(long, default_value = "out/reproduce")]
     pub out: PathBuf,
     #[command(flatten)]
@@ -34,6 +38,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let Args {
         batches,
         seed,
+        scenario,
         out,
         cfg,
         threads,
@@ -48,6 +53,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let threads = worker_threads(threads);
     let wall = Instant::now();
     let rs = reproduce::run(
+        &scenario,
         cfg.robot.as_deref(),
         file,
         &cfg.sets,
@@ -69,7 +75,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         out.display()
     );
     if let Some(path) = replay.rerun {
-        let rigs = reproduce::rigs(cfg.robot.as_deref(), file, &cfg.sets).map_err(bad_input)?;
+        let rigs = reproduce::rigs(&scenario, cfg.robot.as_deref(), file, &cfg.sets).map_err(bad_input)?;
         let sets: Vec<(&Rig, Vec<(usize, String)>)> = rigs
             .iter()
             .map(|(c, rig)| {

@@ -107,7 +107,7 @@ impl<'r> TrialState<'r> {
             arm,
             ball,
             history,
-            referee: Referee::new(),
+            referee: Referee::with_bounces(rig.cfg.launcher.bounces_before_hit()),
             contacts: Vec::new(),
             perception,
             arm_track,
