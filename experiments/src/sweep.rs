@@ -158,7 +158,34 @@ pub struct PointResult {
     pub hits_ci95: [f64; 2],
 }
 
+/// Which success a sweep's figure plots.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum Success {
+    /// Legal returns (the field's rule).
+    #[default]
+    Returns,
+    /// Hits as the paper counts them (the ball sent back toward the launcher).
+    Hits,
+}
+
+impl Success {
+    fn title(self) -> &'static str {
+        match self {
+            Success::Returns => "Legal returns",
+            Success::Hits => "Hits",
+        }
+    }
+}
+
 impl PointResult {
+    /// The point's rate of `success` and its Wilson 95 % interval.
+    pub fn rate(&self, success: Success) -> (f64, [f64; 2]) {
+        match success {
+            Success::Returns => (self.success_rate, self.ci95),
+            Success::Hits => (self.hits as f64 / self.trials.max(1) as f64, self.hits_ci95),
+        }
+    }
+
     pub fn new(point: &Point, rig: &Rig, records: &[TrialRecord], seed: u64) -> Self {
         let s = batch::summary(rig, records, seed);
         let f = |v: &serde_json::Value| v.as_f64().unwrap_or(0.0);
@@ -326,7 +353,7 @@ const COLOURS: [&str; 6] = ["#4a78c2", "#e07b24", "#3a9d5d", "#c23b4a", "#8e5bb5
 
 /// Success rate against the swept value, one line per policy, Wilson 95 % intervals as bars.
 /// The x axis is numeric when every value is a number, else one slot per value.
-pub fn svg(key: &str, rs: &[PointResult]) -> String {
+pub fn svg(key: &str, rs: &[PointResult], success: Success) -> String {
     let (w, h, left, right, top, bottom) = (860.0, 440.0, 70.0, 180.0, 40.0, 60.0);
     let values: Vec<&String> = {
         let mut v: Vec<&String> = Vec::new();
@@ -359,8 +386,9 @@ pub fn svg(key: &str, rs: &[PointResult]) -> String {
         "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
     );
     s += &format!(
-        "<text x=\"{}\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">Legal returns vs {key}</text>\n",
-        (w - right) / 2.0 + left / 2.0
+        "<text x=\"{}\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">{} vs {key}</text>\n",
+        (w - right) / 2.0 + left / 2.0,
+        success.title()
     );
     for k in 0..=5 {
         let r = k as f64 / 5.0;
@@ -399,7 +427,7 @@ pub fn svg(key: &str, rs: &[PointResult]) -> String {
         let dodge = 6.0 * (k as f64 - (policies.len() as f64 - 1.0) / 2.0);
         let line: Vec<String> = pts
             .iter()
-            .map(|r| format!("{:.1},{:.1}", xpos(&r.value) + dodge, y(r.success_rate)))
+            .map(|r| format!("{:.1},{:.1}", xpos(&r.value) + dodge, y(r.rate(success).0)))
             .collect();
         s += &format!(
             "<polyline points=\"{}\" fill=\"none\" stroke=\"{c}\" stroke-width=\"2\"/>\n",
@@ -407,15 +435,13 @@ pub fn svg(key: &str, rs: &[PointResult]) -> String {
         );
         for r in pts {
             let x = xpos(&r.value) + dodge;
+            let (rate, ci) = r.rate(success);
             s += &format!(
                 "<line x1=\"{x:.1}\" x2=\"{x:.1}\" y1=\"{:.1}\" y2=\"{:.1}\" stroke=\"{c}\"/>\n",
-                y(r.ci95[0]),
-                y(r.ci95[1])
+                y(ci[0]),
+                y(ci[1])
             );
-            s += &format!(
-                "<circle cx=\"{x:.1}\" cy=\"{:.1}\" r=\"4\" fill=\"{c}\"/>\n",
-                y(r.success_rate)
-            );
+            s += &format!("<circle cx=\"{x:.1}\" cy=\"{:.1}\" r=\"4\" fill=\"{c}\"/>\n", y(rate));
         }
         let ly = top + 20.0 * k as f64 + 10.0;
         s += &format!(
@@ -528,7 +554,9 @@ mod tests {
             r("40", "planner", 0.3),
             r("40", "planner-kf", 0.8),
         ];
-        let svg = svg("perception.latency.mean_ms", &rs);
+        let svg = svg("perception.latency.mean_ms", &rs, Success::Returns);
+        assert!(svg.contains("Legal returns vs perception.latency.mean_ms"));
+        assert!(super::svg("k", &rs, Success::Hits).contains("Hits vs k"));
         assert_eq!(svg.matches("<polyline").count(), 2);
         let png = crate::output::png_from_svg(&svg).unwrap();
         assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");

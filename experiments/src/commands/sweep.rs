@@ -26,6 +26,9 @@ pub struct SweepArgs {
     pub trials: usize,
     #[arg(long, default_value = "out/sweep")]
     pub out: PathBuf,
+    /// The success sweep.svg plots: legal returns or hits (sweep.csv has both).
+    #[arg(long, value_enum, default_value = "returns")]
+    pub success: sweep::Success,
     /// Run only the points with index % N == I (0 <= I < N); combine with `pingpong merge`.
     #[arg(long, value_name = "I/N")]
     pub shard: Option<String>,
@@ -43,6 +46,7 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
         policies,
         trials,
         out,
+        success,
         shard,
         run,
     } = args;
@@ -105,11 +109,13 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
     let progress = interactive();
     let mine: Vec<usize> = (0..points.len()).filter(|k| k % shard_n == shard_i).collect();
     println!(
-        "{:>16} {:>12} {:>7} {:>8} {:>14} {:>9}",
+        "{:>16} {:>12} {:>7} {:>8} {:>14} {:>6} {:>14} {:>9}",
         key.rsplit('.').next().unwrap_or(&key),
         "policy",
         "trials",
         "returns",
+        "Wilson 95 %",
+        "hits",
         "Wilson 95 %",
         "rate Hz"
     );
@@ -161,13 +167,16 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
             }
         };
         println!(
-            "{:>16} {:>12} {:>7} {:>8} {:>6.0}-{:<5.0}% {:>9.1}",
+            "{:>16} {:>12} {:>7} {:>8} {:>6.0}-{:<5.0}% {:>6} {:>6.0}-{:<5.0}% {:>9.1}",
             r.value,
             r.policy,
             r.trials,
             r.returns,
             100.0 * r.ci95[0],
             100.0 * r.ci95[1],
+            r.hits,
+            100.0 * r.hits_ci95[0],
+            100.0 * r.hits_ci95[1],
             r.rate_hz
         );
         results.push(r);
@@ -180,7 +189,7 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
             out.display()
         );
     } else {
-        write_sweep(&out, &key, &results)?;
+        write_sweep(&out, &key, &results, success)?;
     }
     Ok(())
 }
@@ -193,19 +202,22 @@ pub struct MergeArgs {
     pub dirs: Vec<PathBuf>,
     #[arg(long, default_value = "out/sweep")]
     pub out: PathBuf,
+    /// The success sweep.svg plots: legal returns or hits.
+    #[arg(long, value_enum, default_value = "returns")]
+    pub success: sweep::Success,
 }
 
 pub fn merge(args: MergeArgs) -> Result<(), CliError> {
-    let MergeArgs { dirs, out } = args;
+    let MergeArgs { dirs, out, success } = args;
     let (spec, results) = sweep::merge(&dirs).map_err(bad_input)?;
     create_out(&out)?;
-    write_sweep(&out, &spec.key, &results)
+    write_sweep(&out, &spec.key, &results, success)
 }
 
 /// sweep.csv, sweep.svg and sweep.png of a complete sweep.
-fn write_sweep(out: &Path, key: &str, results: &[sweep::PointResult]) -> Result<(), CliError> {
+fn write_sweep(out: &Path, key: &str, results: &[sweep::PointResult], success: sweep::Success) -> Result<(), CliError> {
     write(&out.join("sweep.csv"), sweep::csv(key, results).as_bytes())?;
-    let svg = sweep::svg(key, results);
+    let svg = sweep::svg(key, results, success);
     write(&out.join("sweep.svg"), svg.as_bytes())?;
     write_png(out, "sweep.png", &svg)?;
     eprintln!("wrote sweep.csv, sweep.svg and sweep.png in {}", out.display());
