@@ -15,7 +15,7 @@ here="$(cd "$(dirname "$0")" && pwd)"
 seconds="${1:-30}"
 shift || true
 targets=("$@")
-[ ${#targets[@]} -gt 0 ] || targets=(aedat4 npy anno config urdf protocol inputs)
+[ ${#targets[@]} -gt 0 ] || targets=(aedat4 npy anno config urdf protocol inputs trace)
 
 host="$(rustc -vV | sed -n 's/^host: //p')"
 flags="-Cpasses=sancov-module -Cllvm-args=-sanitizer-coverage-level=4"

@@ -62,8 +62,16 @@ pub fn mcnemar_z(b: usize, c: usize) -> f64 {
     if b + c == 0 {
         return 0.0;
     }
+    // (f64::signum(0.0) is 1: the correction is written out so that no difference stays 0)
     let d = c as f64 - b as f64;
-    (d - d.signum()) / ((b + c) as f64).sqrt()
+    let corrected = if d > 0.0 {
+        d - 1.0
+    } else if d < 0.0 {
+        d + 1.0
+    } else {
+        0.0
+    };
+    corrected / ((b + c) as f64).sqrt()
 }
 
 /// z of a one-sided test at 5 %.

@@ -249,7 +249,16 @@ fn inputs_seeds() {
     save("inputs", "trajectory.json", &with(5, request));
 }
 
+/// Latency traces: both formats, comments, a header, and what `format_trace` writes.
+fn trace_seeds() {
+    save("trace", "plain.csv", b"18000\n20500\n\n# a slow one\n94000\n");
+    save("trace", "rows.csv", b"# from stare\nt_us,latency_us\n0,18000\n18000,21000.4\n");
+    let runs: [(String, &[i64]); 2] = [("trial 0".into(), &[17_000, 25_000]), ("trial 1".into(), &[9])];
+    save("trace", "written.csv", perception::latency::format_trace("seeds", runs).as_bytes());
+}
+
 fn main() {
+    trace_seeds();
     aedat4_seeds();
     npy_seeds();
     anno_seeds();

@@ -90,7 +90,12 @@ impl LatencyTrace {
             path: path.to_owned(),
             source,
         })?;
-        Self::parse(&text, order).map_err(|e| match e {
+        Self::parse_file(path, &text, order)
+    }
+
+    /// Checks the text of the trace file `path` (named in errors).
+    pub fn parse_file(path: &Path, text: &str, order: TraceOrder) -> Result<Self, TraceError> {
+        Self::parse(text, order).map_err(|e| match e {
             ParseError::Line(line, what) => TraceError::Line {
                 path: path.to_owned(),
                 line,
