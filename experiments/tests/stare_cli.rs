@@ -259,9 +259,11 @@ fn predictive_extrapolation_and_asynchronous_tracking_recover_what_latency_costs
 fn the_keeptrack_stand_in_is_more_accurate_offline() {
     // Fig. 5c's KeepTrack is more accurate offline than MixFormer (AUC 62.87 vs 61.56), slower
     // online. Its preset's tracker, the recency-weighted centroid, against the MixFormer
-    // presets' plain centroid on the same exported sequences at zero latency (10 ms window):
-    // higher AUC (measured 38.6 vs 35.8 on 6 sequences, seed 1), and the motion-compensated
-    // centroid higher still (43.8), the edge kept small on purpose.
+    // presets' plain centroid on the same exported sequences at near-zero latency (0.5 ms, a
+    // 2 kHz tracker, 4x the ground truth's rate; at exactly zero STARE calls the tracker every
+    // microsecond, ~300x slower for the same order: 36.8 / 38.7 / 44.9), 10 ms window: higher
+    // AUC (measured 37.8 vs 34.4 on these 4 sequences), and the motion-compensated centroid
+    // higher still (43.7), the edge kept small on purpose.
     let ds = tmp("export-offline");
     let o = pingpong()
         .args(["export", "--sequences", "4", "--seed", "1", "--out"])
@@ -274,7 +276,7 @@ fn the_keeptrack_stand_in_is_more_accurate_offline() {
         stare(
             &ds,
             &out,
-            &["--window-ms", "10", "--latency", "fixed:0", "--tracker", tracker],
+            &["--window-ms", "10", "--latency", "fixed:0.5", "--tracker", tracker],
         );
         overall_auc(&out)
     };
@@ -594,7 +596,8 @@ fn an_exports_labels_tell_the_balls_events_from_the_noise() {
 fn every_tracker_searches_the_whole_imx636_sensor() {
     // Two exported IMX636 sequences (1280 x 720): the ball's boxes reach far past column 346,
     // where a tracker built for a DAVIS346 stopped looking (circle-fit scored AUC 0.27 here
-    // against the centroid's 17.49). Built for the dataset's sensor, it scores 16.82.
+    // against the centroid's 17.49 at zero latency). Built for the dataset's sensor, it scores
+    // 16.80 against 17.41 at 0.5 ms (16.82 / 17.49 at zero latency, 300x slower to run).
     let ds = tmp("imx636");
     let o = pingpong()
         .args([
@@ -622,7 +625,7 @@ fn every_tracker_searches_the_whole_imx636_sensor() {
         stare(
             &ds,
             &out,
-            &["--tracker", tracker, "--window-ms", "2", "--latency", "fixed:0"],
+            &["--tracker", tracker, "--window-ms", "2", "--latency", "fixed:0.5"],
         );
         overall_auc(&out)
     };
