@@ -33,7 +33,7 @@ pub(crate) enum Source {
     /// The built-in planner, its hits corrected by the environment's residual.
     Residual(Box<Planner>),
     /// The environment's hit plans, executed by the product's IK and Ruckig.
-    Hit(Hitter),
+    Hit(Box<Hitter>),
 }
 
 pub(crate) struct Seat {

@@ -7,6 +7,13 @@ use pyo3::prelude::*;
 
 /// A planned joint trajectory: `at(t)` is its state t seconds after its start (held at the
 /// end state after its end).
+/// A joint-space state as three numpy vectors: (q, qd, qdd).
+type JointArrays<'py> = (
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+);
+
 #[pyclass(frozen, module = "pingpong._core")]
 pub struct Motion {
     pub(crate) traj: JointTrajectory,
@@ -15,15 +22,7 @@ pub struct Motion {
 #[pymethods]
 impl Motion {
     /// (q, qd, qdd) `t` seconds after the start.
-    fn at<'py>(
-        &self,
-        py: Python<'py>,
-        t: f64,
-    ) -> (
-        Bound<'py, PyArray1<f64>>,
-        Bound<'py, PyArray1<f64>>,
-        Bound<'py, PyArray1<f64>>,
-    ) {
+    fn at<'py>(&self, py: Python<'py>, t: f64) -> JointArrays<'py> {
         let Sample { q, qd, qdd } = self.traj.at_seconds(t);
         (
             PyArray1::from_vec(py, q),

@@ -210,12 +210,12 @@ impl Runner {
                 ActionKind::Joint => Source::Joint,
                 ActionKind::Builtin => Source::Builtin(builtin_policy(rig, kind_of(rig))),
                 ActionKind::Residual => Source::Residual(Box::new(planner_of(rig, kind_of(rig)))),
-                ActionKind::Hit => Source::Hit(Hitter::new(
+                ActionKind::Hit => Source::Hit(Box::new(Hitter::new(
                     rig.chain.clone(),
                     rig.limits.clone(),
                     traj_limits.clone(),
                     rig.ready_q.clone(),
-                )),
+                ))),
             };
             Box::new(Seat {
                 slot: seat_slot.clone(),

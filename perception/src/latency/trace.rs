@@ -150,7 +150,7 @@ impl LatencyTrace {
             }
             let lat = number(fields[fields.len() - 1], "latency_us")?;
             let us = lat.round();
-            if us < 1.0 || us > 1e12 {
+            if !(1.0..=1e12).contains(&us) {
                 return Err(bad(format!("latency_us {lat} is outside 1 ..= 1e12 (microseconds)")));
             }
             out.push(us as i64);
