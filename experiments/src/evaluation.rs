@@ -297,6 +297,24 @@ impl Table {
 }
 
 /// Scores predictions against a sequence's GT; errors name the prediction file.
+/// A prediction file's text scored against its sequence's ground truth: the one scoring path
+/// of `eval` (the file as read) and `stare` (the file it writes, so that it scores exactly what
+/// it writes: a sub-pixel box written as a zero-size integer row is then scored as the official
+/// code and `eval` score that row). Returns the scores and the file's row count.
+pub fn score_text(gt: &[[i64; 4]], path: &Path, text: &str) -> Result<(SequenceScores, usize), ScoreTextError> {
+    let pred = dataset::parse_predictions(path, text)?;
+    Ok((score(gt, &pred, path)?, pred.len()))
+}
+
+/// Why a prediction file could not be scored: unreadable rows, or rows the conventions refuse.
+#[derive(Debug, thiserror::Error)]
+pub enum ScoreTextError {
+    #[error(transparent)]
+    Parse(#[from] DatasetError),
+    #[error(transparent)]
+    Score(#[from] ScoreError),
+}
+
 pub fn score(seq_gt: &[[i64; 4]], pred: &[[f64; 4]], pred_path: &Path) -> Result<SequenceScores, ScoreError> {
     metrics::score_sequence(seq_gt, pred).map_err(|error| ScoreError {
         path: pred_path.to_path_buf(),
@@ -310,4 +328,49 @@ pub fn score(seq_gt: &[[i64; 4]], pred: &[[f64; 4]], pred_path: &Path) -> Result
 pub struct ScoreError {
     pub path: PathBuf,
     pub error: metrics::MetricsError,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stare_scores_the_rows_it_writes() {
+        // GT: a 4 x 4 box at (10, 10), three rows. After the init box the tracker reports
+        // sub-pixel boxes (0.6 x 0.6) at the same corner, which the prediction file holds as
+        // the integer rows "10 10 0 0". The official cleaning (and `eval`) replaces a
+        // zero-size row by the previous row, here the GT box: IoU 1 on every row, success at
+        // the 20 thresholds below 1 (strict IoU > 1.0 fails), AUC 100 x 20 / 21 = 95.24.
+        let gt = [[10, 10, 4, 4]; 3];
+        let sub = BBox {
+            x: 10.2,
+            y: 10.2,
+            w: 0.6,
+            h: 0.6,
+        };
+        let boxes = [
+            BBox {
+                x: 10.0,
+                y: 10.0,
+                w: 4.0,
+                h: 4.0,
+            },
+            sub,
+            sub,
+        ];
+        let path = Path::new("seq.txt");
+        let text = dataset::format_predictions(&boxes);
+        assert_eq!(text.lines().nth(1), Some("10\t10\t0\t0"));
+        let (written, n) = score_text(&gt, path, &text).unwrap();
+        assert_eq!(n, 3);
+        assert!((written.auc - 100.0 * 20.0 / 21.0).abs() < 1e-4, "{}", written.auc);
+        // the f64 boxes scored before truncation are not zero-size: truncated to 0 x 0 at
+        // (10, 10) they overlap nothing, and only row 0 succeeds (AUC 100 x 20 / 21 / 3 =
+        // 31.75): the 63-point difference `stare` reported before it scored its own file
+        let f64_rows: Vec<[f64; 4]> = boxes.iter().map(metrics::to_row).collect();
+        let unwritten = score(&gt, &f64_rows, path).unwrap();
+        assert!((unwritten.auc - 100.0 * 20.0 / 63.0).abs() < 1e-4, "{}", unwritten.auc);
+        // a file `eval` reads gives what `stare` scored
+        assert_eq!(score_text(&gt, path, &text).unwrap().0, written);
+    }
 }

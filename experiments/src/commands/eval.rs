@@ -31,9 +31,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
         let (_, gt) = perception::dataset::parse_annotations(&gt_path, &gt_text).map_err(bad_input)?;
         let p = results.join(format!("{name}.txt"));
         let text = std::fs::read_to_string(&p).map_err(|e| bad_input(format!("{}: {e}", p.display())))?;
-        let pred = perception::dataset::parse_predictions(&p, &text).map_err(bad_input)?;
-        if pred.len() != gt.len() {
-            let fix = if pred.len() > gt.len() {
+        let (scores, n) = ev::score_text(&gt, &p, &text).map_err(bad_input)?;
+        if n != gt.len() {
+            let fix = if n > gt.len() {
                 "its extra rows ignored"
             } else {
                 "its missing rows scored as empty boxes"
@@ -41,11 +41,11 @@ pub fn run(args: Args) -> Result<(), CliError> {
             eprintln!(
                 "warning: {} has {} rows for {} GT rows: {fix}, as the official evaluator does",
                 p.display(),
-                pred.len(),
+                n,
                 gt.len()
             );
         }
-        rows.push((name.clone(), ev::score(&gt, &pred, &p).map_err(bad_input)?));
+        rows.push((name.clone(), scores));
     }
     print!("{}", ev::table(rows).pretty());
     Ok(())

@@ -142,8 +142,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
             }
         };
         let text = perception::dataset::format_predictions(&boxes);
-        let rows_f: Vec<[f64; 4]> = boxes.iter().map(perception::metrics::to_row).collect();
-        let scores = ev::score(&seq.gt, &rows_f, &out.join(format!("{name}.txt"))).map_err(bad_input)?;
+        // scored as written, read back as `eval` reads it
+        let (scores, _) = ev::score_text(&seq.gt, &out.join(format!("{name}.txt")), &text).map_err(bad_input)?;
         rows.push((name.clone(), scores));
         preds.push((name.clone(), text));
         traces.push((format!("sequence {name}"), latencies_us));
