@@ -49,7 +49,12 @@ pub struct SequenceScores {
     pub success_curve: [f32; N_THRESHOLDS],
 }
 
-/// The threshold of success-curve entry `i` (f64, exactly as `arange(0, 1.05, 0.05)`).
+/// The threshold of success-curve entry `i`: `i * 0.05` in f64. The official code's
+/// `torch.arange(0, 1.05, 0.05)` differs in two entries (0.6500000000000001 and
+/// 0.7500000000000001 where this gives 0.65 and 0.75). On integer boxes that changes nothing:
+/// an IoU is then a ratio p / q of pixel areas, and a ratio other than 13/20 (or 3/4) lies at
+/// least 1 / (20 q) from it, far more than the 1.1e-16 between the two thresholds, while an
+/// IoU of exactly 13/20 fails the strict `IoU > threshold` against both.
 pub fn threshold(i: usize) -> f64 {
     i as f64 * 0.05
 }
