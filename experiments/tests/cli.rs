@@ -45,14 +45,29 @@ fn batch_twice_gives_identical_files() {
 #[test]
 fn bad_input_exits_2_naming_the_key_and_writes_nothing() {
     let d = tmp("bad");
-    let cases: [&[&str]; 5] = [
+    let speed = ["--set", "perception.latency.model=\"speed\""];
+    let cases: [&[&str]; 8] = [
         &["--set", "perception.latncy.mean_ms=3"],
         &["--set", "trial.dt_us=5000"],
         &["--perception", "sonar"],
         &["--policy", "dancer"],
         &["--trials", "0"],
+        // a std no single-peaked speed density on [10.6, 95] Hz with mean 55.3 Hz reaches
+        // (its bound, both Beta shapes >= 1, is 23.83 Hz), and a mean outside the range
+        &[speed[0], speed[1], "--set", "perception.latency.speed_std_hz=40"],
+        &[speed[0], speed[1], "--set", "perception.latency.speed_mean_hz=99"],
+        &["--set", "launcher.aim=\"sideways\""],
     ];
-    let expect = ["perception.latncy", "trial.dt_us", "sonar", "policy.name", "--trials"];
+    let expect = [
+        "perception.latncy",
+        "trial.dt_us",
+        "sonar",
+        "policy.name",
+        "--trials",
+        "perception.latency.speed_std_hz must be in [0, 23.8264]",
+        "perception.latency.speed_mean_hz",
+        "sideways",
+    ];
     for (args, key) in cases.iter().zip(expect) {
         let out = pingpong()
             .args(["batch", "--out"])
@@ -80,6 +95,16 @@ fn bad_input_exits_2_naming_the_key_and_writes_nothing() {
         err.contains("launcher.origin_q") && err.contains(cfg.to_str().unwrap()),
         "{err}"
     );
+    // reproduce names the scenarios it knows
+    let out = pingpong()
+        .args(["reproduce", "--scenario", "pong", "--out"])
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("\"pong\" is unknown: allowed paper, paper-table"), "{err}");
+    assert!(!d.exists());
 }
 
 #[cfg(feature = "rerun")]
