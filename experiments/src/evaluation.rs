@@ -364,12 +364,17 @@ mod tests {
         let (written, n) = score_text(&gt, path, &text).unwrap();
         assert_eq!(n, 3);
         assert!((written.auc - 100.0 * 20.0 / 21.0).abs() < 1e-4, "{}", written.auc);
-        // the f64 boxes scored before truncation are not zero-size: truncated to 0 x 0 at
-        // (10, 10) they overlap nothing, and only row 0 succeeds (AUC 100 x 20 / 21 / 3 =
-        // 31.75): the 63-point difference `stare` reported before it scored its own file
-        let f64_rows: Vec<[f64; 4]> = boxes.iter().map(metrics::to_row).collect();
-        let unwritten = score(&gt, &f64_rows, path).unwrap();
-        assert!((unwritten.auc - 100.0 * 20.0 / 63.0).abs() < 1e-4, "{}", unwritten.auc);
+        // the boxes unwritten, as floats, are another file: the 0.6 px boxes are not
+        // zero-size and overlap the GT by 0.6 x 0.6 px, IoU 0.36 / 16 = 0.0225, a success at
+        // threshold 0 only (AUC 100 (1 + 19 / 3) / 21 = 34.92). Before `stare` scored its own
+        // file it scored these, then truncated late (31.75): 63 points from what it wrote
+        let floats: Vec<[f64; 4]> = boxes.iter().map(|b| [b.x, b.y, b.w, b.h]).collect();
+        let unwritten = score(&gt, &floats, path).unwrap();
+        assert!(
+            (unwritten.auc - 100.0 * (1.0 + 19.0 / 3.0) / 21.0).abs() < 1e-4,
+            "{}",
+            unwritten.auc
+        );
         // a file `eval` reads gives what `stare` scored
         assert_eq!(score_text(&gt, path, &text).unwrap().0, written);
     }

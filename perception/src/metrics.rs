@@ -4,8 +4,12 @@
 //! Everything here is a pure function. Output times are integer microseconds on the stream's
 //! clock; ground-truth times are f64 seconds as read from `anno_t` (same origin: the first
 //! event). The numbers reproduce the official toolkit to 2 decimals because every rounding
-//! step follows it: the query is the f64 product `t * 1e6`, predictions are truncated toward
-//! zero, IoU and centre errors are f64, per-sequence rates and their aggregation are f32.
+//! step follows it: the query is the f64 product `t * 1e6`; a box is truncated toward zero
+//! where a prediction file is written (the official streaming evaluation writes its aligned
+//! boxes with `%d`; [`to_row`], `dataset::format_predictions`) and a file is scored as its
+//! values read (the official `extract_results` loads float64 and never truncates, so a float
+//! file from another toolkit keeps its fractions); IoU and centre errors are f64,
+//! per-sequence rates and their aggregation are f32.
 
 use crate::BBox;
 
@@ -85,14 +89,16 @@ pub fn align(gt_times_s: &[f64], outputs: &[(i64, BBox)]) -> Vec<BBox> {
         .collect()
 }
 
-/// A BBox as the `[x, y, w, h]` row of a prediction file.
+/// A BBox as the `[x, y, w, h]` row a prediction file holds for it: truncated toward zero,
+/// as the official streaming evaluation writes its boxes (`np.savetxt(.., fmt='%d')`).
 pub fn to_row(b: &BBox) -> [f64; 4] {
-    [b.x, b.y, b.w, b.h]
+    [b.x.trunc(), b.y.trunc(), b.w.trunc(), b.h.trunc()]
 }
 
 /// Prediction cleaning, in the official order: NaN (or non-finite) anywhere or negative w/h is
 /// an error; a row with w or h equal to 0 at `i >= 1` copies the previous (cleaned) row;
-/// truncation toward zero to integers; truncate / zero-pad to the GT length; `pred[0] = gt[0]`.
+/// cut / zero-pad to the GT length; `pred[0] = gt[0]`. Values are scored as given: an integer
+/// file is integers, a float file keeps its fractions, as in the official `extract_results`.
 pub fn clean_predictions(gt: &[[i64; 4]], pred: &[[f64; 4]]) -> Result<Vec<[f64; 4]>, MetricsError> {
     if gt.is_empty() {
         return Err(MetricsError::EmptyGroundTruth);
@@ -108,11 +114,6 @@ pub fn clean_predictions(gt: &[[i64; 4]], pred: &[[f64; 4]]) -> Result<Vec<[f64;
     for i in 1..out.len() {
         if out[i][2] == 0.0 || out[i][3] == 0.0 {
             out[i] = out[i - 1];
-        }
-    }
-    for row in &mut out {
-        for v in row.iter_mut() {
-            *v = v.trunc();
         }
     }
     out.resize(gt.len(), [0.0; 4]);
@@ -342,8 +343,17 @@ mod tests {
     #[test]
     fn perfect_tracking_scores_at_most_20_of_21() {
         let gt: Vec<[i64; 4]> = (0..50).map(|i| [5 + i, 7, 12, 9]).collect();
-        let pred: Vec<[f64; 4]> = gt.iter().map(|g| g.map(|v| v as f64 + 0.9)).collect();
-        // + 0.9 truncates back to the GT: IoU 1, which is never > 1.0
+        // boxes 0.9 px past the GT are written as the GT's integers: IoU 1, never > 1.0
+        let boxes: Vec<BBox> = gt
+            .iter()
+            .map(|g| BBox {
+                x: g[0] as f64 + 0.9,
+                y: g[1] as f64 + 0.9,
+                w: g[2] as f64 + 0.9,
+                h: g[3] as f64 + 0.9,
+            })
+            .collect();
+        let pred: Vec<[f64; 4]> = boxes.iter().map(to_row).collect();
         let s = score_sequence(&gt, &pred).unwrap();
         assert!((f64::from(s.auc) - 100.0 * 20.0 / 21.0).abs() < 1e-4, "auc {}", s.auc);
         assert_eq!((s.auc * 100.0).round() / 100.0, 95.24);
@@ -354,7 +364,35 @@ mod tests {
     }
 
     #[test]
-    fn zero_size_rows_copy_the_previous_row_and_truncation_follows() {
+    fn a_float_file_is_scored_as_its_floats() {
+        // the official extract_results scores float64 rows untruncated. GT 10 x 10 at
+        // (10, 10); a row at (10.5, 10.5) of the same size overlaps 9.5 x 9.5 (pixel-inclusive:
+        // br = 19.5 vs 19, side 19 - 10.5 + 1), IoU 90.25 / 109.75 = 0.8223: it fails the
+        // thresholds from 0.85 on (row 0 is the GT), where its truncation (10, 10) would pass
+        let gt = [[10, 10, 10, 10]; 2];
+        let pred = [[10.0, 10.0, 10.0, 10.0], [10.5, 10.5, 10.0, 10.0]];
+        assert!((iou(&pred[1], &[10.0, 10.0, 10.0, 10.0]) - 90.25 / 109.75).abs() < 1e-12);
+        let s = score_sequence(&gt, &pred).unwrap();
+        assert_eq!(s.success_curve[16], 1.0, "IoU 0.82 > 0.80");
+        assert_eq!(s.success_curve[17], 0.5, "IoU 0.82 < 0.85");
+        // AUC: 17 thresholds (0 .. 0.80) at 1, three (0.85 .. 0.95) at 0.5, 1.0 at 0
+        assert!((f64::from(s.auc) - 100.0 * 18.5 / 21.0).abs() < 1e-4, "{}", s.auc);
+        let written: Vec<[f64; 4]> = pred
+            .iter()
+            .map(|p| {
+                to_row(&BBox {
+                    x: p[0],
+                    y: p[1],
+                    w: p[2],
+                    h: p[3],
+                })
+            })
+            .collect();
+        assert_eq!(score_sequence(&gt, &written).unwrap().success_curve[17], 1.0);
+    }
+
+    #[test]
+    fn zero_size_rows_copy_the_previous_row() {
         let gt = [[1, 1, 4, 4]; 4];
         let pred = [
             [9.0, 9.0, 9.0, 9.0],
@@ -363,23 +401,31 @@ mod tests {
             [-1.5, 2.5, 0.4, 2.0],
         ];
         let c = clean_predictions(&gt, &pred).unwrap();
-        // row 2 (w = 0) copies row 1 before truncation; row 3 (w = 0.4, not 0) is kept and
-        // truncates to w = 0 (and x = -1.5 -> -1: toward zero); row 0 becomes the GT
+        // row 2 (w = 0) copies row 1; row 3 (w = 0.4, not 0) is kept as it is, fractions and
+        // all (no truncation at scoring); row 0 becomes the GT
         assert_eq!(
             c,
             vec![
                 [1.0, 1.0, 4.0, 4.0],
-                [2.0, 3.0, 5.0, 6.0],
-                [2.0, 3.0, 5.0, 6.0],
-                [-1.0, 2.0, 0.0, 2.0]
+                [2.7, 3.2, 5.9, 6.1],
+                [2.7, 3.2, 5.9, 6.1],
+                [-1.5, 2.5, 0.4, 2.0]
             ]
         );
-        // padding and truncation to the GT length
+        // cut or padded to the GT length
         assert_eq!(clean_predictions(&gt, &pred[..2]).unwrap()[2..], [[0.0; 4], [0.0; 4]]);
         assert_eq!(clean_predictions(&gt[..2], &pred).unwrap().len(), 2);
         // a zero-size row 0 is not copied (there is no previous row); it becomes the GT anyway
         let c = clean_predictions(&gt, &[[0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 5.0]]).unwrap();
         assert_eq!(c[1], [0.0, 0.0, 0.0, 0.0], "row 1 copies the raw row 0");
+        // written rows truncate toward zero: -1.5 -> -1, 0.4 -> 0
+        let b = BBox {
+            x: -1.5,
+            y: 2.5,
+            w: 0.4,
+            h: 2.0,
+        };
+        assert_eq!(to_row(&b), [-1.0, 2.0, 0.0, 2.0]);
     }
 
     #[test]
