@@ -38,8 +38,15 @@ pub fn run(args: Args) -> Result<(), CliError> {
             } else {
                 "its missing rows scored as empty boxes"
             };
+            // the official scorer cuts or pads too, but stops with an IndexError on a file of
+            // zero or one rows (numpy reads them as 1-D)
+            let official = if n <= 1 {
+                "where the official evaluator stops with an error on a file of 0 or 1 rows"
+            } else {
+                "as the official evaluator does"
+            };
             eprintln!(
-                "warning: {} has {} rows for {} GT rows: {fix}, as the official evaluator does",
+                "warning: {} has {} rows for {} GT rows: {fix}, {official}",
                 p.display(),
                 n,
                 gt.len()
