@@ -6,7 +6,7 @@
 use crate::batch;
 use crate::config::{self, ConfigError, Sources};
 use crate::stats::{Z_ONE_SIDED_95, binomial_prediction95, mcnemar_z, two_proportion_z, wilson95};
-use crate::trial::{Rig, TrialRecord};
+use crate::trial::Rig;
 use sim::outcome::Outcome;
 
 /// A condition of Fig. 5c: its perception preset, the paper's result (hits / 20) and the
@@ -76,16 +76,17 @@ pub struct Tally {
 }
 
 impl Tally {
-    fn of(records: &[TrialRecord], counts: impl Fn(&TrialRecord) -> bool) -> Self {
-        let per_batch: Vec<usize> = records
+    /// The tally of one success flag per trial, in trial order.
+    fn of(flags: &[bool]) -> Self {
+        let per_batch: Vec<usize> = flags
             .chunks(TRIALS_PER_BATCH)
-            .map(|b| b.iter().filter(|r| counts(r)).count())
+            .map(|b| b.iter().filter(|&&f| f).count())
             .collect();
         let total = per_batch.iter().sum();
         Self {
             per_batch,
             total,
-            ci95: wilson95(total, records.len()),
+            ci95: wilson95(total, flags.len()),
         }
     }
 }
@@ -184,14 +185,20 @@ pub fn run(
         let s = batch::summary(&rig, &recs, seed);
         let p = &s["perception"];
         let r = |k: &str| p["output_rate_hz"][k].as_f64().unwrap_or(0.0);
+        let hit_per_trial: Vec<bool> = recs.iter().map(|r| r.hit.is_some()).collect();
         out.push(ConditionResult {
             preset: c.preset,
             label: c.label,
             paper_hits: c.paper_hits,
             trials: recs.len(),
-            hits: Tally::of(&recs, |r| r.hit.is_some()),
-            hit_per_trial: recs.iter().map(|r| r.hit.is_some()).collect(),
-            returns: Tally::of(&recs, |r| r.outcome == Outcome::LegalReturn),
+            hits: Tally::of(&hit_per_trial),
+            returns: Tally::of(
+                &recs
+                    .iter()
+                    .map(|r| r.outcome == Outcome::LegalReturn)
+                    .collect::<Vec<_>>(),
+            ),
+            hit_per_trial,
             speed: speed(r("mean"), r("min"), r("max"), r("std")),
             latency_ms: p["latency_ms"]["mean"].as_f64().unwrap_or(0.0),
         });
@@ -226,11 +233,16 @@ pub const FINDINGS: [Finding; 3] = [
 ];
 
 impl Finding {
-    /// McNemar's one-sided z of the order in `rs` on hits: the conditions run the same
-    /// launches, so the test compares them trial by trial (None if a condition is absent).
-    pub fn z(&self, rs: &[ConditionResult]) -> Option<f64> {
+    /// The two conditions of the finding in `rs` (None if one is absent).
+    fn pair<'a>(&self, rs: &'a [ConditionResult]) -> Option<(&'a ConditionResult, &'a ConditionResult)> {
         let get = |p: &str| rs.iter().find(|r| r.preset == p);
-        let (a, b) = (get(self.low)?, get(self.high)?);
+        Some((get(self.low)?, get(self.high)?))
+    }
+
+    /// McNemar's one-sided z of the order in `rs` on hits: the conditions run the same
+    /// launches, so the test compares them trial by trial.
+    pub fn z(&self, rs: &[ConditionResult]) -> Option<f64> {
+        let (a, b) = self.pair(rs)?;
         let pairs = a.hit_per_trial.iter().zip(&b.hit_per_trial);
         let only_low = pairs.clone().filter(|(x, y)| **x && !**y).count();
         let only_high = pairs.filter(|(x, y)| !**x && **y).count();
@@ -239,8 +251,7 @@ impl Finding {
 
     /// The unpaired two-proportion z of the same order on legal returns.
     pub fn z_returns(&self, rs: &[ConditionResult]) -> Option<f64> {
-        let get = |p: &str| rs.iter().find(|r| r.preset == p);
-        let (a, b) = (get(self.low)?, get(self.high)?);
+        let (a, b) = self.pair(rs)?;
         Some(two_proportion_z(a.returns.total, a.trials, b.returns.total, b.trials))
     }
 }
