@@ -2,9 +2,16 @@
 //! STARE toolkit and `pingpong stare` can read them: `aedat4/<seq>.aedat4`,
 //! `anno_t/<seq>.txt` (the ball's box at 500 Hz, `t x y w h` with t in seconds after the
 //! first event; invisible rows are `0 0 0 0`), the split list `test.txt`, and beyond the
-//! layout `labels/<seq>.npy` (per event 1 for signal, 0 for noise, a `uint8` array). A sequence
-//! starts when the ball comes into its camera's view (its first box initialises a tracker, as
-//! in ESOT500) and lasts the export's duration from there.
+//! layout `labels/<seq>.npy` (per event 1 for signal, 0 for noise, a `uint8` array). A sequence's
+//! events start when the ball comes into its camera's view; its GT rows start a lead-in later
+//! (row 0, whose box initialises a tracker as in ESOT500, at t = lead-in) and last the export's
+//! duration from there, none after the last event.
+//!
+//! Why the lead-in: the official toolkit's preprocessing (`esot500_preprocess.py`, ispc-lab/STARE)
+//! renders each GT row from the `window` ms of events before it and drops the rows whose window
+//! starts before the first event, or that lie after the last one; its streaming evaluation keeps
+//! the timestamps of every `anno_t` row, so a dropped first row pairs prediction i with GT row
+//! i + 1. A lead-in of at least the largest window (the paper's go up to 50 ms) keeps every row.
 
 use crate::trial::Rig;
 use crate::trial::scene::{self, ArmTrack};
@@ -70,6 +77,35 @@ const ROW_US: i64 = (1e6 / GT_HZ) as i64;
 /// The fewest GT rows a sequence holds.
 pub const MIN_ROWS: usize = 5;
 
+/// The default lead-in (ms): the longest preprocessing window of the paper's results.
+pub const DEFAULT_LEAD_IN_MS: u32 = 50;
+
+/// What each exported sequence is: its sensor, scene and cameras, how long its GT rows last
+/// and how long its events run before them.
+#[derive(Clone, Copy, Debug)]
+pub struct Shot {
+    pub sensor: Sensor,
+    pub scene: SceneKind,
+    pub eyes: Eyes,
+    /// Simulated seconds of GT rows, from row 0 (a full-scene trial may end sooner).
+    pub duration_s: f64,
+    /// Events before GT row 0 (ms): row 0 sits at t = lead-in after the first event.
+    pub lead_in_ms: u32,
+    /// Row tiles of each camera ([`camera_tiles`]).
+    pub tiles: usize,
+}
+
+impl Shot {
+    fn lead_in_us(&self) -> i64 {
+        self.lead_in_ms as i64 * 1000
+    }
+
+    /// How long a sequence's simulation may need after its launch (s).
+    pub fn horizon_s(&self) -> f64 {
+        MAX_WAIT_S + self.lead_in_ms as f64 * 1e-3 + self.duration_s
+    }
+}
+
 /// One exported sequence: events and the 500 Hz box rows.
 pub struct ExportedSequence {
     pub name: String,
@@ -116,9 +152,17 @@ pub enum ExportError {
         within: String,
     },
     #[error(
-        "{name}: its trial ends {in_view_s:.3} s after the ball comes into view, too soon for {MIN_ROWS} rows of ground truth"
+        "{name}: its trial ends {in_view_s:.3} s after the ball comes into view, too soon for the {lead_in_ms} ms lead-in and {MIN_ROWS} rows of ground truth"
     )]
-    TooShort { name: String, in_view_s: f64 },
+    TooShort {
+        name: String,
+        in_view_s: f64,
+        lead_in_ms: u32,
+    },
+    #[error(
+        "{name}: the ball has left the camera's view {lead_in_ms} ms after coming into it, where GT row 0 (the tracker's initial box) must show it; allowed: a shorter --lead-in-ms"
+    )]
+    GoneAtFirstRow { name: String, lead_in_ms: u32 },
 }
 
 /// A dataset file that could not be written.
@@ -130,31 +174,30 @@ pub struct WriteError {
 }
 
 /// Renders sequence `index` seen by the rig's left camera (`pingpong_<index>`) or by both
-/// (`pingpong_<index>_left`, `_right`), re-built for `sensor`, each from the ball's coming
-/// into its view for `duration_s`: with [`SceneKind::Ball`] a launch from the rig's launcher
-/// flown alone; with [`SceneKind::Full`] a closed-loop trial of `rig` (which should run oracle
-/// perception, the sequence not depending on a tracker, and may last [`MAX_WAIT_S`] longer
-/// than a sequence), up to the trial's end at the latest. Both eyes see the same motion and
-/// are rendered in parallel, each camera in `tiles` row tiles (the events do not depend on it:
-/// see [`EventCamera::with_tiles`] and [`camera_tiles`]). An error if the ball does not come
-/// into a camera's view within [`MAX_WAIT_S`] of its launch (or before the trial ends).
-#[allow(clippy::too_many_arguments)]
-pub fn sequence(
-    rig: &Rig,
-    sensor: Sensor,
-    scene: SceneKind,
-    eyes: Eyes,
-    seed: u64,
-    index: usize,
-    duration_s: f64,
-    tiles: usize,
-) -> Result<Vec<ExportedSequence>, ExportError> {
+/// (`pingpong_<index>_left`, `_right`), re-built for the shot's sensor, each from the ball's
+/// coming into its view for the lead-in and the duration: with [`SceneKind::Ball`] a launch
+/// from the rig's launcher flown alone; with [`SceneKind::Full`] a closed-loop trial of `rig`
+/// (which should run oracle perception, the sequence not depending on a tracker, and may last
+/// [`Shot::horizon_s`]), up to the trial's end at the latest. Both eyes see the same motion and
+/// are rendered in parallel, each camera in the shot's row tiles (the events do not depend on
+/// them: see [`EventCamera::with_tiles`] and [`camera_tiles`]). An error if the ball does not
+/// come into a camera's view within [`MAX_WAIT_S`] of its launch (or before the trial ends),
+/// or is out of view at GT row 0.
+pub fn sequence(rig: &Rig, shot: &Shot, seed: u64, index: usize) -> Result<Vec<ExportedSequence>, ExportError> {
+    let Shot {
+        sensor,
+        scene,
+        eyes,
+        duration_s,
+        lead_in_ms,
+        tiles,
+    } = *shot;
     let s = trial_seed(seed, index as u64);
     let (history, arm, horizon_us) = match scene {
         SceneKind::Ball => {
             let mut rng = ChaCha8Rng::seed_from_u64(s);
             let launch = rig.cfg.launcher.sample(&rig.world, &mut rng);
-            let horizon_s = MAX_WAIT_S + duration_s;
+            let horizon_s = shot.horizon_s();
             let rows = crate::rollout::rollout(&rig.world, &launch.state, horizon_s, 1e-3);
             // Interpolated between the 1 ms samples as in the closed loop.
             let history = History::from_samples(rows.iter().map(|(t, b)| ((t * 1e6).round() as i64, *b)).collect());
@@ -219,11 +262,12 @@ pub fn sequence(
                     within,
                 }
             })?;
-            let end_us = (t_view + duration_us).min(horizon_us);
-            if (end_us - t_view) < MIN_ROWS as i64 * ROW_US {
+            let end_us = (t_view + shot.lead_in_us() + duration_us).min(horizon_us);
+            if (end_us - t_view - shot.lead_in_us()) < MIN_ROWS as i64 * ROW_US {
                 return Err(ExportError::TooShort {
                     name,
                     in_view_s: (end_us - t_view) as f64 * 1e-6,
+                    lead_in_ms,
                 });
             }
             let (mut events, mut labels) = (Vec::new(), Vec::new());
@@ -251,7 +295,11 @@ pub fn sequence(
                     }
                 }
             }
-            let (events, labels, anno) = annotate(&cam, &history, events, labels, t_view, end_us);
+            let Some((events, labels, anno)) =
+                annotate(&cam, &history, events, labels, t_view, shot.lead_in_us(), end_us)
+            else {
+                return Err(ExportError::GoneAtFirstRow { name, lead_in_ms });
+            };
             Ok(ExportedSequence {
                 name,
                 width: w,
@@ -277,26 +325,35 @@ fn first_view_us(cam: &EventCamera, history: &History, until_us: i64) -> Option<
         .find(|&t| box_in_view(cam, history, t as f64).is_some())
 }
 
-/// The sequence's events from `t_view` (the moment the ball is first in view: its first GT box
-/// initialises the tracker, as in ESOT500) and the ball's box at 500 Hz from the first event on.
+/// The sequence's events from `t_view` (the moment the ball is first in view) and the ball's
+/// box at 500 Hz from `lead_in_us` after the first event on (row 0, which initialises the
+/// tracker as in ESOT500), none after the last event or `end_us`; `None` if the ball is out
+/// of view at row 0.
 fn annotate(
     cam: &EventCamera,
     history: &History,
     events: Vec<Event>,
     labels: Vec<bool>,
     t_view: i64,
+    lead_in_us: i64,
     end_us: i64,
-) -> (Vec<Event>, Vec<bool>, String) {
+) -> Option<(Vec<Event>, Vec<bool>, String)> {
     let (events, labels): (Vec<Event>, Vec<bool>) =
         events.into_iter().zip(labels).filter(|(e, _)| e.t_us >= t_view).unzip();
     let t_first = events.first().map_or(t_view, |e| e.t_us);
+    let t_last = events.last().map_or(t_view, |e| e.t_us);
+    let t_row0 = t_first + lead_in_us;
+    // (as many as fit from the view plus the lead-in on, none after the end: the first event
+    // comes a few us after the view; none after the last event, which the official
+    // preprocessing would drop)
+    let n_rows = ((end_us - t_view - lead_in_us) / ROW_US)
+        .min((end_us.min(t_last) - t_row0).div_euclid(ROW_US) + 1)
+        .max(0) as usize;
+    box_in_view(cam, history, t_row0 as f64)?;
     let mut anno = String::new();
-    // (as many as fit from the view on, none after the end: the first event comes a few us
-    // after the view)
-    let n_rows = ((end_us - t_view) / ROW_US).min((end_us - t_first) / ROW_US + 1).max(0) as usize;
     for k in 0..n_rows {
-        let t_rel = k as f64 / GT_HZ;
-        let b = box_in_view(cam, history, t_first as f64 + t_rel * 1e6);
+        let t_rel = (lead_in_us + k as i64 * ROW_US) as f64 * 1e-6;
+        let b = box_in_view(cam, history, (t_row0 + k as i64 * ROW_US) as f64);
         let (x, y, bw, bh) = b.map_or((0, 0, 0, 0), |b| {
             (
                 b.x.round() as i64,
@@ -307,7 +364,7 @@ fn annotate(
         });
         anno += &format!("{t_rel:.3} {x} {y} {bw} {bh}\n");
     }
-    (events, labels, anno)
+    Some((events, labels, anno))
 }
 
 /// Writes sequences to `dir` in the ESOT500 layout; returns their names, or the path that

@@ -293,12 +293,19 @@ fn events_against_boxes(ds: &Path, name: &str) -> (usize, usize, f64) {
     let bytes = std::fs::read(ds.join("aedat4").join(format!("{name}.aedat4"))).unwrap();
     let events = perception::formats::aedat4::read_aedat4(&bytes).unwrap().events;
     let path = ds.join("anno_t").join(format!("{name}.txt"));
-    let (_, boxes) = perception::dataset::parse_annotations(&path, &std::fs::read_to_string(&path).unwrap()).unwrap();
+    let (times, boxes) =
+        perception::dataset::parse_annotations(&path, &std::fs::read_to_string(&path).unwrap()).unwrap();
     let t_first = events[0].t_us;
     let (mut near, mut far) = (0, 0);
     let mut rows: Vec<(f64, f64, usize)> = vec![(0.0, 0.0, 0); boxes.len()];
+    // (row k's box for the events of [t_k, t_k + 2 ms); the events of the lead-in before row 0
+    // have none)
     for e in &events {
-        let k = ((e.t_us - t_first) as f64 * 1e-6 * 500.0) as usize;
+        let since_row0 = (e.t_us - t_first) as f64 * 1e-6 - times[0];
+        if since_row0 < 0.0 {
+            continue;
+        }
+        let k = (since_row0 * 500.0) as usize;
         let Some(&[x, y, w, h]) = boxes.get(k) else { continue };
         if w == 0 {
             continue;
@@ -435,8 +442,9 @@ fn an_imx636_export_is_the_same_whatever_its_cameras_row_tiles() {
 
 #[test]
 fn an_export_lasts_its_duration_from_the_ball_coming_into_view() {
-    // An IMX636's 8 mm lens sees the ball only ~0.4 s after its launch: a 0.3 s export still
-    // holds 0.3 s of it, its first box in view (a tracker's initialisation) and 150 rows at 500 Hz.
+    // An IMX636's 8 mm lens sees the ball only ~0.3 s after its launch: a 0.3 s export still
+    // holds the 50 ms lead-in and 0.3 s of it, its first box (a tracker's initialisation) in
+    // view at t = 0.050 s and 150 rows at 500 Hz.
     let ds = tmp("export-in-view");
     let o = pingpong()
         .args([
@@ -456,8 +464,10 @@ fn an_export_lasts_its_duration_from_the_ball_coming_into_view() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let path = ds.join("anno_t/pingpong_0000.txt");
-    let (_, boxes) = perception::dataset::parse_annotations(&path, &std::fs::read_to_string(&path).unwrap()).unwrap();
+    let (times, boxes) =
+        perception::dataset::parse_annotations(&path, &std::fs::read_to_string(&path).unwrap()).unwrap();
     let in_view = boxes.iter().filter(|b| b[2] > 0 && b[3] > 0).count();
+    assert_eq!(times[0], 0.050);
     assert!(
         boxes.len() == 150 && boxes[0][2] > 0 && boxes[0][3] > 0 && in_view > 140,
         "{} rows, first {:?}, {in_view} in view",
@@ -468,7 +478,7 @@ fn an_export_lasts_its_duration_from_the_ball_coming_into_view() {
     let events = perception::formats::aedat4::read_aedat4(&bytes).unwrap().events;
     let span_s = (events.last().unwrap().t_us - events[0].t_us) as f64 * 1e-6;
     assert!(
-        events[0].t_us > 200_000 && (0.29..=0.3).contains(&span_s),
+        events[0].t_us > 200_000 && (0.34..=0.35).contains(&span_s),
         "first event at {} us, {span_s} s of events",
         events[0].t_us
     );
@@ -529,7 +539,8 @@ fn export_refuses_what_it_would_overwrite_or_ignore() {
 fn an_exports_labels_tell_the_balls_events_from_the_noise() {
     // labels/<seq>.npy holds one uint8 per event (1 signal, 0 noise). With 0.5 Hz of shot
     // noise per pixel, the noise events are the Poisson count over the 346 x 260 pixels and the
-    // sequence's 1 s (44,980, sd 212; the refractory rule drops a few), and the signal events
+    // sequence's 1.05 s (the 50 ms lead-in and 1 s of rows: 47,229, sd 217; the refractory
+    // rule drops a few), and the signal events
     // lie on the ball's box where the noise does not.
     let ds = tmp("export-labels");
     let o = pingpong()
@@ -562,18 +573,24 @@ fn an_exports_labels_tell_the_balls_events_from_the_noise() {
     assert_eq!(labels.len(), events.len());
     assert!(labels.iter().all(|&l| l <= 1));
     let noise = labels.iter().filter(|&&l| l == 0).count() as f64;
-    let expected = 0.5 * 346.0 * 260.0 * 1.0;
+    let expected = 0.5 * 346.0 * 260.0 * 1.05;
     assert!(
         (noise / expected - 1.0).abs() < 0.03,
         "{noise} noise events, expected ~{expected}"
     );
     let path = ds.join("anno_t/pingpong_0000.txt");
-    let (_, boxes) = perception::dataset::parse_annotations(&path, &std::fs::read_to_string(&path).unwrap()).unwrap();
-    // the share of each kind within 3 px of the ball's box of its 2 ms row
+    let (times, boxes) =
+        perception::dataset::parse_annotations(&path, &std::fs::read_to_string(&path).unwrap()).unwrap();
+    let row0_us = events[0].t_us + (times[0] * 1e6).round() as i64;
+    // the share of each kind within 3 px of the ball's box of its 2 ms row (from row 0 on)
     let near = |kind: u8| {
         let (mut n, mut of) = (0, 0);
-        for (e, _) in events.iter().zip(labels).filter(|(_, l)| **l == kind) {
-            let Some(&[x, y, w, h]) = boxes.get(((e.t_us - events[0].t_us) / 2000) as usize) else {
+        for (e, _) in events
+            .iter()
+            .zip(labels)
+            .filter(|(e, l)| **l == kind && e.t_us >= row0_us)
+        {
+            let Some(&[x, y, w, h]) = boxes.get(((e.t_us - row0_us) / 2000) as usize) else {
                 continue;
             };
             let (ex, ey) = (e.x as f64 + 0.5, e.y as f64 + 0.5);

@@ -1,7 +1,7 @@
 //! `pingpong export`: simulated sequences in the ESOT500 layout.
 
 use super::{CliError, ConfigArgs, bad_input, failed, interactive, load};
-use experiments::export::{self, GT_HZ, MAX_WAIT_S, MIN_ROWS};
+use experiments::export::{self, DEFAULT_LEAD_IN_MS, GT_HZ, MIN_ROWS};
 use experiments::trial::Rig;
 use std::path::{Path, PathBuf};
 
@@ -19,10 +19,15 @@ pub struct Args {
     pub camera: export::Sensor,
     #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
     pub seed: u64,
-    /// Simulated seconds per sequence, from the ball's coming into view (a full-scene
-    /// trial may end sooner).
+    /// Simulated seconds of ground truth per sequence, from GT row 0 (a full-scene trial may
+    /// end sooner).
     #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     pub duration: f64,
+    /// Events before GT row 0 (ms), from the ball's coming into view: the official
+    /// preprocessing keeps every GT row of a window up to this long (0: row 0 at the first
+    /// event, as exports were before).
+    #[arg(long, default_value_t = DEFAULT_LEAD_IN_MS, allow_negative_numbers = true, value_parser = lead_in_ms)]
+    pub lead_in_ms: u32,
     /// `ball`: the closed loop's flat ball alone; `full`: table, net, spinning textured ball
     /// and the bat of a closed-loop trial, through the sensor preset's lens.
     #[arg(long, value_enum, default_value = "ball")]
@@ -41,6 +46,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         camera,
         seed,
         duration,
+        lead_in_ms,
         scene,
         stereo,
         cfg,
@@ -68,26 +74,42 @@ pub fn run(args: Args) -> Result<(), CliError> {
     fresh_dir("--out", &out)?;
     // The full scene's trial plays with oracle perception: the sequence shows the world, not a tracker's effect on it.
     // Its trial runs until the ball has been in view for --duration at the latest, unless its outcome ends it sooner.
-    let full = scene == export::SceneKind::Full;
-    let extra: Vec<String> = if full {
-        vec![format!("trial.max_duration_s={}", (duration + MAX_WAIT_S).min(30.0))]
-    } else {
-        Vec::new()
-    };
-    let rig = Rig::new(load(&cfg, full.then_some("oracle"), &extra)?).map_err(bad_input)?;
-    // Sequences are independent: rendered in parallel, written in order.
-    use rayon::prelude::*;
-    let bar = experiments::output::progress_bar(sequences, 0, interactive());
     let eyes = if stereo {
         export::Eyes::Stereo
     } else {
         export::Eyes::Left
     };
-    let tiles = export::camera_tiles(camera, sequences, eyes);
+    let shot = export::Shot {
+        sensor: camera,
+        scene,
+        eyes,
+        duration_s: duration,
+        lead_in_ms,
+        tiles: export::camera_tiles(camera, sequences, eyes),
+    };
+    let full = scene == export::SceneKind::Full;
+    let extra: Vec<String> = if full {
+        vec![format!("trial.max_duration_s={}", shot.horizon_s().min(30.0))]
+    } else {
+        Vec::new()
+    };
+    let rig = Rig::new(load(&cfg, full.then_some("oracle"), &extra)?).map_err(bad_input)?;
+    if camera == export::Sensor::Imx636 && !out.to_string_lossy().trim_end_matches('/').ends_with('H') {
+        // esot500_preprocess.py takes a folder ending in "H" for ESOT500-H (1280 x 720) and any
+        // other for 346 x 260
+        eprintln!(
+            "note: the official preprocessing reads a folder whose name does not end in 'H' as 346 x 260; \
+             name an IMX636 export's folder like ESOT500-H (e.g. {}-H) for its 1280 x 720",
+            out.display()
+        );
+    }
+    // Sequences are independent: rendered in parallel, written in order.
+    use rayon::prelude::*;
+    let bar = experiments::output::progress_bar(sequences, 0, interactive());
     let seqs: Result<Vec<Vec<_>>, _> = (0..sequences)
         .into_par_iter()
         .map(|i| {
-            let s = export::sequence(&rig, camera, scene, eyes, seed, i, duration, tiles);
+            let s = export::sequence(&rig, &shot, seed, i);
             bar.inc(1);
             s
         })
@@ -98,6 +120,15 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let events: usize = seqs.iter().map(|s| s.events.len()).sum();
     eprintln!("wrote {} sequences ({events} events) to {}", names.len(), out.display());
     Ok(())
+}
+
+/// `--lead-in-ms`: whole milliseconds, 0 ..= 1000.
+fn lead_in_ms(s: &str) -> Result<u32, String> {
+    s.trim()
+        .parse::<u32>()
+        .ok()
+        .filter(|&ms| ms <= 1000)
+        .ok_or_else(|| format!("{s}: allowed whole milliseconds 0 ..= 1000"))
 }
 
 /// Checks that `dir` (the value of `flag`) is a new or empty directory, so that writing a
