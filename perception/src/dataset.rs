@@ -81,7 +81,7 @@ pub fn parse_annotations(path: &Path, text: &str) -> Result<(Vec<f64>, Vec<[i64;
             if !v.is_finite() {
                 return Err(bad(format!("field {} is not finite", k + 2)));
             }
-            b[k] = v as i64; // boxes are integers in the dataset; truncate as the toolkit does
+            b[k] = v as i64; // truncated toward zero, as the official preprocessing writes groundtruth.txt (%d)
         }
         times.push(t);
         boxes.push(b);
