@@ -145,6 +145,16 @@ pub struct SequenceRun {
     pub latencies_us: Vec<i64>,
 }
 
+/// Where STARE's template `[t, t + W]` starts: the window W ending at GT row 0 (`t_row0_us`),
+/// or the stream's first W if row 0 comes sooner. The official loop always takes the stream's
+/// first W (`[0, W]`), which is the same window when row 0 lies at most W after the first event
+/// (ESOT500's rows, an export with `--lead-in-ms` <= W); after a longer lead-in its template
+/// would show the moments before the ball reaches its first box. (The frame modes' template
+/// starts at row 0.)
+pub fn template_start(t_row0_us: i64, t_stream_us: i64, window_us: i64) -> i64 {
+    (t_row0_us - window_us).max(t_stream_us)
+}
+
 /// Runs the tracker on one sequence.
 pub fn run_sequence(seq: &Sequence, spec: &RunSpec) -> Result<SequenceRun, RunError> {
     let mut tracker = tracker_for(seq, spec)?;
@@ -164,6 +174,7 @@ pub fn run_sequence(seq: &Sequence, spec: &RunSpec) -> Result<SequenceRun, RunEr
     };
     let t0 = (seq.gt_times_s[0] * 1e6).round() as i64;
     let t_end = (seq.gt_times_s.last().copied().unwrap_or(0.0) * 1e6).round() as i64;
+    let t_template = template_start(t0, seq.events.events().first().map_or(0, |e| e.t_us), spec.window_us);
     let mut latency =
         Latency::try_new(spec.latency.clone(), spec.init_us, spec.seed).map_err(|e| RunError::Input(e.to_string()))?;
     latency.keep_log();
@@ -184,7 +195,7 @@ pub fn run_sequence(seq: &Sequence, spec: &RunSpec) -> Result<SequenceRun, RunEr
                         *k,
                         spec.window_us,
                         first,
-                        t0,
+                        t_template,
                         t_end,
                     )
                 }
@@ -194,7 +205,7 @@ pub fn run_sequence(seq: &Sequence, spec: &RunSpec) -> Result<SequenceRun, RunEr
                     &mut latency,
                     spec.window_us,
                     first,
-                    t0,
+                    t_template,
                     t_end,
                 ),
             };
@@ -332,6 +343,18 @@ pub struct ScoreError {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn the_template_ends_at_gt_row_0_or_is_the_streams_first_window() {
+        // a 50 ms lead-in, 20 ms window: [30, 50] ms, the moments just before row 0
+        assert_eq!(template_start(50_000, 0, 20_000), 30_000);
+        // a lead-in of exactly W: the official [0, W]
+        assert_eq!(template_start(20_000, 0, 20_000), 0);
+        // row 0 at the first event (ESOT500-style, or --lead-in-ms 0): the official [0, W]
+        assert_eq!(template_start(0, 0, 20_000), 0);
+        assert_eq!(template_start(1_000, 0, 20_000), 0);
+    }
+
     use super::*;
 
     #[test]

@@ -210,12 +210,17 @@ fn stare_through_the_protocol_matches_the_in_process_tracker() {
 #[test]
 fn hung_chatty_failing_and_nan_trackers_end_stare_with_the_reason() {
     let data = dataset("fault-data");
-    // a cycle each 4 ms = 2 GT rows at 500 Hz (plus the INIT): fault a few calls into the
-    // second sequence
-    let rows = |name: &str| read(&data.join("anno_t").join(format!("{name}.txt"))).lines().count() as u64;
-    let first = rows("pingpong_0000") / 2 + 1;
+    // the INIT, then a cycle each 4 ms from GT row 0 (where the template ends) to the last GT
+    // row: fault a few calls into the second sequence
+    let calls = |name: &str| {
+        let anno = read(&data.join("anno_t").join(format!("{name}.txt")));
+        let t_us = |line: &str| (line.split(' ').next().unwrap().parse::<f64>().unwrap() * 1e6).round() as u64;
+        let (first, last) = (t_us(anno.lines().next().unwrap()), t_us(anno.lines().last().unwrap()));
+        1 + (last - first) / 4_000 + 1
+    };
+    let first = calls("pingpong_0000");
     assert!(
-        rows("pingpong_0001") / 2 > 10,
+        calls("pingpong_0001") > 10,
         "the second sequence is long enough to fail in"
     );
     // a tracker that never starts is bad input: exit 2, nothing written

@@ -261,9 +261,9 @@ fn the_keeptrack_stand_in_is_more_accurate_offline() {
     // online. Its preset's tracker, the recency-weighted centroid, against the MixFormer
     // presets' plain centroid on the same exported sequences at near-zero latency (0.5 ms, a
     // 2 kHz tracker, 4x the ground truth's rate; at exactly zero STARE calls the tracker every
-    // microsecond, ~300x slower for the same order: 36.8 / 38.7 / 44.9), 10 ms window: higher
-    // AUC (measured 37.8 vs 34.4 on these 4 sequences), and the motion-compensated centroid
-    // higher still (43.7), the edge kept small on purpose.
+    // microsecond, ~300x slower for the same order), 10 ms window: higher AUC (measured 38.0
+    // vs 35.2 on these 4 sequences), and the motion-compensated centroid higher still (43.0),
+    // the edge kept small on purpose.
     let ds = tmp("export-offline");
     let o = pingpong()
         .args(["export", "--sequences", "4", "--seed", "1", "--out"])

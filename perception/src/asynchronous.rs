@@ -48,8 +48,9 @@ fn measures(latency: &Latency) -> bool {
 }
 
 /// Asynchronous STARE. Both models are initialised with `gt_first` on the template events
-/// `[t0, t0 + W]`; the result starts with `(t0_us, gt_first)` and the first base cycle starts
-/// when both inits have completed (`t0 + max(init costs)`).
+/// `[t0, t0 + W]` (as [`run_stare`](crate::runner::run_stare)); the
+/// first base cycle starts when both inits have completed (`t0 + W + max(init costs)`), the
+/// stamp of the result's first output, `gt_first`.
 ///
 /// - Base: exactly [`run_stare`](crate::runner::run_stare): a cycle starting at `t` samples
 ///   `phi_tau(t, W)`, starts from the latest output, and publishes at `t + L_base`, where the
@@ -83,9 +84,10 @@ pub fn run_stare_async(
     base.init(gt_first, template)?;
     residual.init(gt_first, template)?;
     let (measure_base, measure_res) = (measures(base_latency), measures(residual_latency));
+    let mut t = t0_us + window_us + base_latency.init_us().max(residual_latency.init_us());
     let mut outs = vec![Published {
-        t_out_us: t0_us,
-        t_in_us: t0_us,
+        t_out_us: t,
+        t_in_us: t0_us + window_us,
         b: gt_first,
     }];
     let publish = |outs: &mut Vec<Published>, o: Published| match outs.last() {
@@ -96,7 +98,6 @@ pub fn run_stare_async(
         _ => outs.push(o),
     };
     let mut residual_free_us = i64::MIN;
-    let mut t = t0_us + base_latency.init_us().max(residual_latency.init_us());
     while t <= t_end_us {
         // eqs. 33-34: the base model on phi_tau(t, W), from the latest output
         let reference = latest(&outs, t).b;
@@ -165,6 +166,9 @@ mod tests {
 
     use crate::synthetic::WindowRecorder as Spy;
 
+    // The runs below start their streams at -W: the template is [-W, 0] and, with zero init
+    // costs, the first base cycle starts at 0, which the schedules count from.
+
     #[test]
     fn async_beats_the_base_alone_with_four_times_the_outputs() {
         let stream = blob_stream(1, DURATION_US);
@@ -178,7 +182,7 @@ mod tests {
             &mut fixed(BASE_US),
             WINDOW_US,
             first,
-            0,
+            -WINDOW_US,
             DURATION_US,
         )
         .unwrap();
@@ -193,7 +197,7 @@ mod tests {
             3,
             WINDOW_US,
             first,
-            0,
+            -WINDOW_US,
             DURATION_US,
         )
         .unwrap();
@@ -281,7 +285,7 @@ mod tests {
             3,
             10_000,
             first,
-            0,
+            -10_000,
             200_000,
         )
         .unwrap();
@@ -303,7 +307,7 @@ mod tests {
             0,
             10_000,
             first,
-            0,
+            -10_000,
             200_000,
         )
         .unwrap();
@@ -313,7 +317,7 @@ mod tests {
             &mut fixed(60_000),
             10_000,
             first,
-            0,
+            -10_000,
             200_000,
         )
         .unwrap();
@@ -333,7 +337,7 @@ mod tests {
             3,
             5_000,
             first,
-            0,
+            -5_000,
             20,
         )
         .unwrap();

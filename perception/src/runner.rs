@@ -3,7 +3,9 @@
 //! Supplementary Note 5, Algo. 1).
 //!
 //! One loop per mode, one clock (integer microseconds). The tracker is initialised with the
-//! first GT box on the template events `[t0, t0 + W]`; the first stored output is that box.
+//! first GT box on the template events `[t0, t0 + W]` (under STARE the first cycle starts when
+//! the template ends and the init completes, as in the official loop); the first stored output
+//! is that box.
 //! A tracker returning `None` keeps the last box (the official loop always emits a box). The
 //! wall clock is read only when the latency model is `Measured`, and then only around the
 //! tracker call itself. A tracker's fault ends the run: the loops return it instead of boxes.
@@ -47,12 +49,15 @@ fn measures(latency: &Latency) -> bool {
     matches!(latency.model(), LatencyModel::Measured { .. })
 }
 
-/// STARE (eqs. 20-22): the first cycle starts when the init completes (`t0 + init_us`); each
+/// STARE (eqs. 20-22), scheduled as the official loop (ispc-lab/STARE,
+/// `pytracking/evaluation/tracker.py`): the template is `[t0, t0 + W]` (the official `[0, W]`
+/// when `t0` is the stream's start), the init completes at `t0 + W + init_us` and the first
+/// cycle starts then; each
 /// cycle samples `phi_tau(t, W)` at its start `t`, and its output is stamped `t + latency`;
 /// the next cycle starts at that stamp (at least 1 us later, for a zero-latency oracle). Runs
-/// while the start time is `<= t_end_us`. The result starts with `(t0_us, gt_first)`; stamps
-/// are non-decreasing, strictly increasing after the init output when every latency is >= 1 us
-/// (strictly increasing throughout when `init_us` is also >= 1).
+/// while the start time is `<= t_end_us`. The result starts with the init output
+/// `(t0 + W + init_us, gt_first)` (the matching counts it at 0 anyway); stamps are strictly
+/// increasing when every latency is >= 1 us.
 pub fn run_stare(
     stream: &EventStream,
     tracker: &mut dyn Tracker,
@@ -64,9 +69,9 @@ pub fn run_stare(
 ) -> Result<Vec<(i64, BBox)>, Fault> {
     init(stream, tracker, window_us, gt_first, t0_us)?;
     let measure = measures(latency);
-    let mut out = vec![(t0_us, gt_first)];
+    let mut t = t0_us + window_us + latency.init_us();
+    let mut out = vec![(t, gt_first)];
     let mut last = gt_first;
-    let mut t = t0_us + latency.init_us();
     while t <= t_end_us {
         let (b, took) = step(stream, tracker, measure, t, window_us, last)?;
         let t_out = t + latency.cycle_us(took);
@@ -223,19 +228,23 @@ mod tests {
         let mut spy = Spy::default();
         let first = BBox::from_center(233.0, 130.0, 8.0, 8.0);
         let outs = run_stare(&stream, &mut spy, &mut lat, w, first, 0, 500_000).unwrap();
-        // init output at 0; first cycle starts at 26 ms -> 41 ms, then every 15 ms: 56, 71, ...
-        assert_eq!(outs[0], (0, first));
-        assert_eq!(outs[1].0, 41_000);
-        assert_eq!(outs[2].0, 56_000);
-        // starts 26, 41, ..., <= 500 ms: (500 - 26) / 15 + 1 = 32 cycles
+        // template [0, 8 ms], init done at 8 + 26 = 34 ms (the init output's stamp), where the
+        // first cycle starts -> 49 ms, then every 15 ms: 64, 79, ...
+        assert_eq!(outs[0], (34_000, first));
+        assert_eq!(outs[1].0, 49_000);
+        assert_eq!(outs[2].0, 64_000);
+        // starts 34, 49, ..., <= 500 ms: (500 - 34) / 15 + 1 = 32 cycles
         assert_eq!(outs.len(), 1 + 32);
         assert!(outs.windows(2).all(|p| p[0].0 < p[1].0), "strictly increasing");
+        assert_eq!(spy.seen.len(), 32);
         for (i, seen) in spy.seen.iter().enumerate() {
-            let start = if i == 0 { init_us } else { outs[i].0 };
+            // each cycle starts at the stamp of the output before its own (the first at the
+            // init output's)
+            let end = outs[i].0;
             let (lo, hi) = seen.expect("events in every window");
             assert!(
-                hi <= start && lo >= start - w,
-                "cycle {i} at {start}: events {lo}..={hi}"
+                hi <= end && lo >= end - w,
+                "window {i} ending {end}: events {lo}..={hi}"
             );
         }
     }
@@ -321,10 +330,11 @@ mod tests {
         };
         let mut lat = Latency::new(LatencyModel::Fixed { latency_us: 10_000 }, 0, 0);
         let outs = run_stare(&stream, &mut Never, &mut lat, 5_000, first, 0, 100_000).unwrap();
-        assert!(outs.len() == 12 && outs.iter().all(|o| o.1 == first), "{}", outs.len());
+        // the init output and cycles starting at 5, 15, ..., 95 ms
+        assert!(outs.len() == 11 && outs.iter().all(|o| o.1 == first), "{}", outs.len());
         // a measured model times the call: a do-nothing tracker costs >= the 1 us floor
         let mut m = Latency::new(LatencyModel::Measured { multiplier: 1.0 }, 0, 0);
-        let outs = run_stare(&stream, &mut Never, &mut m, 5_000, first, 0, 1_000).unwrap();
-        assert!(outs.windows(2).all(|p| p[0].0 < p[1].0 || p[0].0 == 0));
+        let outs = run_stare(&stream, &mut Never, &mut m, 5_000, first, 0, 6_000).unwrap();
+        assert!(outs.len() > 2 && outs.windows(2).all(|p| p[0].0 < p[1].0));
     }
 }
