@@ -15,6 +15,7 @@ from importlib import import_module as _import
 _NAMES = {
     "COMMAND_PERIOD_US": "._core",
     "POLICY_PERIOD_US": "._core",
+    "BallPredictor": "._core",
     "BuiltinPolicy": "._core",
     "Simulator": "._core",
     "Trial": "._core",

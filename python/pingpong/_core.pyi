@@ -1,7 +1,7 @@
 """Type stubs of the native module `pingpong._core` (the Rust binding over the product's loop)."""
 
 from os import PathLike
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -54,6 +54,31 @@ class Motion:
     def duration_s(self) -> float: ...
     def at(self, t: float) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         """(q, qd, qdd) t seconds after the start."""
+
+class BallPredictor:
+    """planner-kf's ball predictor: the product's estimator (a least-squares flight per segment,
+    gated against outliers, carried through the bounce) and flight model (gravity, drag, the
+    table's bounce)."""
+
+    def __init__(self, stamp: str = "capture") -> None:
+        """`stamp="capture"` places each estimate at its capture time (latency compensated);
+        `"arrival"` at its arrival (the naive ablation). Anything else: ValueError."""
+    def reset(self) -> None:
+        """Forgets every estimate (a new trial)."""
+    def update(self, t_in: float, t_out: float, xyz: Sequence[float]) -> bool:
+        """Adds an estimate captured at t_in, published at t_out (s) at xyz (m); whether it
+        changed the fit (False if not newer than the last, or an outlier). Non-finite values or
+        t_out < t_in: ValueError."""
+    @property
+    def measurements(self) -> int:
+        """Estimates of the current flight segment backing the fit."""
+    def fit(self) -> tuple[float, npt.NDArray[np.float64], npt.NDArray[np.float64]] | None:
+        """(t, position, velocity) at the newest estimate's time, or None before a fit."""
+    def crossing(
+        self, y_plane: float, horizon_s: float = 1.5
+    ) -> tuple[float, npt.NDArray[np.float64], npt.NDArray[np.float64]] | None:
+        """The fitted flight flown on to its first crossing of y = y_plane within horizon_s:
+        (t, position, velocity), or None."""
 
 class Record:
     """A finished trial's record (and trace), for `write_batch` and `write_replay`."""

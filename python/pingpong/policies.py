@@ -56,66 +56,16 @@ class NumpyBlocker:
 
 G = 9.81
 BALL_RADIUS = 0.02
-# quadratic drag per unit mass, rho C_d A / (2 m): air 1.204 kg/m^3, C_d 0.47, a 40 mm, 2.7 g ball
-K_DRAG = 1.204 * 0.47 * math.pi * BALL_RADIUS**2 / (2 * 0.0027)
 BLADE_HALF_THICKNESS = 0.006
-
-
-TABLE_RESTITUTION = 0.9  # the defaults' table: 0.98 - 0.02 |v_n|, within [0.85, 0.95]
-TABLE_TANGENTIAL = 0.85  # tangential speed kept through a bounce (friction; spin ignored)
-
-
-def _fit(rows: np.ndarray, now: float):
-    """Least-squares flight through estimate rows (x, y linear, z under gravity): the state
-    (time, position, velocity) at the latest row's capture."""
-    t, p = now - rows[:, 4], rows[:, 1:4]
-    a = np.stack([np.ones_like(t), t], axis=1)
-    (x0, vx), (y0, vy), (z0, vz) = (
-        np.linalg.lstsq(a, c, rcond=None)[0] for c in (p[:, 0], p[:, 1], p[:, 2] + 0.5 * G * t**2)
-    )
-    t = t[-1]
-    return t, np.array([x0 + vx * t, y0 + vy * t, z0 + vz * t - 0.5 * G * t**2]), np.array([vx, vy, vz - G * t])
-
-
-def predict_crossing(history: np.ndarray, now: float, y_plane: float):
-    """Where and when the ball crosses the plane y = `y_plane` after its bounce, from the
-    observation's estimate history (rows [valid, x, y, z, age_in, age_out]): a least-squares
-    flight through the estimates since the bounce (the last estimate within 8 cm of the table
-    top), or before it through the bounce (restitution and friction, spin ignored), flown on
-    with gravity and air drag to the plane. Returns (t_hit, position, velocity), or None with
-    fewer than three estimates to fit (six before the bounce) or for a ball not coming (-y)."""
-    rows = history[history[:, 0] == 1.0]
-    near = np.flatnonzero(rows[:, 3] < 0.08)
-    bounced = len(near) > 0 and len(rows) - near[-1] - 1 >= 3
-    fit = rows[near[-1] + 1 :] if bounced else rows
-    # a prediction through the bounce wants more estimates: three give decimetres
-    if len(fit) < (3 if bounced else 6) or (not bounced and len(near) > 0):
-        return None  # too few estimates, or at the bounce itself
-    t, pos, vel = _fit(fit, now)
-    if vel[1] > -0.5:
-        return None
-    dt = 2e-3  # semi-implicit Euler: the crossing to a millimetre or so
-    while pos[1] > y_plane:
-        if t > now + 1.5:
-            return None
-        acc = np.array([0.0, 0.0, -G]) - K_DRAG * np.linalg.norm(vel) * vel
-        vel = vel + acc * dt
-        pos = pos + vel * dt
-        t += dt
-        if not bounced and pos[2] <= BALL_RADIUS and vel[2] < 0:
-            vel = np.array([TABLE_TANGENTIAL * vel[0], TABLE_TANGENTIAL * vel[1], -TABLE_RESTITUTION * vel[2]])
-            bounced = True
-    if t <= now or not bounced:
-        return None
-    return t, pos, vel
 
 
 class HitPolicy:
     """A parametric hitting policy for `action="hit"`, on the mirror law: the ball's crossing of
-    the hitting plane predicted from the estimate history (`predict_crossing`), an outgoing
-    velocity that lands it on the target (`policy.target_xy`) after a flight of `flight_s`
-    (gravity only), and the face normal and bat speed that turn the incoming velocity into it
-    for a bat of restitution `restitution` (v_out = v_in + (1 + e) (s - n.v_in) n, so
+    the hitting plane predicted by planner-kf's own predictor (`BallPredictor`: the product's
+    estimator and flight model, fed each new estimate of the observation), an outgoing velocity
+    that lands it on the target (`policy.target_xy`) after a flight of `flight_s` (gravity
+    only), and the face normal and bat speed that turn the incoming velocity into it for a bat
+    of restitution `restitution` (v_out = v_in + (1 + e) (s - n.v_in) n, so
     n = (v_out - v_in) / |v_out - v_in| and s = |v_out - v_in| / (1 + e) + n.v_in). Its
     parameters theta = (dt_ms, dz_m, flight_s, restitution): the hit time shifted by dt_ms and
     the bat centre dz_m above the predicted ball (behind it by the ball's radius and half the
@@ -124,9 +74,15 @@ class HitPolicy:
     THETA0 = np.array([0.0, 0.0, 1.0, 0.3])
     PARAMETERS = ("dt_ms", "dz_m", "flight_s", "restitution")
 
+    # estimates backing the fit before a plan (planner-kf's `policy.commit_estimates` default)
+    MIN_ESTIMATES = 3
+
     def __init__(self, env, theta=None):
+        from ._core import BallPredictor
+
         sim = env.simulator
         cfg = json.loads(sim.config_json)["policy"]
+        self.predictor = BallPredictor()
         self.y_plane = cfg["hit_plane_y"]
         self.target = np.array([*sim.target_xy, BALL_RADIUS])
         self.theta = np.asarray(self.THETA0 if theta is None else theta, dtype=np.float64)
@@ -137,17 +93,21 @@ class HitPolicy:
         self.reset()
 
     def reset(self):
-        self.last, self.last_action, self.key = None, self.hold, None
+        self.last, self.last_action = None, self.hold
+        self.predictor.reset()
 
     def act(self, obs) -> np.ndarray:
-        h = obs["history"]
-        key = (h[-1, 0], obs["time"][0] - h[-1, 4])  # the newest estimate's capture time
-        if key == self.key:
-            return self.last_action  # no new estimate: the same hit
-        self.key = key
-        pred = predict_crossing(h, obs["time"][0], self.y_plane)
-        if pred is None:
-            return self.hold
+        now = obs["time"][0]
+        if not obs["has_estimate"]:
+            return self.last_action
+        t_in, t_out = now - obs["estimate_age"][0], now - obs["estimate_age"][1]
+        if not self.predictor.update(t_in, t_out, obs["estimate"]):
+            return self.last_action  # no new estimate (or an outlier): the same hit
+        if self.predictor.measurements < self.MIN_ESTIMATES:
+            return self.last_action
+        pred = self.predictor.crossing(self.y_plane)
+        if pred is None or pred[0] <= now or pred[2][1] > -0.5:
+            return self.last_action  # not coming to the plane (yet)
         t_hit, ball, v_in = pred
         if self.last is not None and abs(t_hit - self.last[0]) < 3e-3 and np.abs(ball - self.last[1]).max() < 0.015:
             return self.last_action  # the same hit, to within 3 ms and 1.5 cm: no replan

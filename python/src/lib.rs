@@ -9,6 +9,7 @@ mod driven;
 mod motion;
 mod observation;
 mod outputs;
+mod predictor;
 mod simulator;
 mod trial;
 mod vector;
@@ -28,6 +29,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<BuiltinPolicy>()?;
     m.add_class::<motion::Motion>()?;
     m.add_class::<trial::Record>()?;
+    m.add_class::<predictor::BallPredictor>()?;
     m.add_function(wrap_pyfunction!(outputs::write_batch, m)?)?;
     m.add_function(wrap_pyfunction!(outputs::write_replay, m)?)?;
     m.add_function(wrap_pyfunction!(simulator::trial_seed, m)?)?;

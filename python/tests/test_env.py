@@ -199,14 +199,16 @@ def test_render_draws_the_scene_and_the_event_windows():
 
 
 def test_hit_actions_are_executed_by_the_arm():
-    """action="hit": HitPolicy's plans (the bat where its fit predicts the ball, swung by the
-    mirror law) meet nearly every ball; holding the ready pose (t_hit = 0: nothing new) meets
-    only those that fly into the waiting bat."""
+    """action="hit": HitPolicy's plans (the bat where planner-kf's predictor puts the ball,
+    swung by the mirror law) meet nearly every ball and send it back toward the launcher (the
+    paper's hit); holding the ready pose (t_hit = 0: nothing new) meets only those that fly
+    into the waiting bat."""
     from pingpong.policies import HitPolicy
 
     env = pingpong.TableTennisEnv(action="hit", history=16)
     hitter = HitPolicy(env, [0.0, 0.0, 0.5, 0.85])  # a 0.5 s return, the planner's bat restitution
     contacts = {"hit": 0, "hold": 0}
+    hits = 0
     for i in range(20):
         for name in contacts:
             obs, _ = env.reset(seed=2, options={"trial": i})
@@ -217,7 +219,9 @@ def test_hit_actions_are_executed_by_the_arm():
                 if term or trunc:
                     break
             contacts[name] += info["record"]["contact_t_s"] is not None
+            hits += name == "hit" and info["record"]["hit"] == 1.0
     assert contacts["hit"] >= 18 and contacts["hold"] <= 8, contacts
+    assert hits >= 18, hits
 
 
 def test_ball_rollout_is_pingpong_ball(tmp_path):
@@ -235,3 +239,36 @@ def test_ball_rollout_is_pingpong_ball(tmp_path):
     np.testing.assert_allclose(rows, cli, atol=1e-6)
     with pytest.raises(ValueError, match="must be finite"):
         pingpong.Simulator().ball_rollout([np.nan] * 9, 1.0)
+
+
+def test_ball_predictor_finds_the_simulated_crossing():
+    """BallPredictor (planner-kf's estimator and flight model) fed exact positions of the
+    simulator's own flight (`Simulator.ball_rollout`, no spin) every 20 ms, through the bounce
+    to 60 ms before the hitting plane, predicts where and when that flight crosses the plane:
+    measured 0.9 ms early and 1.0 cm high, asserted within 2 ms and 1.5 cm. (Before the bounce
+    the same flight is predicted 36 ms early and 3.8 cm high: the predictor's bounce keeps more
+    of the ball's speed along the table than the simulated table's friction, -4.00 -> -3.07 m/s
+    in y; planner-kf commits its swing after the bounce.)"""
+    sim = pingpong.Simulator()
+    rows = sim.ball_rollout([0.0, 1.2, 0.3, 0.1, -5.0, 1.0, 0.0, 0.0, 0.0], 1.0, 0.001)
+    t, p, v = rows[:, 0], rows[:, 1:4], rows[:, 4:7]
+    y_plane = -1.2
+    k = np.flatnonzero((p[:-1, 1] > y_plane) & (p[1:, 1] <= y_plane))[0]
+    bounce = np.flatnonzero((v[:-1, 2] < 0) & (v[1:, 2] > 0))[0]
+    assert t[bounce] < t[k] - 0.2, "the flight bounces well before the plane"
+    pred = pingpong.BallPredictor()
+    assert pred.fit() is None and pred.crossing(y_plane) is None
+    for i in range(0, k - 60, 20):
+        pred.update(t[i], t[i] + 0.018, p[i])
+    assert pred.measurements >= 5  # the estimates since the bounce
+    assert not pred.update(t[0], t[0] + 0.018, p[0]), "an old estimate changes nothing"
+    t_hit, at, vel = pred.crossing(y_plane)
+    assert abs(t_hit - t[k]) < 2e-3, (t_hit, t[k])
+    assert np.abs(at - p[k]).max() < 0.015, (at, p[k])
+    assert vel[1] < 0
+    with pytest.raises(ValueError, match="t_out >= t_in"):
+        pred.update(1.0, 0.5, [0.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match="finite"):
+        pred.update(1.0, 1.1, [np.nan, 0.0, 0.0])
+    with pytest.raises(ValueError, match="allowed \"capture\""):
+        pingpong.BallPredictor(stamp="later")
