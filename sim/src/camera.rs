@@ -196,7 +196,8 @@ impl EventCamera {
         let n_pixels = image.rays.len();
         let (l_static, i_static) = (&image.l_static, &image.i_static);
         let (thresholds, hot) = fixed_pattern(&config, seed, n_pixels);
-        let mut px = Vec::with_capacity(n_pixels);
+        let (mut px, mut last_event_us) = image.spare_buffers();
+        last_event_us.resize(n_pixels, NO_EVENT_US);
         for ((&l, &i_in), &(c_on, c_off)) in l_static.iter().zip(i_static.iter()).zip(&thresholds) {
             px.push(PixelState {
                 l_ref: l,
@@ -211,14 +212,7 @@ impl EventCamera {
             });
         }
         Self {
-            tiles: Tile::split(
-                px,
-                vec![NO_EVENT_US; n_pixels],
-                &[],
-                image.pinhole.width,
-                image.pinhole.height,
-                1,
-            ),
+            tiles: Tile::split(px, last_event_us, &[], image.pinhole.width, image.pinhole.height, 1),
             image,
             noisy: vec![false; n_pixels],
             noise: Vec::new(),
@@ -236,7 +230,19 @@ impl EventCamera {
             boundary: None,
         }
     }
+}
 
+impl Drop for EventCamera {
+    /// An untiled camera's per-pixel buffers go back to its static image for the next camera.
+    fn drop(&mut self) {
+        if let [tile] = &mut self.tiles[..] {
+            self.image
+                .give_back((std::mem::take(&mut tile.px), std::mem::take(&mut tile.last_event_us)));
+        }
+    }
+}
+
+impl EventCamera {
     /// The same camera applying the refractory rule as its tiles render (`on`), or over each
     /// call's sorted events alone: the straightforward rule, which the tiles' must reproduce.
     #[cfg(test)]

@@ -2,10 +2,10 @@
 //! it, rendered once and shared by the cameras that see the same.
 
 use nalgebra::Vector3;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use vocabulary::Pinhole;
 
-use crate::camera::pixel::log_intensity;
+use crate::camera::pixel::{PixelState, log_intensity};
 use crate::camera::scene::Scene;
 use crate::optics::Distortion;
 
@@ -23,7 +23,14 @@ pub struct StaticImage {
     pub(crate) rays: Vec<[f64; 2]>,
     pub(crate) i_static: Vec<f64>,
     pub(crate) l_static: Vec<f64>,
+    /// The per-pixel buffers of cameras dropped, for the next camera to fill: a batch's trials
+    /// reuse their memory instead of faulting ~6 MB of fresh pages per DAVIS346 camera.
+    /// Their contents are overwritten whole ([`StaticImage::spare_buffers`]).
+    spare: Mutex<Vec<PixelBuffers>>,
 }
+
+/// A camera's per-pixel state and refractory clocks (`Tile::px`, `Tile::last_event_us`).
+pub(in crate::camera) type PixelBuffers = (Vec<PixelState>, Vec<i64>);
 
 impl StaticImage {
     pub fn render(pinhole: Pinhole, distortion: Distortion, scene: Scene, background: f64) -> Arc<Self> {
@@ -88,6 +95,31 @@ impl StaticImage {
             rays,
             i_static,
             l_static,
+            spare: Mutex::default(),
         })
+    }
+
+    /// Empty buffers with room for every pixel: a dropped camera's, or new ones.
+    pub(in crate::camera) fn spare_buffers(&self) -> PixelBuffers {
+        let n = self.rays.len();
+        let (mut px, mut last) = self
+            .spare
+            .lock()
+            .map(|mut s| s.pop())
+            .ok()
+            .flatten()
+            .unwrap_or_default();
+        px.clear();
+        px.reserve(n);
+        last.clear();
+        last.reserve(n);
+        (px, last)
+    }
+
+    /// Keeps a dropped camera's buffers for the next camera of this image.
+    pub(in crate::camera) fn give_back(&self, buffers: PixelBuffers) {
+        if let Ok(mut s) = self.spare.lock() {
+            s.push(buffers);
+        }
     }
 }
