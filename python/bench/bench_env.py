@@ -4,7 +4,7 @@ same trials (`pingpong batch --threads 1`: the Python boundary's cost is the rat
 environment at 1 and 2 threads, and Gymnasium's MuJoCo `Reacher-v5` as the familiar reference
 (`pip install "gymnasium[mujoco]"`; skipped without it).
 
-    python3 python/bench/bench_env.py [--trials N] [--seed S]
+    python3 python/bench/bench_env.py [--trials N] [--seed S] [--repeat R]
 
 A step is one 5 ms command period (decision_hz=200) with the built-in planner-kf playing
 (action="builtin"), so both sides run the same trials and the same policy; steps/s x 5 ms is
@@ -101,12 +101,19 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--trials", type=int, default=40)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--repeat", type=int, default=5)
     a = ap.parse_args()
     rows = {}
     for perception in ("oracle", "events"):
-        env_s, steps = min(env_seconds(perception, a.trials, a.seed) for _ in range(3))
-        native_s = min(native_seconds(perception, a.trials, a.seed) for _ in range(3))
-        batch_s = min(batch_seconds(perception, a.trials, a.seed) for _ in range(3))
+        # the three interleaved, best of --repeat each: a slow spell of a shared machine then
+        # slows all three, not one, and the ratios hold
+        env_runs, native_runs, batch_runs = [], [], []
+        for _ in range(a.repeat):
+            env_runs.append(env_seconds(perception, a.trials, a.seed))
+            native_runs.append(native_seconds(perception, a.trials, a.seed))
+            batch_runs.append(batch_seconds(perception, a.trials, a.seed))
+        env_s, steps = min(env_runs)
+        native_s, batch_s = min(native_runs), min(batch_runs)
         env_rate, native_rate, batch_rate = steps / env_s, steps / native_s, steps / batch_s
         rows[perception] = {"steps": steps, "env_steps_per_s": env_rate, "native_steps_per_s": native_rate,
                             "batch_cli_steps_per_s": batch_rate, "boundary_cost": native_s and env_s / native_s - 1}
