@@ -76,6 +76,13 @@ class HitPolicy:
 
     # estimates backing the fit before a plan (planner-kf's `policy.commit_estimates` default)
     MIN_ESTIMATES = 3
+    # No new plan within this long of the planned hit (s): the hitter restarts its swing from
+    # where the arm is, and a late restart leaves too little time for the requested speed (it
+    # then swings at 60, 30 or 0 % of it). Measured, seed 2, 20 trials, THETA_FAIR: replanning to
+    # the end returns 0, committing 100 ms before 0, 150 ms 7, 200 ms 13, 250 ms 12.
+    COMMIT_S = 0.2
+    # a fair parameter set: a 0.5 s return, the planner's bat restitution
+    THETA_FAIR = np.array([0.0, 0.0, 0.5, 0.85])
 
     def __init__(self, env, theta=None):
         from ._core import BallPredictor
@@ -98,6 +105,8 @@ class HitPolicy:
 
     def act(self, obs) -> np.ndarray:
         now = obs["time"][0]
+        if self.last is not None and self.last[0] - now < self.COMMIT_S:
+            return self.last_action  # committed: the swing is under way
         if not obs["has_estimate"]:
             return self.last_action
         t_in, t_out = now - obs["estimate_age"][0], now - obs["estimate_age"][1]

@@ -200,15 +200,15 @@ def test_render_draws_the_scene_and_the_event_windows():
 
 def test_hit_actions_are_executed_by_the_arm():
     """action="hit": HitPolicy's plans (the bat where planner-kf's predictor puts the ball,
-    swung by the mirror law) meet nearly every ball and send it back toward the launcher (the
-    paper's hit); holding the ready pose (t_hit = 0: nothing new) meets only those that fly
-    into the waiting bat."""
+    swung by the mirror law, committed 200 ms before the hit) meet nearly every ball, send it
+    back toward the launcher (the paper's hit) and return most; holding the ready pose
+    (t_hit = 0: nothing new) meets only those that fly into the waiting bat."""
     from pingpong.policies import HitPolicy
 
     env = pingpong.TableTennisEnv(action="hit", history=16)
-    hitter = HitPolicy(env, [0.0, 0.0, 0.5, 0.85])  # a 0.5 s return, the planner's bat restitution
+    hitter = HitPolicy(env, HitPolicy.THETA_FAIR)  # a 0.5 s return, the planner's bat restitution
     contacts = {"hit": 0, "hold": 0}
-    hits = 0
+    hits = returns = 0
     for i in range(20):
         for name in contacts:
             obs, _ = env.reset(seed=2, options={"trial": i})
@@ -220,8 +220,10 @@ def test_hit_actions_are_executed_by_the_arm():
                     break
             contacts[name] += info["record"]["contact_t_s"] is not None
             hits += name == "hit" and info["record"]["hit"] == 1.0
+            returns += name == "hit" and info["record"]["outcome"] == "legal_return"
     assert contacts["hit"] >= 18 and contacts["hold"] <= 8, contacts
-    assert hits >= 18, hits
+    # measured 20 hits and 13 legal returns (Wilson 95 %: 43-82 %); 8 is below that interval
+    assert hits >= 18 and returns >= 8, (hits, returns)
 
 
 def test_ball_rollout_is_pingpong_ball(tmp_path):
