@@ -152,7 +152,7 @@ pub enum ExportError {
         within: String,
     },
     #[error(
-        "{name}: its trial ends {in_view_s:.3} s after the ball comes into view, too soon for the {lead_in_ms} ms lead-in and {MIN_ROWS} rows of ground truth"
+        "{name}: its trial or its events end {in_view_s:.3} s after the ball comes into view, too soon for the {lead_in_ms} ms lead-in and {MIN_ROWS} rows of ground truth"
     )]
     TooShort {
         name: String,
@@ -300,6 +300,14 @@ pub fn sequence(rig: &Rig, shot: &Shot, seed: u64, index: usize) -> Result<Vec<E
             else {
                 return Err(ExportError::GoneAtFirstRow { name, lead_in_ms });
             };
+            // (rows stop at the last event: a stream whose events end early holds fewer)
+            if anno.lines().count() < MIN_ROWS {
+                return Err(ExportError::TooShort {
+                    name,
+                    in_view_s: (events.last().map_or(t_view, |e| e.t_us) - t_view) as f64 * 1e-6,
+                    lead_in_ms,
+                });
+            }
             Ok(ExportedSequence {
                 name,
                 width: w,
