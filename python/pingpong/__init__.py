@@ -2,8 +2,9 @@
 
 `TableTennisEnv` and `VectorEnv` step the product's own trial loop (physics, event cameras, a
 tracker under STARE with its latency, the policy, the 200 Hz command latch) from Python;
-`BuiltinPolicy` plays the built-in policies on their observations; `Simulator` is the configured
-rig they share; `evaluate` plays a Python policy through the batch harness.
+`BuiltinPolicy` plays the built-in policies on their observations; `BallPredictor` is
+planner-kf's ball predictor for Python policies; `Simulator` is the configured rig they share;
+`evaluate` plays a Python policy through the batch harness.
 `pingpong.tracker` is the external-tracker client (numpy only).
 
 The names load on first use, so `import pingpong.tracker` needs neither the native module nor
