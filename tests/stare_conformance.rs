@@ -32,6 +32,16 @@ fn scored(gt: &[[i64; 4]], text: &str) -> (SequenceScores, usize) {
     evaluation::score_text(gt, Path::new(FILE), text).expect("a scorable file")
 }
 
+/// A prediction file's rows as read.
+fn rows_of(text: &str) -> Vec<[f64; 4]> {
+    dataset::parse_predictions(Path::new(FILE), text).expect("a readable file")
+}
+
+/// A prediction file's rows after the official cleaning (rule 4).
+fn cleaned(gt: &[[i64; 4]], text: &str) -> Vec<[f64; 4]> {
+    metrics::clean_predictions(gt, &rows_of(text)).expect("cleanable rows")
+}
+
 fn bb(x: f64, y: f64, w: f64, h: f64) -> BBox {
     BBox { x, y, w, h }
 }
@@ -237,10 +247,9 @@ fn rule3_a_fractional_size_is_not_a_zero_size_row() {
 fn rule4_zero_size_rows_copy_the_previous_row_and_row_0_becomes_the_gt() {
     let gt = [G10; 4];
     let text = "11\t10\t10\t10\n0\t0\t0\t7\n30\t30\t10\t0\n10\t10\t10\t10\n";
-    let rows = dataset::parse_predictions(Path::new(FILE), text).unwrap();
     // row 1 (w = 0) copies the raw row 0; row 2 (h = 0) copies the cleaned row 1; row 0 = GT
     assert_eq!(
-        metrics::clean_predictions(&gt, &rows).unwrap(),
+        cleaned(&gt, text),
         vec![
             [10.0, 10.0, 10.0, 10.0],
             [11.0, 10.0, 10.0, 10.0],
@@ -266,11 +275,7 @@ fn rule4_a_zero_size_row_0_is_copied_as_it_is() {
     // row 1 "0 0 5 0" copies the raw row 0 (0, 0, 0, 0): overlap 0, union 0 + 100: IoU 0
     let gt = [G10; 2];
     let text = "0\t0\t0\t0\n0\t0\t5\t0\n";
-    let rows = dataset::parse_predictions(Path::new(FILE), text).unwrap();
-    assert_eq!(
-        metrics::clean_predictions(&gt, &rows).unwrap(),
-        vec![[10.0, 10.0, 10.0, 10.0], [0.0; 4]]
-    );
+    assert_eq!(cleaned(&gt, text), vec![[10.0, 10.0, 10.0, 10.0], [0.0; 4]]);
     // 1 of 2 at the 20 thresholds below 1.0: AUC = 20 * 50 / 21 = 1000 / 21 = 47.619048
     let (s, _) = scored(&gt, text);
     assert_eq!(s.auc, 1000.0 / 21.0);
@@ -569,8 +574,7 @@ fn rule8_invalid_gt_rows_score_minus_one_and_stay_in_the_denominator() {
     // equals every valid GT row
     let gt = [G10, [0, 10, 10, 10], [10, 10, 0, 10], G10];
     let text = "10\t10\t10\t10\n0\t10\t10\t10\n10\t10\t10\t10\n10\t10\t10\t10\n";
-    let rows = dataset::parse_predictions(Path::new(FILE), text).unwrap();
-    let e = metrics::row_errors(&gt, &rows).unwrap();
+    let e = metrics::row_errors(&gt, &rows_of(text)).unwrap();
     assert_eq!(e[0], (1.0, 0.0, 0.0));
     assert_eq!(
         e[1],

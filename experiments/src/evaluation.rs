@@ -307,7 +307,6 @@ impl Table {
     }
 }
 
-/// Scores predictions against a sequence's GT; errors name the prediction file.
 /// A prediction file's text scored against its sequence's ground truth: the one scoring path
 /// of `eval` (the file as read) and `stare` (the file it writes, so that it scores exactly what
 /// it writes: a sub-pixel box written as a zero-size integer row is then scored as the official
@@ -326,6 +325,7 @@ pub enum ScoreTextError {
     Score(#[from] ScoreError),
 }
 
+/// Scores predictions against a sequence's GT; errors name the prediction file.
 pub fn score(seq_gt: &[[i64; 4]], pred: &[[f64; 4]], pred_path: &Path) -> Result<SequenceScores, ScoreError> {
     metrics::score_sequence(seq_gt, pred).map_err(|error| ScoreError {
         path: pred_path.to_path_buf(),
@@ -343,6 +343,7 @@ pub struct ScoreError {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
 
     #[test]
     fn the_template_ends_at_gt_row_0_or_is_the_streams_first_window() {
@@ -354,8 +355,6 @@ mod tests {
         assert_eq!(template_start(0, 0, 20_000), 0);
         assert_eq!(template_start(1_000, 0, 20_000), 0);
     }
-
-    use super::*;
 
     #[test]
     fn stare_scores_the_rows_it_writes() {

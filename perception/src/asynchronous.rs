@@ -166,8 +166,8 @@ mod tests {
 
     use crate::synthetic::WindowRecorder as Spy;
 
-    // The runs below start their streams at -W: the template is [-W, 0] and, with zero init
-    // costs, the first base cycle starts at 0, which the schedules count from.
+    // The runs below pass t0 = -W: the template is [-W, 0] and, with zero init costs, the
+    // first base cycle starts at 0, which the schedules count from.
 
     #[test]
     fn async_beats_the_base_alone_with_four_times_the_outputs() {

@@ -5,8 +5,6 @@ use control::trajectory::{JointTrajectory, Sample};
 use numpy::PyArray1;
 use pyo3::prelude::*;
 
-/// A planned joint trajectory: `at(t)` is its state t seconds after its start (held at the
-/// end state after its end).
 /// A joint-space state as three numpy vectors: (q, qd, qdd).
 type JointArrays<'py> = (
     Bound<'py, PyArray1<f64>>,
@@ -14,6 +12,8 @@ type JointArrays<'py> = (
     Bound<'py, PyArray1<f64>>,
 );
 
+/// A planned joint trajectory: `at(t)` is its state t seconds after its start (held at the
+/// end state after its end).
 #[pyclass(frozen, module = "pingpong._core")]
 pub struct Motion {
     pub(crate) traj: JointTrajectory,

@@ -230,19 +230,7 @@ impl EventCamera {
             boundary: None,
         }
     }
-}
 
-impl Drop for EventCamera {
-    /// An untiled camera's per-pixel buffers go back to its static image for the next camera.
-    fn drop(&mut self) {
-        if let [tile] = &mut self.tiles[..] {
-            self.image
-                .give_back((std::mem::take(&mut tile.px), std::mem::take(&mut tile.last_event_us)));
-        }
-    }
-}
-
-impl EventCamera {
     /// The same camera applying the refractory rule as its tiles render (`on`), or over each
     /// call's sorted events alone: the straightforward rule, which the tiles' must reproduce.
     #[cfg(test)]
@@ -579,5 +567,15 @@ impl EventCamera {
         !self.full_frame
             && self.config.interior_step_px > self.config.max_step_px
             && !(sc.ball_ambient >= 1.0 && sc.logo.is_none())
+    }
+}
+
+impl Drop for EventCamera {
+    /// An untiled camera's per-pixel buffers go back to its static image for the next camera.
+    fn drop(&mut self) {
+        if let [tile] = &mut self.tiles[..] {
+            self.image
+                .give_back((std::mem::take(&mut tile.px), std::mem::take(&mut tile.last_event_us)));
+        }
     }
 }
