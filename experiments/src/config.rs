@@ -225,6 +225,27 @@ pub struct PerceptionConfig {
     pub oracle_noise_m: f64,
     pub latency: LatencyConfig,
     pub tracker: TrackerConfig,
+    pub self_filter: SelfFilterConfig,
+}
+
+/// `perception.self_filter`: the robot masks its own body (its URDF model placed by its
+/// encoders' readings) out of the events before the trackers see them.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SelfFilterConfig {
+    pub enabled: bool,
+    pub margin_px: f64,
+    pub bucket_us: i64,
+}
+
+impl SelfFilterConfig {
+    /// The filter, if enabled.
+    pub fn filter(&self) -> Option<perception::SelfFilter> {
+        self.enabled.then_some(perception::SelfFilter {
+            margin_px: self.margin_px,
+            bucket_us: self.bucket_us,
+        })
+    }
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -417,6 +438,9 @@ impl Config {
             600_000.0,
         )?;
         range("perception.tracker.timeout_ms", t.timeout_ms, 1.0, 600_000.0)?;
+        let f = &p.self_filter;
+        range("perception.self_filter.margin_px", f.margin_px, 0.0, 100.0)?;
+        range("perception.self_filter.bucket_us", f.bucket_us as f64, 1.0, 10_000.0)?;
         if t.kind == TrackerKind::External && t.command.first().is_none_or(|p| p.is_empty()) {
             return Err(ConfigError("perception.tracker.kind = \"external\" needs perception.tracker.command, e.g. [\"python3\", \"my_tracker.py\"]".into()));
         }

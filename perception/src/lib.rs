@@ -14,6 +14,7 @@ pub mod metrics;
 pub mod motion;
 pub mod representation;
 pub mod runner;
+pub mod self_filter;
 pub mod stare;
 pub mod stream;
 pub mod synthetic;
@@ -23,6 +24,7 @@ pub mod trackers;
 pub mod triangulation;
 
 pub use latency::{Latency, LatencyError, LatencyModel};
+pub use self_filter::{BodyPart, SelfFilter, Silhouette};
 pub use stream::{EventStream, StreamError};
 pub use tracker::{CentroidConfig, CentroidTracker, Fault, SensorSize, TrackEvents, Tracker, Window};
 pub use tracker_kind::{TrackerKind, UnknownTracker};

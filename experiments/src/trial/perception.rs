@@ -11,7 +11,9 @@ use super::seeds::{Stream, rng};
 use crate::config::{SamplingMode, Source};
 use nalgebra::Vector3;
 use perception::stare::Sampling;
-use perception::{CentroidTracker, EventStream, Fault, Latency, LatencyModel, Tracker, Window, triangulate};
+use perception::{
+    CentroidTracker, EventStream, Fault, Latency, LatencyModel, SelfFilter, Tracker, Window, triangulate,
+};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use sim::ball::RADIUS;
@@ -42,9 +44,14 @@ pub(crate) struct PerceptionState {
     trackers: Vec<Box<dyn Tracker>>,
     detectors: Vec<CentroidTracker>,
     last_boxes: Vec<Option<BBox>>,
-    scratch: Vec<Event>,
+    /// Per camera, the events of the cycle's new stretch.
+    scratch: Vec<Vec<Event>>,
     oracle: Option<(ChaCha8Rng, Normal<f64>)>,
     max_reprojection_px: f64,
+    /// The robot masks its own body out of the events (`perception.self_filter`).
+    self_filter: Option<SelfFilter>,
+    /// The events the self-filter dropped, per camera.
+    pub self_filtered: [u64; 2],
 }
 
 impl PerceptionState {
@@ -115,9 +122,11 @@ impl PerceptionState {
             trackers,
             detectors,
             last_boxes,
-            scratch: Vec::new(),
+            scratch: vec![Vec::new(); 2],
             oracle,
             max_reprojection_px: p.max_reprojection_px,
+            self_filter: p.self_filter.filter(),
+            self_filtered: [0; 2],
         }
     }
 
@@ -133,30 +142,39 @@ impl PerceptionState {
     }
 
     /// Runs one cycle sampled at `t_in`: the algorithm runs for real on the events up to
-    /// t_in, the latency model says how much virtual time it took. Fails when a tracker
+    /// t_in, the latency model says how much virtual time it took. `arm` is what the cameras
+    /// draw, `body` the robot's model of itself for the self-filter. Fails when a tracker
     /// faults (an external process crashed, hung or broke the protocol).
+    #[allow(clippy::too_many_arguments)]
     pub fn start_cycle(
         &mut self,
         t_in: i64,
         history: &History,
         arm: Option<&ArmTrack>,
+        body: Option<&ArmTrack>,
         trace: Option<&mut Trace>,
         events_total: &mut u64,
     ) -> Result<(), Fault> {
         // The world synthesises the events up to t_in first: that is the sensor's work, not
         // the tracker's, so a measured latency times only what follows.
         let ball_at = |t: f64| history.at(t);
-        for (cam, stream) in self.cams.iter_mut().zip(&mut self.streams) {
-            self.scratch.clear();
+        for (cam, scratch) in self.cams.iter_mut().zip(&mut self.scratch) {
+            scratch.clear();
             match arm {
-                Some(arm) => cam.advance_scene(t_in, &|t| scene::state_at(history, arm, t), &mut self.scratch, None),
-                None => cam.advance(t_in, RADIUS, &ball_at, &mut self.scratch),
+                Some(arm) => cam.advance_scene(t_in, &|t| scene::state_at(history, arm, t), scratch, None),
+                None => cam.advance(t_in, RADIUS, &ball_at, scratch),
             }
-            *events_total += self.scratch.len() as u64;
-            stream.push_sorted(&self.scratch).expect("cameras emit in time order");
+            *events_total += scratch.len() as u64;
         }
         let measure = matches!(self.latency.model(), LatencyModel::Measured { .. });
         let wall = measure.then(std::time::Instant::now);
+        // the robot's own body out, then into the streams (a measured latency times this)
+        for (k, (scratch, stream)) in self.scratch.iter_mut().zip(&mut self.streams).enumerate() {
+            if let (Some(filter), Some(body)) = (&self.self_filter, body) {
+                self.self_filtered[k] += filter.retain(self.cams[k].pinhole(), scratch, |t| body.body_at(t)) as u64;
+            }
+            stream.push_sorted(scratch).expect("cameras emit in time order");
+        }
         let mut newest: Option<i64> = None;
         let mut windows: Vec<Vec<Event>> = Vec::new();
         let xyz_boxes = if let Some((rng, normal)) = &mut self.oracle {

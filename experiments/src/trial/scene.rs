@@ -4,7 +4,9 @@
 
 use super::history::History;
 use super::rig::Rig;
+use control::kinematics::Chain;
 use nalgebra::{Point3, Vector3};
+use perception::BodyPart;
 use sim::arm::BatState;
 use sim::camera::{ArmPose, BatPose, Capsule, SceneState};
 
@@ -55,6 +57,32 @@ impl ArmTrack {
         });
     }
 
+    /// Appends the robot's own model at its encoders' reading `q` at `t_us`: the URDF chain's
+    /// skeleton and its bat frame (centre, face normal = the frame's z axis), by forward
+    /// kinematics. What the self-filter places; the cameras' track takes the simulated bat.
+    pub fn push_encoders(&mut self, t_us: i64, chain: &Chain, q: &[f64]) {
+        let tip = chain.fk(q);
+        let center = Point3::from(tip.translation.vector);
+        self.push_pose(t_us, center, tip.rotation * Vector3::z(), &chain.skeleton(q));
+    }
+
+    /// The body at `t_us` as self-filter parts: the links' capsules and the blade.
+    pub fn body_at(&self, t_us: f64) -> Vec<BodyPart> {
+        let (bat, arm) = self.at(t_us);
+        arm.links()
+            .map(|c| BodyPart::Link {
+                a: c.a,
+                b: c.b,
+                radius_m: c.radius_m,
+            })
+            .chain(bat.map(|b| BodyPart::Blade {
+                center: b.center,
+                normal: b.normal,
+                radius_m: b.radius_m,
+            }))
+            .collect()
+    }
+
     /// The bat and links at `t_us`, linear between the frames around it (held outside them).
     pub fn at(&self, t_us: f64) -> (Option<BatPose>, ArmPose) {
         let j = self.frames.partition_point(|f| (f.t_us as f64) <= t_us);
@@ -97,5 +125,87 @@ pub fn state_at(history: &History, arm: &ArmTrack, t_us: f64) -> SceneState {
         ball_orientation: history.orientation_at(t_us),
         bat,
         arm,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{CameraScene, Sources, load};
+    use perception::SelfFilter;
+    use sim::arm::{Arm, ServoGains};
+    use sim::camera::EventCamera;
+    use vocabulary::Event;
+
+    /// The arm swinging in the full scene, the ball out of view: the self-filter, placing the
+    /// URDF model at the simulated arm's joint readings, drops nearly every event the arm and bat
+    /// fire (the drawn bat is the simulated body's pose, the filter's the chain's forward
+    /// kinematics), and none elsewhere: the events it keeps are the few within a pixel or two
+    /// beyond the margin, from the anti-aliased edges.
+    #[test]
+    fn the_self_filter_drops_the_swinging_arms_events() {
+        let mut cfg = load(&Sources::default()).unwrap();
+        cfg.camera.scene = CameraScene::Full;
+        cfg.camera.sensor.noise_rate_hz = 0.0;
+        let rig = super::super::Rig::new(cfg).unwrap();
+        let dt_us = rig.cfg.trial.dt_us;
+        let gains = ServoGains {
+            stiffness: rig.cfg.arm.stiffness,
+            damping: rig.cfg.arm.damping,
+        };
+        let mut arm = Arm::new(&rig.arm, &rig.ready_q, gains, dt_us as f64 * 1e-6);
+        let (mut drawn, mut body) = (ArmTrack::new(&rig), ArmTrack::new(&rig));
+        drawn.push(0, &arm.bat(), &rig.chain.skeleton(&arm.q()));
+        body.push_encoders(0, &rig.chain, &arm.q());
+        // a 150 ms swing of the shoulder and elbow, about 4 rad/s at its fastest
+        let n = 150;
+        for k in 0..n {
+            let t = (k + 1) as f64 * dt_us as f64 * 1e-6;
+            let w = 2.0 * std::f64::consts::PI / 0.15;
+            let mut q = rig.ready_q.clone();
+            let mut qd = vec![0.0; q.len()];
+            for j in [0, 1, 2] {
+                q[j] += 0.6 * (1.0 - (w * t).cos()) / 2.0;
+                qd[j] = 0.3 * w * (w * t).sin();
+            }
+            arm.set_targets(&q, &qd);
+            arm.step();
+            let t_us = (k + 1) as i64 * dt_us;
+            drawn.push(t_us, &arm.bat(), &rig.chain.skeleton(&arm.q()));
+            body.push_encoders(t_us, &rig.chain, &arm.q());
+        }
+        let away = Point3::new(0.0, 30.0, -5.0); // the ball: below the floor, far behind the net
+        for image in rig.camera_images() {
+            let mut cam = EventCamera::with_image(image.clone(), rig.cfg.camera.sensor.clone(), 1, 0);
+            let mut events: Vec<Event> = Vec::new();
+            let state = |t: f64| {
+                let (bat, arm) = drawn.at(t);
+                sim::camera::SceneState {
+                    ball_center: away,
+                    ball_orientation: nalgebra::UnitQuaternion::identity(),
+                    bat,
+                    arm,
+                }
+            };
+            cam.advance_scene(n as i64 * dt_us, &state, &mut events, None);
+            let fired = events.len();
+            assert!(fired > 10_000, "the arm fires: {fired}");
+            let kept = |margin_px: f64| {
+                let mut e = events.clone();
+                let filter = SelfFilter {
+                    margin_px,
+                    ..SelfFilter::default()
+                };
+                filter.retain(cam.pinhole(), &mut e, |t| body.body_at(t));
+                e.len() as f64 / fired as f64
+            };
+            // Events fire where the outline moves, in pixels it partly covers: without a
+            // margin over a quarter of them have their centres outside the outline (measured
+            // 56 % and 43 %). The default 1.5 px leaves under 1 % (0.7 %, 0.4 %), 3 px none.
+            let (bare, default, wide) = (kept(0.0), kept(SelfFilter::default().margin_px), kept(3.0));
+            assert!(bare > 0.25, "{bare}");
+            assert!(default < 0.01, "{default}");
+            assert_eq!(wide, 0.0);
+        }
     }
 }

@@ -36,6 +36,8 @@ pub struct TrialState<'r> {
     perception: PerceptionState,
     /// The arm's motion, for cameras that draw the full scene.
     arm_track: Option<ArmTrack>,
+    /// The robot's model of its own body at each encoder reading, for the self-filter.
+    body_track: Option<ArmTrack>,
     /// The arm's encoders as of the latest physics instant not after now.
     encoder_q: Vec<f64>,
     encoder_qd: Vec<f64>,
@@ -95,6 +97,10 @@ impl<'r> TrialState<'r> {
         if let Some(track) = &mut arm_track {
             track.push(0, &arm.bat(), &rig.chain.skeleton(&arm.q()));
         }
+        let mut body_track = (cfg.perception.self_filter.enabled && events).then(|| ArmTrack::new(rig));
+        if let Some(track) = &mut body_track {
+            track.push_encoders(0, &rig.chain, &arm.q());
+        }
         let t_max_us = (cfg.trial.max_duration_s * 1e6).round() as i64;
         Ok(Self {
             rig,
@@ -111,6 +117,7 @@ impl<'r> TrialState<'r> {
             contacts: Vec::new(),
             perception,
             arm_track,
+            body_track,
             latest: None,
             policy_cmd: None,
             active_cmd: None,
@@ -252,6 +259,9 @@ impl<'r> TrialState<'r> {
         if let Some(track) = &mut self.arm_track {
             track.push(t + dt_us, &self.arm.bat(), &rig.chain.skeleton(&self.arm.q()));
         }
+        if let Some(track) = &mut self.body_track {
+            track.push_encoders(t + dt_us, &rig.chain, &self.arm.q());
+        }
         if let Some(tr) = &mut self.trace {
             let b = self.arm.bat();
             let arm = rig.chain.skeleton(&self.arm.q());
@@ -309,6 +319,7 @@ impl<'r> TrialState<'r> {
             t,
             &self.history,
             self.arm_track.as_ref(),
+            self.body_track.as_ref(),
             self.trace.as_mut(),
             &mut self.events_total,
         )
