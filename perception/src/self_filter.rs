@@ -100,41 +100,43 @@ pub struct Silhouette {
 impl Silhouette {
     /// The `parts` seen by `pinhole`, grown by `margin_px`.
     pub fn new(pinhole: &Pinhole, parts: &[BodyPart], margin_px: f64) -> Self {
-        let parts = parts
-            .iter()
-            .map(|p| match *p {
-                BodyPart::Link { a, b, radius_m } => {
-                    let (a, b) = (pinhole.to_camera(&a), pinhole.to_camera(&b));
-                    let r = Vector3::repeat(radius_m);
-                    let ab = b - a;
-                    let part = CamPart::Link {
-                        a,
-                        ab,
-                        ab2: ab.norm_squared(),
-                        radius: radius_m,
-                    };
-                    (image_box(pinhole, a.inf(&b) - r, a.sup(&b) + r, margin_px), part)
-                }
-                BodyPart::Blade {
-                    center,
-                    normal,
-                    radius_m,
-                } => {
-                    let c = pinhole.to_camera(&center);
-                    let r = Vector3::repeat(radius_m);
-                    let part = CamPart::Blade {
-                        c,
-                        n: (pinhole.r_cw * normal).normalize(),
-                        radius: radius_m,
-                    };
-                    (image_box(pinhole, c - r, c + r, margin_px), part)
-                }
-            })
-            .collect();
-        Self {
-            parts,
-            margin_per_m: margin_px / pinhole.fx,
-        }
+        let mut s = Self::default();
+        s.set(pinhole, parts, margin_px);
+        s
+    }
+
+    /// [`Silhouette::new`] in place (its buffer reused).
+    pub fn set(&mut self, pinhole: &Pinhole, parts: &[BodyPart], margin_px: f64) {
+        self.margin_per_m = margin_px / pinhole.fx;
+        self.parts.clear();
+        self.parts.extend(parts.iter().map(|p| match *p {
+            BodyPart::Link { a, b, radius_m } => {
+                let (a, b) = (pinhole.to_camera(&a), pinhole.to_camera(&b));
+                let r = Vector3::repeat(radius_m);
+                let ab = b - a;
+                let part = CamPart::Link {
+                    a,
+                    ab,
+                    ab2: ab.norm_squared(),
+                    radius: radius_m,
+                };
+                (image_box(pinhole, a.inf(&b) - r, a.sup(&b) + r, margin_px), part)
+            }
+            BodyPart::Blade {
+                center,
+                normal,
+                radius_m,
+            } => {
+                let c = pinhole.to_camera(&center);
+                let r = Vector3::repeat(radius_m);
+                let part = CamPart::Blade {
+                    c,
+                    n: (pinhole.r_cw * normal).normalize(),
+                    radius: radius_m,
+                };
+                (image_box(pinhole, c - r, c + r, margin_px), part)
+            }
+        }));
     }
 
     /// Whether the ray along `d` (camera frame, unit length, from the camera's centre) meets
@@ -204,23 +206,25 @@ impl Silhouette {
 
 impl SelfFilter {
     /// Drops from `events` (in time order) those the body explains at their instant:
-    /// `body_at(t_us)` places the body (the robot's model at its encoders' readings). Returns
-    /// how many were dropped.
+    /// `body_at(t_us, parts)` places the body (the robot's model at its encoders' readings)
+    /// into `parts` (cleared). Returns how many were dropped.
     pub fn retain(
         &self,
         pinhole: &Pinhole,
         events: &mut Vec<Event>,
-        mut body_at: impl FnMut(f64) -> Vec<BodyPart>,
+        mut body_at: impl FnMut(f64, &mut Vec<BodyPart>),
     ) -> usize {
         let n = events.len();
         let mut bucket = i64::MIN;
-        let mut silhouette = Silhouette::default();
+        let (mut parts, mut silhouette) = (Vec::new(), Silhouette::default());
         events.retain(|e| {
             let b = e.t_us.div_euclid(self.bucket_us);
             if b != bucket {
                 bucket = b;
                 let mid = (b * self.bucket_us) as f64 + 0.5 * self.bucket_us as f64;
-                silhouette = Silhouette::new(pinhole, &body_at(mid), self.margin_px);
+                parts.clear();
+                body_at(mid, &mut parts);
+                silhouette.set(pinhole, &parts, self.margin_px);
             }
             !silhouette.covers(pinhole, e.x, e.y)
         });
@@ -328,13 +332,13 @@ mod tests {
             bucket_us: 100,
         };
         // a vertical link 1 cm in radius sweeping +x at 10 m/s, 2 m ahead
-        let body_at = |t_us: f64| {
+        let body_at = |t_us: f64, parts: &mut Vec<BodyPart>| {
             let x = 10.0 * t_us * 1e-6 - 0.1; // -0.1 m at t = 0, +0.1 m at 20 ms
-            vec![BodyPart::Link {
+            parts.push(BodyPart::Link {
                 a: Point3::new(x, 2.0, -0.3),
                 b: Point3::new(x, 2.0, 0.3),
                 radius_m: 0.01,
-            }]
+            });
         };
         // pixel x = 173 (u = 173.5: x = 0.5 * 2 / 216 = 0.00463 m at 2 m) is covered while
         // |x - 0.00463| <= 0.01, t in [9.463, 11.463] ms; each 100 us bucket is placed at its

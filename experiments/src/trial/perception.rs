@@ -171,7 +171,8 @@ impl PerceptionState {
         // the robot's own body out, then into the streams (a measured latency times this)
         for (k, (scratch, stream)) in self.scratch.iter_mut().zip(&mut self.streams).enumerate() {
             if let (Some(filter), Some(body)) = (&self.self_filter, body) {
-                self.self_filtered[k] += filter.retain(self.cams[k].pinhole(), scratch, |t| body.body_at(t)) as u64;
+                self.self_filtered[k] +=
+                    filter.retain(self.cams[k].pinhole(), scratch, |t, parts| body.body_at(t, parts)) as u64;
             }
             stream.push_sorted(scratch).expect("cameras emit in time order");
         }

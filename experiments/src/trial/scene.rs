@@ -66,30 +66,59 @@ impl ArmTrack {
         self.push_pose(t_us, center, tip.rotation * Vector3::z(), &chain.skeleton(q));
     }
 
-    /// The body at `t_us` as self-filter parts: the links' capsules and the blade.
-    pub fn body_at(&self, t_us: f64) -> Vec<BodyPart> {
-        let (bat, arm) = self.at(t_us);
-        arm.links()
-            .map(|c| BodyPart::Link {
-                a: c.a,
-                b: c.b,
-                radius_m: c.radius_m,
-            })
-            .chain(bat.map(|b| BodyPart::Blade {
-                center: b.center,
-                normal: b.normal,
-                radius_m: b.radius_m,
-            }))
-            .collect()
+    /// The body at `t_us` as self-filter parts, appended to `parts`: the links' capsules and
+    /// the blade, as [`ArmTrack::at`] places them (without its allocations: this runs per
+    /// bucket of events).
+    pub fn body_at(&self, t_us: f64, parts: &mut Vec<BodyPart>) {
+        let Some((fa, fb, s)) = self.bracket(t_us) else {
+            return;
+        };
+        let lerp = |p: &Point3<f64>, q: &Point3<f64>| p + (q - p) * s;
+        let n_seg = fa.skeleton.len().saturating_sub(1);
+        for k in 0..n_seg {
+            let (a, b) = (
+                lerp(&fa.skeleton[k], &fb.skeleton[k]),
+                lerp(&fa.skeleton[k + 1], &fb.skeleton[k + 1]),
+            );
+            if (b - a).norm() > 1e-3 {
+                parts.push(BodyPart::Link {
+                    a,
+                    b,
+                    radius_m: self.segment_radius(k, n_seg),
+                });
+            }
+        }
+        parts.push(BodyPart::Blade {
+            center: lerp(&fa.bat_center, &fb.bat_center),
+            normal: fa.bat_normal.lerp(&fb.bat_normal, s),
+            radius_m: self.bat_radius_m,
+        });
+    }
+
+    /// The frames around `t_us` and the fraction of the way from the first to the second (the
+    /// first alone, twice, outside them).
+    fn bracket(&self, t_us: f64) -> Option<(&ArmFrame, &ArmFrame, f64)> {
+        let j = self.frames.partition_point(|f| (f.t_us as f64) <= t_us);
+        match (j.checked_sub(1).map(|i| &self.frames[i]), self.frames.get(j)) {
+            (Some(fa), Some(fb)) => Some((fa, fb, (t_us - fa.t_us as f64) / (fb.t_us - fa.t_us) as f64)),
+            (Some(f), None) | (None, Some(f)) => Some((f, f, 0.0)),
+            (None, None) => None,
+        }
+    }
+
+    /// Skeleton segment `k` of `n_seg`'s radius: the links', the last (the handle) the handle's.
+    fn segment_radius(&self, k: usize, n_seg: usize) -> f64 {
+        if k + 1 == n_seg {
+            HANDLE_RADIUS_M
+        } else {
+            self.link_radius_m
+        }
     }
 
     /// The bat and links at `t_us`, linear between the frames around it (held outside them).
     pub fn at(&self, t_us: f64) -> (Option<BatPose>, ArmPose) {
-        let j = self.frames.partition_point(|f| (f.t_us as f64) <= t_us);
-        let (fa, fb, s) = match (j.checked_sub(1).map(|i| &self.frames[i]), self.frames.get(j)) {
-            (Some(fa), Some(fb)) => (fa, fb, (t_us - fa.t_us as f64) / (fb.t_us - fa.t_us) as f64),
-            (Some(f), None) | (None, Some(f)) => (f, f, 0.0),
-            (None, None) => return (None, ArmPose::default()),
+        let Some((fa, fb, s)) = self.bracket(t_us) else {
+            return (None, ArmPose::default());
         };
         let lerp = |p: &Point3<f64>, q: &Point3<f64>| p + (q - p) * s;
         let skeleton: Vec<Point3<f64>> = fa.skeleton.iter().zip(&fb.skeleton).map(|(p, q)| lerp(p, q)).collect();
@@ -101,11 +130,7 @@ impl ArmTrack {
             .map(|(k, w)| Capsule {
                 a: w[0],
                 b: w[1],
-                radius_m: if k + 1 == n_seg {
-                    HANDLE_RADIUS_M
-                } else {
-                    self.link_radius_m
-                },
+                radius_m: self.segment_radius(k, n_seg),
             });
         let bat = BatPose {
             center: lerp(&fa.bat_center, &fb.bat_center),
@@ -196,7 +221,7 @@ mod tests {
                     margin_px,
                     ..SelfFilter::default()
                 };
-                filter.retain(cam.pinhole(), &mut e, |t| body.body_at(t));
+                filter.retain(cam.pinhole(), &mut e, |t, parts| body.body_at(t, parts));
                 e.len() as f64 / fired as f64
             };
             // Events fire where the outline moves, in pixels it partly covers: without a
