@@ -259,12 +259,15 @@ fn latency_compensation_holds_up_where_the_naive_planner_collapses() {
 }
 
 #[test]
-fn the_full_scene_s_arm_and_bat_fire_and_cost_returns() {
+fn the_full_scene_s_arm_and_bat_fire_and_cost_returns_unless_self_filtered() {
     // The same trials with the cameras drawing the full scene (table, net, textured ball,
-    // the moving arm and bat): the arm and bat fire too (trial 0: 164,943 events vs 117,959),
-    // and the trackers, calibrated on the ball alone, are drawn to them: 100 trials, batch
-    // seed 1, measured 85 vs 65 returns; the Wilson 95 % intervals must not overlap.
+    // the moving arm and bat): the arm and bat fire too (trial 0: 164,943 events vs 117,959).
+    // Without the self-filter the trackers, calibrated on the ball alone, are drawn to them:
+    // 100 trials, batch seed 1, measured 85 vs 65 returns; the Wilson 95 % intervals must not
+    // overlap. With it (the default) the full scene returns as many as the ball alone
+    // (measured 85 and 85; over 200 trials 162 and 166): within 5 of 100.
     let full = ["camera.scene=\"full\""];
+    let unfiltered = ["camera.scene=\"full\"", "perception.self_filter.enabled=false"];
     let (ball_rec, _) = traced(config(None, &[]), 0);
     let (full_rec, _) = traced(config(None, &full), 0);
     assert!(
@@ -285,10 +288,15 @@ fn the_full_scene_s_arm_and_bat_fire_and_cost_returns() {
         )
     };
     let (k_ball, lo_ball, _) = rate(config(None, &[]));
-    let (k_full, _, hi_full) = rate(config(None, &full));
+    let (k_raw, _, hi_raw) = rate(config(None, &unfiltered));
     assert!(
-        hi_full < lo_ball,
-        "full scene {k_full}/{n} (CI upper {hi_full}), ball alone {k_ball}/{n} (CI lower {lo_ball})"
+        hi_raw < lo_ball,
+        "full scene unfiltered {k_raw}/{n} (CI upper {hi_raw}), ball alone {k_ball}/{n} (CI lower {lo_ball})"
+    );
+    let (k_full, _, _) = rate(config(None, &full));
+    assert!(
+        k_full.abs_diff(k_ball) <= 5,
+        "full scene self-filtered {k_full}/{n}, ball alone {k_ball}/{n}"
     );
 }
 
