@@ -65,14 +65,14 @@ mod scene;
 #[cfg(test)]
 mod tests;
 
-pub use config::EventCameraConfig;
+pub use config::{EventCameraConfig, RefractoryModel};
 pub use render::StaticImage;
 pub use scene::{ArmPose, BatPose, Capsule, Logo, NetLook, Scene, SceneState, TableLook};
 
 use geometry::Disk;
 use noise::{add_noise, fixed_pattern, mark_noisy};
 use output::{EventKeys, NO_EVENT_US, apply_refractory, decode_into, sort_keys};
-use pixel::{PixelState, Tail};
+use pixel::{NO_HOLD, PixelState, Tail};
 use render::{Call, Objects, Pass, Probe, Tile, View, render_instants_us, stretch_ends};
 
 /// Work counters, for benchmarks and cost tests.
@@ -91,11 +91,15 @@ pub struct CameraStats {
 
 /// A virtual event camera watching a static scene, the ball and the bat.
 ///
-/// Refractory convention (ESIM): an event at a pixel less than `refractory_us` after that
-/// pixel's previous *emitted* event is dropped, not delayed; a dropped signal event still
-/// advances the pixel's reference (the change is consumed, so the pixel does not fire a
-/// catch-up burst when the period ends). Noise events obey the same rule but never move
-/// the reference.
+/// Refractory period (`refractory_model`, docs/reference.md §3). The pixel circuit's rule, the
+/// default: after an event the pixel is held for `refractory_us` (its reset switch closed,
+/// the reference following the photoreceptor) and the period ends with the reference at the
+/// photoreceptor's level then, so the change over the period is not counted. ESIM's rule: an
+/// event at a pixel less than `refractory_us` after that pixel's previous *emitted* event is
+/// dropped, not delayed, and a dropped signal event still advances the pixel's reference by
+/// its threshold (the change is consumed, so the pixel does not fire a catch-up burst when
+/// the period ends). Under both, noise events are dropped within a period of the pixel's last
+/// event and never move the reference (nor start a hold).
 ///
 /// Timestamps: a crossing at the exact (interpolated) instant `t` gets the timestamp
 /// `ceil(t)`, the first tick of the 1 MHz clock at or after it, at least `t_last + 1`. Rounding
@@ -209,6 +213,7 @@ impl EventCamera {
                 c_off,
                 in_active: false,
                 deferred: false,
+                hold_end_us: NO_HOLD,
             });
         }
         Self {
@@ -471,6 +476,7 @@ impl EventCamera {
             t1_us,
             refractory_us: self.refractory_in_render.then_some(self.config.refractory_us),
             noisy: &self.noisy,
+            hold_us: self.config.hold_us(),
         };
         if self.tiles.len() > 1 {
             use rayon::prelude::*;

@@ -16,6 +16,8 @@ pub struct EventCameraConfig {
     pub threshold_off: f64,
     /// Refractory period (us): see [`EventCamera`](super::EventCamera) for the convention. Default 100.
     pub refractory_us: i64,
+    /// What the refractory period does to the pixel. Default [`RefractoryModel::Circuit`].
+    pub refractory_model: RefractoryModel,
     /// Intensity of the static background (same arbitrary units as `ball_intensity`). Default 0.15.
     pub background: f64,
     /// Intensity of the ball's lit white surface. Default 1.0.
@@ -52,6 +54,7 @@ impl Default for EventCameraConfig {
             threshold_on: 0.2,
             threshold_off: 0.2,
             refractory_us: 100,
+            refractory_model: RefractoryModel::Circuit,
             background: 0.15,
             ball_intensity: 1.0,
             noise_rate_hz: 0.05,
@@ -66,7 +69,31 @@ impl Default for EventCameraConfig {
     }
 }
 
+/// What a pixel does in the refractory period after an event (docs/reference.md §3).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RefractoryModel {
+    /// The DVS pixel circuit (Lichtsteiner et al. 2008): the event's reset holds the change
+    /// amplifier's reset switch closed for the period, the reference follows the photoreceptor,
+    /// and the period ends with the reference at the photoreceptor's level then. No event fires
+    /// in the period and the change over it is not counted (IEBCS's sensor model).
+    #[default]
+    Circuit,
+    /// ESIM's rule: a crossing in the period is dropped, but still moves the reference by one
+    /// threshold (so the change is counted, and no burst follows the period).
+    Esim,
+}
+
 impl EventCameraConfig {
+    /// The refractory hold of the pixel circuit (us; 0 under ESIM's rule, which drops the
+    /// period's events after the fact instead).
+    pub(crate) fn hold_us(&self) -> f64 {
+        match self.refractory_model {
+            RefractoryModel::Circuit => self.refractory_us as f64,
+            RefractoryModel::Esim => 0.0,
+        }
+    }
+
     /// The same configuration without shot noise, leak events, hot pixels or threshold
     /// mismatch: every event is a signal event and every pixel has the nominal thresholds.
     pub fn noise_free(self) -> Self {

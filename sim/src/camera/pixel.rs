@@ -31,6 +31,15 @@ pub(super) struct Segment {
 }
 
 impl Segment {
+    /// The linear interpolation's level at `t_us` (clamped into the segment).
+    fn level_at(&self, t_us: f64) -> f64 {
+        let span = self.tb_us - self.ta_us;
+        if span <= 0.0 {
+            return self.lb;
+        }
+        self.la + (self.lb - self.la) * ((t_us - self.ta_us) / span).clamp(0.0, 1.0)
+    }
+
     /// The instant (us) at which the linear interpolation reaches `level`, clamped into the
     /// segment (a level already passed at `ta` crosses at `ta`).
     fn crossing_time_us(&self, level: f64) -> f64 {
@@ -44,23 +53,52 @@ impl Segment {
     }
 }
 
+/// No refractory hold pending (see [`PixelState::hold_end_us`]).
+pub(super) const NO_HOLD: f64 = f64::NEG_INFINITY;
+
 /// Fires one pixel's threshold crossings over one segment, in time order, updating its
 /// reference `l_ref`; `emit(t_us, on)` receives each crossing's exact (unrounded) time.
 /// Since `L` is linear (monotone) in a segment, its crossings are all ON or all OFF, except
 /// when the segment starts beyond a threshold (a discontinuity), which this also handles.
-/// Whether anything fires depends on `lb` alone: a segment whose end lies within
-/// `(l_ref - C_off, l_ref + C_on)` is silent whatever `la` is.
+///
+/// The refractory hold (the pixel circuit's rule, `hold_us` > 0): after an event the pixel's
+/// reset switch stays closed for `hold_us`, the reference follows the input, and the period
+/// ends with the reference at the input's level then (`hold_end_us` marks a reset still to
+/// come). With `hold_us` = 0 the reference moves by one threshold per crossing (ESIM's rule:
+/// the refractory period then drops events after the fact). Without a hold, whether anything
+/// fires depends on `lb` alone: a segment whose end lies within `(l_ref - C_off, l_ref + C_on)`
+/// is silent whatever `la` is.
 #[inline]
-pub(super) fn pixel_crossings(l_ref: &mut f64, seg: Segment, c_on: f64, c_off: f64, mut emit: impl FnMut(f64, bool)) {
-    while seg.lb - *l_ref >= c_on - LEVEL_TOL {
-        let level = *l_ref + c_on;
-        emit(seg.crossing_time_us(level), true);
+pub(super) fn pixel_crossings(
+    l_ref: &mut f64,
+    hold_end_us: &mut f64,
+    seg: Segment,
+    (c_on, c_off): (f64, f64),
+    hold_us: f64,
+    mut emit: impl FnMut(f64, bool),
+) {
+    loop {
+        if *hold_end_us != NO_HOLD {
+            if *hold_end_us >= seg.tb_us {
+                return; // held to the segment's end and beyond
+            }
+            // (a hold that ended before the segment ended where the input was `la`)
+            *l_ref = seg.level_at(hold_end_us.max(seg.ta_us));
+            *hold_end_us = NO_HOLD;
+        }
+        let (level, on) = if seg.lb - *l_ref >= c_on - LEVEL_TOL {
+            (*l_ref + c_on, true)
+        } else if *l_ref - seg.lb >= c_off - LEVEL_TOL {
+            (*l_ref - c_off, false)
+        } else {
+            return;
+        };
+        let t = seg.crossing_time_us(level);
+        emit(t, on);
         *l_ref = level;
-    }
-    while *l_ref - seg.lb >= c_off - LEVEL_TOL {
-        let level = *l_ref - c_off;
-        emit(seg.crossing_time_us(level), false);
-        *l_ref = level;
+        if hold_us > 0.0 {
+            *hold_end_us = t + hold_us;
+        }
     }
 }
 
@@ -81,11 +119,16 @@ pub(super) struct PixelState {
     /// Its render is deferred: the ball's smooth interior covers it, its input ramps from
     /// `l_in` at `tf_us` to whatever it is at its next render (see `interior_step_px`).
     pub deferred: bool,
+    /// The end (us) of the refractory hold after its last event, when the reference is reset
+    /// to the photoreceptor's output there ([`NO_HOLD`]: no reset pending).
+    pub hold_end_us: f64,
 }
 
-/// Whether a pixel with constant input still has a crossing ahead.
+/// Whether a pixel with constant input still has a crossing (or a hold's reset) ahead.
 pub(super) fn has_pending_crossing(px: &PixelState) -> bool {
-    px.l_in - px.l_ref >= px.c_on - LEVEL_TOL || px.l_ref - px.l_in >= px.c_off - LEVEL_TOL
+    px.hold_end_us != NO_HOLD
+        || px.l_in - px.l_ref >= px.c_on - LEVEL_TOL
+        || px.l_ref - px.l_in >= px.c_off - LEVEL_TOL
 }
 
 /// Photoreceptor time constant (us) at linear intensity `i` (v2e: the cutoff rises with
@@ -100,9 +143,16 @@ pub(super) fn lowpass_tau_us(cutoff_hz: f64, i: f64) -> f64 {
 /// `Lf(t) = l_in + (lf - l_in) exp(-(t - tf) / tau)`. Fires its crossings up to `t_end_us`
 /// at their exact instants (a level within `LEVEL_TOL` of `l_in` counts as reached when `Lf`
 /// is within `LEVEL_TOL` of it), then moves the state to `t_end_us`. Returns the instant of
-/// the next crossing after `t_end_us` (infinite if none is pending).
-pub(super) fn settle(px: &mut PixelState, t_end_us: f64, tau_us: f64, emit: impl FnMut(f64, bool)) -> f64 {
-    let next_us = tail_crossings(px, t_end_us, tau_us, emit);
+/// the next crossing (or hold's end) after `t_end_us` (infinite if none is pending).
+/// `hold_us`: the refractory hold, as in [`pixel_crossings`].
+pub(super) fn settle(
+    px: &mut PixelState,
+    t_end_us: f64,
+    tau_us: f64,
+    hold_us: f64,
+    emit: impl FnMut(f64, bool),
+) -> f64 {
+    let next_us = tail_crossings(px, t_end_us, tau_us, hold_us, emit);
     if t_end_us > px.tf_us {
         px.lf = px.l_in + (px.lf - px.l_in) * (-(t_end_us - px.tf_us) / tau_us).exp();
         px.tf_us = t_end_us;
@@ -112,9 +162,23 @@ pub(super) fn settle(px: &mut PixelState, t_end_us: f64, tau_us: f64, emit: impl
 
 /// [`settle`]'s crossings alone: the state stays anchored at `tf_us` (exact as it is, the tail
 /// being a closed form from there), only the reference moves.
-pub(super) fn tail_crossings(px: &mut PixelState, t_end_us: f64, tau_us: f64, mut emit: impl FnMut(f64, bool)) -> f64 {
+pub(super) fn tail_crossings(
+    px: &mut PixelState,
+    t_end_us: f64,
+    tau_us: f64,
+    hold_us: f64,
+    mut emit: impl FnMut(f64, bool),
+) -> f64 {
     let (t0, d0) = (px.tf_us, px.lf - px.l_in);
     loop {
+        if px.hold_end_us != NO_HOLD {
+            if px.hold_end_us > t_end_us {
+                break px.hold_end_us;
+            }
+            // the reference takes the output at the hold's end
+            px.l_ref = px.l_in + d0 * (-(px.hold_end_us - t0).max(0.0) / tau_us).exp();
+            px.hold_end_us = NO_HOLD;
+        }
         let (target, on) = if px.l_in - px.l_ref >= px.c_on - LEVEL_TOL {
             (px.l_ref + px.c_on - px.l_in, true)
         } else if px.l_ref - px.l_in >= px.c_off - LEVEL_TOL {
@@ -139,6 +203,9 @@ pub(super) fn tail_crossings(px: &mut PixelState, t_end_us: f64, tau_us: f64, mu
         }
         emit(t, on);
         px.l_ref += if on { px.c_on } else { -px.c_off };
+        if hold_us > 0.0 {
+            px.hold_end_us = t + hold_us;
+        }
     }
 }
 
@@ -174,12 +241,14 @@ pub(super) struct Tail {
     pub next_us: f64,
 }
 
-/// The photoreceptor's parameters for [`render_pixel`]: cutoff (Hz, 0 = none), rate scale, and
-/// the longest piece (us) of a segment over which its output is interpolated linearly.
-pub(super) struct Lowpass {
+/// The pixel circuit's parameters for [`render_pixel`]: the photoreceptor's cutoff (Hz, 0 =
+/// none), rate scale, and the longest piece (us) of a segment over which its output is
+/// interpolated linearly; the refractory hold (us, 0 = none: see [`pixel_crossings`]).
+pub(super) struct Circuit {
     pub cutoff: f64,
     pub rate_scale: f64,
     pub piece_us: f64,
+    pub hold_us: f64,
 }
 
 /// Renders pixel `i` over `[ta_us, tb_us]`, its input ramping from `a` to `b` (each linear and
@@ -194,13 +263,13 @@ pub(super) fn render_pixel(
     tb_us: f64,
     (ia, la): (f64, f64),
     (ib, lb): (f64, f64),
-    lp: &Lowpass,
+    lp: &Circuit,
     active: &mut Vec<Tail>,
     emit: &mut impl FnMut(f64, bool),
 ) {
     let seg = if lp.cutoff > 0.0 {
         if px.tf_us < ta_us {
-            settle(px, ta_us, lowpass_tau_us(lp.cutoff, px.i_in), &mut *emit);
+            settle(px, ta_us, lowpass_tau_us(lp.cutoff, px.i_in), lp.hold_us, &mut *emit);
         }
         // A deferred stretch's output bends (it lags its ramping input): solved in closed form
         // at render-step pieces, each crossing interpolated within its piece.
@@ -220,14 +289,15 @@ pub(super) fn render_pixel(
                 let lf = lowpass_ramp_decay(lf_a, l0, l1, rate0 + (k - 1) as f64 * d_rate, decay);
                 pixel_crossings(
                     &mut px.l_ref,
+                    &mut px.hold_end_us,
                     Segment {
                         ta_us: t0,
                         la: lf_a,
                         tb_us: t1,
                         lb: lf,
                     },
-                    px.c_on,
-                    px.c_off,
+                    (px.c_on, px.c_off),
+                    lp.hold_us,
                     &mut *emit,
                 );
                 (lf_a, decay, t0, l0) = (lf, decay * ratio, t1, l1);
@@ -251,7 +321,7 @@ pub(super) fn render_pixel(
         Segment { ta_us, la, tb_us, lb }
     };
     (px.tf_us, px.l_in, px.i_in) = (tb_us, lb, ib);
-    pixel_crossings(&mut px.l_ref, seg, px.c_on, px.c_off, emit);
+    pixel_crossings(&mut px.l_ref, &mut px.hold_end_us, seg, (px.c_on, px.c_off), lp.hold_us, emit);
     // A lagging output whose input sits within the thresholds of the reference fires nothing
     // as it settles (it moves monotonically inside that band): only a pending crossing makes
     // the tail active.
@@ -291,7 +361,7 @@ mod tests {
                     tb_us: tb,
                     lb: l_at(tb),
                 };
-                pixel_crossings(&mut l_ref, seg, c, c, |t, on| times.push((t, on)));
+                pixel_crossings(&mut l_ref, &mut NO_HOLD.clone(), seg, (c, c), 0.0, |t, on| times.push((t, on)));
                 ta = tb;
                 step = if step > 300.0 { 37.0 } else { step * 1.7 };
             }
@@ -313,6 +383,114 @@ mod tests {
         }
     }
 
+    /// The pixel circuit's refractory hold on a log ramp `L = L0 + r t` (no low-pass): the k-th
+    /// event fires at `t_k = k C / r + (k - 1) T_r` (C / r to the first threshold; then each
+    /// hold ends T_r later with the reference at the ramp's level there, one more C / r to
+    /// the next), so over `[0, T]` there are `N = floor((T + T_r) / (T_r + C / r))`, and after
+    /// the k-th hold the reference is `L0 + k (C + r T_r)`. C = 0.25, r = 125 /s, T_r = 5 ms,
+    /// T = 106.5 ms: N = floor(111.5 / 7) = 15, the last at 100 ms. ESIM's rule on the same ramp
+    /// crosses every 2 ms (53 crossings) and keeps one per period: at 2 + 6 m ms, 18 events.
+    /// Rendered in uneven segments, so that holds end inside, at and across their bounds.
+    #[test]
+    fn the_refractory_hold_on_a_ramp_matches_the_closed_form() {
+        use crate::camera::output::refractory_keeps;
+        let (l0, c, r_per_us, t_r, t_end): (f64, f64, f64, f64, f64) = (-1.5, 0.25, 125e-6, 5_000.0, 106_500.0);
+        let run = |hold_us: f64| {
+            let (mut l_ref, mut hold_end, mut times, mut refs) = (l0, NO_HOLD, Vec::new(), Vec::new());
+            let (mut ta, mut step) = (0.0f64, 370.0f64);
+            while ta < t_end {
+                let tb = (ta + step).min(t_end);
+                let seg = Segment {
+                    ta_us: ta,
+                    la: l0 + r_per_us * ta,
+                    tb_us: tb,
+                    lb: l0 + r_per_us * tb,
+                };
+                pixel_crossings(&mut l_ref, &mut hold_end, seg, (c, c), hold_us, |t, on| {
+                    assert!(on);
+                    times.push(t);
+                });
+                // the reference once each hold has ended (none pending at the segment's end)
+                if hold_end == NO_HOLD && refs.len() < times.len() {
+                    refs.push((times.len(), l_ref));
+                }
+                ta = tb;
+                step = if step > 3_000.0 { 370.0 } else { step * 1.9 };
+            }
+            (times, refs)
+        };
+        let (times, refs) = run(t_r);
+        assert_eq!(times.len(), 15);
+        for (k, &t) in times.iter().enumerate() {
+            let k = (k + 1) as f64;
+            let want = k * c / r_per_us + (k - 1.0) * t_r;
+            assert!((t - want).abs() < 1e-6, "event {k}: {t} vs {want}");
+        }
+        assert!((times[14] - 100_000.0).abs() < 1e-6);
+        // (a reference read after a segment reflects every hold ended by then: each pending
+        // reset applied, no event fired since)
+        for &(k, l) in &refs {
+            let want = l0 + k as f64 * (c + r_per_us * t_r);
+            assert!((l - want).abs() < 1e-9, "after event {k}: reference {l} vs {want}");
+        }
+        assert!(refs.len() >= 5, "{refs:?}");
+        // ESIM: every crossing moves the reference, the period drops events afterwards
+        let (crossings, _) = run(0.0);
+        assert_eq!(crossings.len(), 53);
+        let mut last = i64::MIN / 2;
+        let kept = crossings
+            .iter()
+            .filter(|&&t| refractory_keeps(&mut last, t.ceil() as i64, t_r as i64))
+            .count();
+        assert_eq!(kept, 18);
+    }
+
+    /// The hold on the photoreceptor's step response (input L0 -> L1 at t = 0, output
+    /// `Lf = L1 - D exp(-t / tau)`, D = L1 - L0): with `E_k = exp(-t_k / tau)`, the first event
+    /// has `E_1 = 1 - C / D` and each hold resets the reference to `Lf(t_k + T_r)`, so
+    /// `E_{k+1} = E_k exp(-T_r / tau) - C / D` while positive. Settled in two pieces, the
+    /// second starting inside a hold.
+    #[test]
+    fn the_refractory_hold_on_the_lowpass_tail_matches_the_closed_form() {
+        let (l0, l1, c, t_r) = (-1.9, -0.05, 0.2, 300.0);
+        let tau = lowpass_tau_us(300.0, 1.0);
+        let mut px = PixelState {
+            l_ref: l0,
+            lf: l0,
+            tf_us: 0.0,
+            l_in: l1,
+            i_in: 1.0,
+            c_on: c,
+            c_off: c,
+            in_active: false,
+            deferred: false,
+            hold_end_us: NO_HOLD,
+        };
+        let mut times = Vec::new();
+        settle(&mut px, 700.0, tau, t_r, |t, on| times.push((t, on)));
+        assert!(px.hold_end_us > 700.0, "the first piece ends inside a hold");
+        settle(&mut px, 1e5, tau, t_r, |t, on| times.push((t, on)));
+        let d = l1 - l0;
+        let mut want = vec![1.0 - c / d];
+        while let Some(&e) = want.last() {
+            let next = e * (-t_r / tau).exp() - c / d;
+            if next <= 0.0 {
+                break;
+            }
+            want.push(next);
+        }
+        let want: Vec<f64> = want.iter().map(|e| -tau * e.ln()).collect();
+        assert!(want.len() >= 3 && want.len() < 9, "{want:?}");
+        assert_eq!(times.len(), want.len());
+        for (&(t, on), w) in times.iter().zip(&want) {
+            assert!(on && (t - w).abs() < 1e-6, "{t} vs {w}");
+        }
+        // the last hold's reset: the output T_r after the last event
+        let last = times.last().unwrap().0;
+        let want_ref = l1 - d * (-(last + t_r) / tau).exp();
+        assert!(px.hold_end_us == NO_HOLD && (px.l_ref - want_ref).abs() < 1e-9, "{} vs {want_ref}", px.l_ref);
+    }
+
     /// Photoreceptor low-pass: after a step of the input from L0 to L1 (constant after), the
     /// k-th ON crossing is at tau ln((L1 - L0) / (L1 - L0 - k C)) exactly; tau shrinks as the
     /// intensity rises (v2e), 300 Hz at full white.
@@ -332,11 +510,12 @@ mod tests {
             c_off: c,
             in_active: false,
             deferred: false,
+            hold_end_us: NO_HOLD,
         };
         let mut times = Vec::new();
         // In two pieces, to check that the tail resumes exactly.
-        settle(&mut px, 700.0, tau, |t, on| times.push((t, on)));
-        settle(&mut px, 1e5, tau, |t, on| times.push((t, on)));
+        settle(&mut px, 700.0, tau, 0.0, |t, on| times.push((t, on)));
+        settle(&mut px, 1e5, tau, 0.0, |t, on| times.push((t, on)));
         let n = ((l1 - l0) / c).floor() as usize;
         assert_eq!(times.len(), n);
         for (k, &(t, on)) in times.iter().enumerate() {
@@ -355,14 +534,15 @@ mod tests {
             c_off: c,
             in_active: false,
             deferred: false,
+            hold_end_us: NO_HOLD,
         };
         let mut again = Vec::new();
-        let next = tail_crossings(&mut anchored, 700.0, tau, |t, on| again.push((t, on)));
+        let next = tail_crossings(&mut anchored, 700.0, tau, 0.0, |t, on| again.push((t, on)));
         assert!(
             next > 700.0 && (next - times[again.len()].0).abs() < 1e-9,
             "next crossing {next}"
         );
-        tail_crossings(&mut anchored, 1e5, tau, |t, on| again.push((t, on)));
+        tail_crossings(&mut anchored, 1e5, tau, 0.0, |t, on| again.push((t, on)));
         assert!(
             again.len() == times.len()
                 && again
@@ -401,11 +581,13 @@ mod tests {
                 c_off: c,
                 in_active: false,
                 deferred: false,
+                hold_end_us: NO_HOLD,
             };
-            let lp = Lowpass {
+            let lp = Circuit {
                 cutoff,
                 rate_scale: lowpass_rate_scale(cutoff),
                 piece_us: piece,
+                hold_us: 0.0,
             };
             let (mut got, mut active) = (Vec::new(), Vec::new());
             render_pixel(

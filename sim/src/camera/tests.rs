@@ -2,6 +2,7 @@
 //! footprint logic against the full-frame reference, tiles, splitting and noise statistics.
 
 use super::*;
+use super::config::RefractoryModel;
 use nalgebra::UnitQuaternion;
 use nalgebra::Vector3;
 use std::collections::HashMap;
@@ -49,6 +50,17 @@ fn run(cam: &mut EventCamera, t_end_us: i64, chunk_us: i64, ball: &(dyn Fn(f64) 
 
 fn noise_free_config() -> EventCameraConfig {
     EventCameraConfig::default().noise_free()
+}
+
+/// [`noise_free_config`] under ESIM's refractory rule: each threshold level a pixel's input
+/// passes fires (or is dropped by the period) and moves the reference by one threshold, so
+/// event counts follow from the levels alone, and a pixel the ball has left returns to its
+/// reference. The closed forms of the rendering tests count levels.
+fn esim_config() -> EventCameraConfig {
+    EventCameraConfig {
+        refractory_model: RefractoryModel::Esim,
+        ..noise_free_config()
+    }
 }
 
 /// The ball at 5 m/s (plus 2 m/s vertically) seen by the DAVIS: the centroid of the
@@ -309,16 +321,23 @@ fn splitting_an_interval_preserves_events() {
     );
     assert!(one_call.len() > 10_000);
     assert_eq!(one_call, per_ms);
-    let mut cam = EventCamera::new(davis(), noise_free_config(), 1, 0);
-    let mut odd = Vec::new();
-    for chunk in [137, 2711, 53, 999, 4321].iter().cycle() {
-        if cam.t_last_us() >= 600_000 {
-            break;
+    // Odd splits add render instants: under ESIM's rule the counts follow from the levels
+    // passed and stay (measured: equal); the circuit's hold resets the reference to the
+    // input's level read off a segment's chord, and the count moves with the instants
+    // (measured 2.4 %; see the_circuit_s_hold_fires_fewer_events_and_needs_a_finer_step)
+    for (config, tolerance) in [(noise_free_config(), 0.03), (esim_config(), 1e-9)] {
+        let whole = run(&mut EventCamera::new(davis(), config.clone(), 1, 0), 600_000, 1000, &ball);
+        let mut cam = EventCamera::new(davis(), config.clone(), 1, 0);
+        let mut odd = Vec::new();
+        for chunk in [137, 2711, 53, 999, 4321].iter().cycle() {
+            if cam.t_last_us() >= 600_000 {
+                break;
+            }
+            cam.advance((cam.t_last_us() + chunk).min(600_000), BALL_R_M, &ball, &mut odd);
         }
-        cam.advance((cam.t_last_us() + chunk).min(600_000), BALL_R_M, &ball, &mut odd);
+        let (a, b) = (whole.len() as f64, odd.len() as f64);
+        assert!((a - b).abs() <= tolerance * a, "{:?}: {a} vs {b}", config.refractory_model);
     }
-    let (a, b) = (one_call.len() as f64, odd.len() as f64);
-    assert!((a - b).abs() < 0.02 * a, "{a} vs {b}");
 }
 
 /// The render step keeps the projected motion under `max_step_px` and sits on the ladder.
@@ -356,11 +375,16 @@ fn render_step_bounds_motion_per_step() {
 /// over the pixels of its path, of the threshold levels below each pixel's peak
 /// log-intensity rise (peak coverage: disk centred on the pixel's column); refractory
 /// drops are rare at ~230 us between a pixel's events, and the render grid can only miss
-/// a level within 0.5 px of the peak, so 3% bounds both. Prints the throughput.
+/// a level within 0.5 px of the peak, so 3% bounds both (ESIM's refractory rule: the
+/// circuit's hold leaves a period's change uncounted, see
+/// `the_circuit_s_hold_fires_fewer_events_and_needs_a_finer_step`). Prints the throughput.
 #[test]
 fn crossing_ball_event_rate_and_throughput() {
     let ball = crossing_ball(5.0, 0.0);
-    let config = EventCameraConfig::default();
+    let config = EventCameraConfig {
+        refractory_model: RefractoryModel::Esim,
+        ..EventCameraConfig::default()
+    };
     let mut cam = EventCamera::new(davis(), config.clone(), 11, 0);
     let clock = std::time::Instant::now();
     let events = run(&mut cam, 900_000, 1000, &ball);
@@ -405,3 +429,37 @@ mod scene_noise;
 
 use footprint::*;
 use scene_noise::*;
+
+/// The pixel circuit's hold against ESIM's rule on the crossing ball (noise off, 0.2
+/// thresholds, 100 us): ESIM's count follows from the levels each pixel passes and does not
+/// move with the render step; the hold leaves each period's change uncounted, so fewer events
+/// fire (the ball's edge takes ~2 ms over a pixel, ~9 levels: ~220 us apart, a 100 us hold
+/// takes a third to a half of the levels), and the count converges only at finer steps, the
+/// reset level being read off a segment's chord. Measured: ESIM 18,148 at every step;
+/// circuit 14,112 / 13,008 / 12,810 / 12,810 at 0.5 / 0.25 / 0.1 / 0.05 px.
+#[test]
+fn the_circuit_s_hold_fires_fewer_events_and_needs_a_finer_step() {
+    let ball = crossing_ball(5.0, 0.0);
+    let count = |model: RefractoryModel, step: f64| {
+        let config = EventCameraConfig {
+            max_step_px: step,
+            interior_step_px: step,
+            refractory_model: model,
+            ..noise_free_config()
+        };
+        run(&mut EventCamera::new(davis(), config, 1, 0), 600_000, 1000, &ball).len() as f64
+    };
+    let esim = count(RefractoryModel::Esim, 0.5);
+    assert_eq!(esim, count(RefractoryModel::Esim, 0.1));
+    let (coarse, half, fine, finer) = (
+        count(RefractoryModel::Circuit, 0.5),
+        count(RefractoryModel::Circuit, 0.25),
+        count(RefractoryModel::Circuit, 0.1),
+        count(RefractoryModel::Circuit, 0.05),
+    );
+    assert!(fine < 0.75 * esim, "circuit {fine} vs ESIM {esim}");
+    // converged at 0.1 px; the default 0.5 px step fires 10.2 % more, 0.25 px 1.5 % more
+    assert!((fine - finer).abs() <= 1e-3 * finer);
+    assert!(coarse > fine && coarse < 1.12 * fine, "{coarse} vs {fine}");
+    assert!(half > fine && half < 1.02 * fine, "{half} vs {fine}");
+}

@@ -9,7 +9,7 @@ use super::view::{BAT_MARGIN_PX, BoxPx, DISK_MARGIN_PX, LINK_MARGIN_PX, Layer, O
 use crate::camera::geometry::{ChordMemo, Disk, Footprint, Rows, Span, TaperedCapsule, polygon_band_centres};
 use crate::camera::output::{EventKeys, RefractoryClocks, refractory_keeps};
 use crate::camera::pixel::{
-    Lowpass, PixelState, Tail, has_pending_crossing, lowpass_rate_scale, lowpass_tau_us, render_pixel, settle,
+    Circuit, PixelState, Tail, has_pending_crossing, lowpass_rate_scale, lowpass_tau_us, render_pixel, settle,
     tail_crossings,
 };
 use crate::camera::round::fast_floor;
@@ -48,6 +48,8 @@ pub(crate) struct Call<'a> {
     /// (image index) whether the call has a noise event there: there they do not.
     pub refractory_us: Option<i64>,
     pub noisy: &'a [bool],
+    /// The pixels' refractory hold (us; 0 under ESIM's rule): see `pixel_crossings`.
+    pub hold_us: f64,
 }
 
 impl Call<'_> {
@@ -339,8 +341,9 @@ impl Tile {
         } else {
             self.band_continues = false;
         }
-        let lowpass = Lowpass {
+        let lowpass = Circuit {
             cutoff,
+            hold_us: call.hold_us,
             rate_scale: lowpass_rate_scale(cutoff),
             piece_us: (tb_us - ta_us) * (1.0 + 1e-9),
         };
@@ -401,7 +404,7 @@ impl Tile {
                     if !px.deferred {
                         // Bring the pixel to `ta` (its input was constant up to there).
                         if cutoff > 0.0 && px.tf_us < ta_us {
-                            settle(px, ta_us, lowpass_tau_us(cutoff, px.i_in), &mut emit);
+                            settle(px, ta_us, lowpass_tau_us(cutoff, px.i_in), call.hold_us, &mut emit);
                         }
                         px.tf_us = ta_us;
                         px.deferred = true;
@@ -491,7 +494,7 @@ impl Tile {
             // The tail stays anchored where it was: its next crossing time is then the one
             // just computed until the pixel is rendered again.
             let (raw, last) = (&mut self.raw, &mut self.last_event_us[i]);
-            tail.next_us = tail_crossings(px, t_end, tau, |t_us, on| {
+            tail.next_us = tail_crossings(px, t_end, tau, call.hold_us, |t_us, on| {
                 let t = call.keys.timestamp_us(t_us);
                 if call.keeps(y as usize * width + x, last, t) {
                     raw.push(call.keys.key(t, x as u16, y as u16, on, true));

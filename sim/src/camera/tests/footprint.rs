@@ -496,10 +496,13 @@ fn camera_refractory_at_render_gives_the_rule_over_sorted_events() {
 /// fires the events of rendering it at every 0.5 px step: a 40 mm ball 1.2 m from an
 /// IMX636, spinning at 50 rev/s with its logo, crossing at 4 m/s in front of the table, lens
 /// distorted, with and without the photoreceptor low-pass (whose bending output is solved
-/// at step-long pieces of a stretch). Measured: counts within 0.02 %, 20 and 62 of ~37,000
-/// pixels with another count, a pixel's k-th events 4 us apart at the 95th percentile,
-/// 4.6x fewer pixel evaluations. Asserted: counts within 0.2 %, >= 99.5 % of the pixels
-/// with the same count, p95 <= 5 us, at most a third of the evaluations.
+/// at step-long pieces of a stretch). Measured (ESIM's refractory rule): counts within 0.02 %,
+/// 20 and 62 of ~37,000 pixels with another count, a pixel's k-th events 4 us apart at the
+/// 95th percentile, 4.6x fewer pixel evaluations. The pixel circuit's hold (the default)
+/// resets the reference to the input's level at the hold's end, read off the stretch's
+/// chord: 6 and 5 us at the 95th percentile, 19 and 18 pixels with another count. Asserted: counts within
+/// 0.2 %, >= 99.5 % of the pixels with the same count, p95 <= 8 us, at most a third of the
+/// evaluations.
 #[test]
 fn camera_deferred_interior_matches_every_step() {
     let scene = |t_us: f64| {
@@ -548,7 +551,7 @@ fn camera_deferred_interior_matches_every_step() {
         assert!(b.len() > 20_000);
         assert!((a.len() as f64 - b.len() as f64).abs() < 0.002 * b.len() as f64);
         assert!((differing as f64) < 0.005 * pixels.len() as f64);
-        assert!(p95 <= 5, "p95 {p95} us");
+        assert!(p95 <= 8, "p95 {p95} us");
         assert!(3 * sa.pixel_evals <= sb.pixel_evals);
     }
 }
@@ -574,7 +577,7 @@ fn camera_deferred_interior_ends_when_the_ball_leaves() {
     let run_with = |interior_step_px: f64| {
         let (out, cam) = run_interior(
             interior_step_px,
-            &noise_free_config(),
+            &esim_config(),
             Distortion::none(),
             &scene,
             60_000,

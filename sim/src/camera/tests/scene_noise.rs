@@ -349,7 +349,7 @@ fn camera_link_fires_at_its_outline_only() {
             }
         }
     };
-    let config = noise_free_config();
+    let config = esim_config(); // (the closed form counts levels)
     let mut cam = EventCamera::with_scene(
         pin.clone(),
         Distortion::none(),
