@@ -350,3 +350,39 @@ fn a_trial_stepped_period_by_period_is_the_trial_run_whole() {
         }
     }
 }
+
+/// Through a DAVIS346 C-mount lens (barrel, k1 = -0.12) the cameras' events land where the
+/// lens puts them; perception undoes it with its calibration and triangulates as well as
+/// through an ideal lens. Over the cycles of 6 trials at zero latency (an estimate's error at
+/// its sampling instant is then perception's own; its median, ~2.2 cm, is the centroid's lag
+/// over the 10 ms window), the 90th percentile of the error, measured: ideal lens 2.70 cm,
+/// calibrated lens 2.70 cm, the lens ignored (`distortion_scale = 0`) 7.50 cm, the focal
+/// length calibrated 2 % long 3.57 cm.
+#[test]
+fn the_lens_is_undone_by_perception_s_calibration() {
+    let lens = "camera.distortion=[-0.12, 0.02, 1e-4, -1e-4]";
+    let (model, zero) = ("perception.latency.model=\"fixed\"", "perception.latency.fixed_ms=0");
+    let p90_error = |sets: &[&str]| {
+        let mut errors: Vec<f64> = Vec::new();
+        for index in 0..6 {
+            let (_, trace) = traced(config(None, sets), index);
+            errors.extend(trace.estimate_errors.iter().map(|e| e.1));
+        }
+        assert!(errors.len() > 5_000, "{} estimates", errors.len());
+        errors.sort_by(f64::total_cmp);
+        errors[errors.len() * 9 / 10]
+    };
+    let ideal = p90_error(&[model, zero]);
+    let calibrated = p90_error(&[model, zero, lens]);
+    let ignored = p90_error(&[model, zero, lens, "camera.calibration.distortion_scale=0"]);
+    let long = p90_error(&[model, zero, lens, "camera.calibration.focal_scale=1.02"]);
+    assert!(
+        (calibrated - ideal).abs() < 0.05 * ideal,
+        "calibrated {calibrated}, ideal {ideal}"
+    );
+    assert!(ignored > 2.0 * calibrated, "ignored {ignored}, calibrated {calibrated}");
+    assert!(
+        long > 1.2 * calibrated,
+        "2 % focal error {long}, calibrated {calibrated}"
+    );
+}

@@ -113,7 +113,31 @@ pub struct CameraConfig {
     pub target: [f64; 3],
     /// What the cameras draw in the closed loop.
     pub scene: CameraScene,
+    /// The lens's radial-tangential distortion `[k1, k2, p1, p2]` (OpenCV's), through which
+    /// the cameras render; perception undistorts with its calibration.
+    pub distortion: [f64; 4],
+    /// How far perception's calibration is off the cameras' true optics.
+    pub calibration: CalibrationConfig,
     pub sensor: sim::camera::EventCameraConfig,
+}
+
+impl CameraConfig {
+    /// The lens, as the renderer takes it.
+    pub fn lens(&self) -> sim::optics::Distortion {
+        let [k1, k2, p1, p2] = self.distortion;
+        sim::optics::Distortion { k1, k2, p1, p2 }
+    }
+}
+
+/// `camera.calibration`: the calibrated intrinsics are the true ones with the focal length
+/// scaled by `focal_scale`, the principal point moved by `principal_offset_px` and the
+/// distortion's coefficients scaled by `distortion_scale` (1, [0, 0], 1: an exact calibration).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CalibrationConfig {
+    pub focal_scale: f64,
+    pub principal_offset_px: [f64; 2],
+    pub distortion_scale: f64,
 }
 
 /// The closed loop's camera scene (`camera.scene`).
@@ -382,6 +406,27 @@ impl Config {
         range("camera.height", c.height as f64, 16.0, 4096.0)?;
         range("camera.focal_px", c.focal_px, 10.0, 20000.0)?;
         c.sensor.validate().map_err(in_section("camera.sensor"))?;
+        for (k, (v, lim)) in ["k1", "k2", "p1", "p2"]
+            .iter()
+            .zip(c.distortion.iter().zip([0.5, 0.5, 0.05, 0.05]))
+        {
+            range(&format!("camera.distortion ({k})"), *v, -lim, lim)?;
+        }
+        range("camera.calibration.focal_scale", c.calibration.focal_scale, 0.5, 2.0)?;
+        for (k, v) in ["x", "y"].iter().zip(c.calibration.principal_offset_px) {
+            range(
+                &format!("camera.calibration.principal_offset_px ({k})"),
+                v,
+                -100.0,
+                100.0,
+            )?;
+        }
+        range(
+            "camera.calibration.distortion_scale",
+            c.calibration.distortion_scale,
+            0.0,
+            2.0,
+        )?;
         if c.left_eye == c.right_eye {
             return Err(ConfigError(
                 "camera.left_eye and camera.right_eye must differ (a stereo baseline)".into(),

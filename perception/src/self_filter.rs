@@ -188,17 +188,25 @@ impl Silhouette {
         }
     }
 
-    /// Whether pixel `(x, y)` of `pinhole` (its centre's ray) sees the body.
+    /// Whether pixel `(x, y)` of an ideal-lens `pinhole` (its centre's ray) sees the body.
     pub fn covers(&self, pinhole: &Pinhole, x: u16, y: u16) -> bool {
-        let (u, v) = (x as f64 + 0.5, y as f64 + 0.5);
+        let ray = (
+            (x as f64 + 0.5 - pinhole.cx) / pinhole.fx,
+            (y as f64 + 0.5 - pinhole.cy) / pinhole.fy,
+        );
+        self.covers_ray(pinhole, ray)
+    }
+
+    /// Whether the ray `(xn, yn, 1)` (ideal normalised coordinates of `pinhole`: a pixel's
+    /// centre undistorted) sees the body.
+    pub fn covers_ray(&self, pinhole: &Pinhole, (xn, yn): (f64, f64)) -> bool {
+        let (u, v) = (pinhole.fx * xn + pinhole.cx, pinhole.fy * yn + pinhole.cy);
         let mut ray = None;
         self.parts.iter().any(|(b, part)| {
             if u < b[0] || u > b[1] || v < b[2] || v > b[3] {
                 return false;
             }
-            let d = ray.get_or_insert_with(|| {
-                Vector3::new((u - pinhole.cx) / pinhole.fx, (v - pinhole.cy) / pinhole.fy, 1.0).normalize()
-            });
+            let d = ray.get_or_insert_with(|| Vector3::new(xn, yn, 1.0).normalize());
             self.part_covers(part, d)
         })
     }
@@ -207,10 +215,12 @@ impl Silhouette {
 impl SelfFilter {
     /// Drops from `events` (in time order) those the body explains at their instant:
     /// `body_at(t_us, parts)` places the body (the robot's model at its encoders' readings)
-    /// into `parts` (cleared). Returns how many were dropped.
+    /// into `parts` (cleared); `ray(x, y)` is pixel `(x, y)`'s centre in `pinhole`'s ideal
+    /// normalised coordinates (its calibrated lens undone). Returns how many were dropped.
     pub fn retain(
         &self,
         pinhole: &Pinhole,
+        ray: impl Fn(u16, u16) -> (f64, f64),
         events: &mut Vec<Event>,
         mut body_at: impl FnMut(f64, &mut Vec<BodyPart>),
     ) -> usize {
@@ -226,7 +236,7 @@ impl SelfFilter {
                 body_at(mid, &mut parts);
                 silhouette.set(pinhole, &parts, self.margin_px);
             }
-            !silhouette.covers(pinhole, e.x, e.y)
+            !silhouette.covers_ray(pinhole, ray(e.x, e.y))
         });
         n - events.len()
     }
@@ -351,7 +361,8 @@ mod tests {
                 on: true,
             })
             .collect();
-        let dropped = filter.retain(&cam, &mut events, body_at);
+        let ray = |x: u16, y: u16| ((x as f64 + 0.5 - cam.cx) / cam.fx, (y as f64 + 0.5 - cam.cy) / cam.fy);
+        let dropped = filter.retain(&cam, ray, &mut events, body_at);
         let gap: Vec<i64> = (0..200)
             .map(|k| k * 100 + 50)
             .filter(|t| !events.iter().any(|e| e.t_us == *t))

@@ -17,6 +17,7 @@
 //! trial to any instant (a caller can run one command period and look at it);
 //! [`run_trial`] runs one to its end, as a batch does.
 
+mod calibration;
 mod components;
 mod history;
 mod perception;
@@ -26,6 +27,7 @@ pub mod scene;
 mod seeds;
 mod state;
 
+pub use calibration::Calibration;
 pub use components::{
     Components, PolicyFactory, TrackerCheckError, TrackerFactory, builtin_policy, check_tracker, configured_policy,
     configured_trackers,

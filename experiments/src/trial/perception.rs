@@ -3,6 +3,7 @@
 //! model; or the oracle (the true ball plus noise). A cycle samples at `t_in`, runs the
 //! algorithm for real on the events up to `t_in`, and publishes at `t_out = t_in + latency`.
 
+use super::calibration::Calibration;
 use super::history::History;
 use super::record::{CycleTrace, Trace};
 use super::rig::Rig;
@@ -18,6 +19,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use sim::ball::RADIUS;
 use sim::camera::EventCamera;
+use std::sync::Arc;
 use vocabulary::{BBox, Estimate, Event};
 
 /// A cycle under way: sampled at `t_in_us`, published at `t_out_us`.
@@ -50,6 +52,8 @@ pub(crate) struct PerceptionState {
     max_reprojection_px: f64,
     /// The robot masks its own body out of the events (`perception.self_filter`).
     self_filter: Option<SelfFilter>,
+    /// What perception knows of the cameras (it never reads the renderer's optics).
+    calibrations: Arc<[Calibration; 2]>,
     /// The events the self-filter dropped, per camera.
     pub self_filtered: [u64; 2],
 }
@@ -126,6 +130,7 @@ impl PerceptionState {
             oracle,
             max_reprojection_px: p.max_reprojection_px,
             self_filter: p.self_filter.filter(),
+            calibrations: rig.calibrations.clone(),
             self_filtered: [0; 2],
         }
     }
@@ -171,8 +176,13 @@ impl PerceptionState {
         // the robot's own body out, then into the streams (a measured latency times this)
         for (k, (scratch, stream)) in self.scratch.iter_mut().zip(&mut self.streams).enumerate() {
             if let (Some(filter), Some(body)) = (&self.self_filter, body) {
-                self.self_filtered[k] +=
-                    filter.retain(self.cams[k].pinhole(), scratch, |t, parts| body.body_at(t, parts)) as u64;
+                let cal = &self.calibrations[k];
+                self.self_filtered[k] += filter.retain(
+                    &cal.pinhole,
+                    |x, y| cal.ray(x, y),
+                    scratch,
+                    |t, parts| body.body_at(t, parts),
+                ) as u64;
             }
             stream.push_sorted(scratch).expect("cameras emit in time order");
         }
@@ -213,8 +223,12 @@ impl PerceptionState {
             }
             (boxes.len() == 2)
                 .then(|| {
-                    let uv = [boxes[0].center(), boxes[1].center()];
-                    triangulate(&[self.cams[0].pinhole(), self.cams[1].pinhole()], &uv)
+                    let cal = &self.calibrations;
+                    let uv = [
+                        cal[0].undistort_px(boxes[0].center()),
+                        cal[1].undistort_px(boxes[1].center()),
+                    ];
+                    triangulate(&[&cal[0].pinhole, &cal[1].pinhole], &uv)
                         .filter(|t| t.reprojection_rms_px <= self.max_reprojection_px)
                         .map(|t| (t.point.coords, boxes))
                 })

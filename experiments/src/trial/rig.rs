@@ -1,6 +1,7 @@
 //! The rig: everything a trial needs, built once from the configuration and the URDF
 //! (MuJoCo's mjModel split: immutable here, the mutable state is the [`TrialState`](super::TrialState)).
 
+use super::calibration::Calibration;
 use crate::config::{CameraScene, Config, ConfigError};
 use control::ik::Limits;
 use control::kinematics::Chain;
@@ -8,7 +9,6 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use perception::Pinhole;
 use sim::arm::ArmModel;
 use sim::camera::{Scene, StaticImage};
-use sim::optics::Distortion;
 use sim::world::WorldModel;
 use std::sync::{Arc, OnceLock};
 
@@ -35,7 +35,10 @@ pub struct Rig {
     pub arm: ArmModel,
     pub chain: Chain,
     pub limits: Limits,
+    /// The cameras as they render (ideal pinholes; the lens is `cfg.camera.distortion`).
     pub cameras: [Pinhole; 2],
+    /// What perception knows of them: their calibration.
+    pub calibrations: Arc<[Calibration; 2]>,
     /// The policy's ready pose, solved once.
     pub ready_q: Vec<f64>,
     /// The perception latency model (a trace read once, shared by every trial).
@@ -119,6 +122,11 @@ impl Rig {
             )
         };
         let cameras = [cam(c.left_eye), cam(c.right_eye)];
+        let calibrations = Arc::new(
+            cameras
+                .clone()
+                .map(|pin| Calibration::new(&pin, &c.lens(), &c.calibration)),
+        );
         let world = WorldModel {
             ball: cfg.ball,
             surfaces: cfg.surfaces,
@@ -156,6 +164,7 @@ impl Rig {
             chain,
             limits,
             cameras,
+            calibrations,
             ready_q,
             latency,
             images: OnceLock::new(),
@@ -170,8 +179,8 @@ impl Rig {
         }
     }
 
-    /// The static images of the two cameras for the configured `camera.scene` (ideal lens:
-    /// the trackers' boxes are triangulated with the ideal pinholes).
+    /// The static images of the two cameras for the configured `camera.scene`, through the
+    /// configured lens (perception undistorts with its calibration).
     pub fn camera_images(&self) -> &[Arc<StaticImage>; 2] {
         self.images.get_or_init(|| {
             let scene = match self.cfg.camera.scene {
@@ -181,7 +190,7 @@ impl Rig {
             let background = self.cfg.camera.sensor.background;
             self.cameras
                 .clone()
-                .map(|pin| StaticImage::render(pin, Distortion::none(), scene.clone(), background))
+                .map(|pin| StaticImage::render(pin, self.cfg.camera.lens(), scene.clone(), background))
         })
     }
 }

@@ -200,7 +200,7 @@ mod tests {
             body.push_encoders(t_us, &rig.chain, &arm.q());
         }
         let away = Point3::new(0.0, 30.0, -5.0); // the ball: below the floor, far behind the net
-        for image in rig.camera_images() {
+        for (k, image) in rig.camera_images().iter().enumerate() {
             let mut cam = EventCamera::with_image(image.clone(), rig.cfg.camera.sensor.clone(), 1, 0);
             let mut events: Vec<Event> = Vec::new();
             let state = |t: f64| {
@@ -221,7 +221,13 @@ mod tests {
                     margin_px,
                     ..SelfFilter::default()
                 };
-                filter.retain(cam.pinhole(), &mut e, |t, parts| body.body_at(t, parts));
+                let cal = &rig.calibrations[k];
+                filter.retain(
+                    &cal.pinhole,
+                    |x, y| cal.ray(x, y),
+                    &mut e,
+                    |t, parts| body.body_at(t, parts),
+                );
                 e.len() as f64 / fired as f64
             };
             // Events fire where the outline moves, in pixels it partly covers: without a

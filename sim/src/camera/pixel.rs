@@ -126,9 +126,7 @@ pub(super) struct PixelState {
 
 /// Whether a pixel with constant input still has a crossing (or a hold's reset) ahead.
 pub(super) fn has_pending_crossing(px: &PixelState) -> bool {
-    px.hold_end_us != NO_HOLD
-        || px.l_in - px.l_ref >= px.c_on - LEVEL_TOL
-        || px.l_ref - px.l_in >= px.c_off - LEVEL_TOL
+    px.hold_end_us != NO_HOLD || px.l_in - px.l_ref >= px.c_on - LEVEL_TOL || px.l_ref - px.l_in >= px.c_off - LEVEL_TOL
 }
 
 /// Photoreceptor time constant (us) at linear intensity `i` (v2e: the cutoff rises with
@@ -321,7 +319,14 @@ pub(super) fn render_pixel(
         Segment { ta_us, la, tb_us, lb }
     };
     (px.tf_us, px.l_in, px.i_in) = (tb_us, lb, ib);
-    pixel_crossings(&mut px.l_ref, &mut px.hold_end_us, seg, (px.c_on, px.c_off), lp.hold_us, emit);
+    pixel_crossings(
+        &mut px.l_ref,
+        &mut px.hold_end_us,
+        seg,
+        (px.c_on, px.c_off),
+        lp.hold_us,
+        emit,
+    );
     // A lagging output whose input sits within the thresholds of the reference fires nothing
     // as it settles (it moves monotonically inside that band): only a pending crossing makes
     // the tail active.
@@ -361,7 +366,9 @@ mod tests {
                     tb_us: tb,
                     lb: l_at(tb),
                 };
-                pixel_crossings(&mut l_ref, &mut NO_HOLD.clone(), seg, (c, c), 0.0, |t, on| times.push((t, on)));
+                pixel_crossings(&mut l_ref, &mut NO_HOLD.clone(), seg, (c, c), 0.0, |t, on| {
+                    times.push((t, on))
+                });
                 ta = tb;
                 step = if step > 300.0 { 37.0 } else { step * 1.7 };
             }
@@ -488,7 +495,11 @@ mod tests {
         // the last hold's reset: the output T_r after the last event
         let last = times.last().unwrap().0;
         let want_ref = l1 - d * (-(last + t_r) / tau).exp();
-        assert!(px.hold_end_us == NO_HOLD && (px.l_ref - want_ref).abs() < 1e-9, "{} vs {want_ref}", px.l_ref);
+        assert!(
+            px.hold_end_us == NO_HOLD && (px.l_ref - want_ref).abs() < 1e-9,
+            "{} vs {want_ref}",
+            px.l_ref
+        );
     }
 
     /// Photoreceptor low-pass: after a step of the input from L0 to L1 (constant after), the

@@ -1,8 +1,8 @@
 //! Tests of the whole camera: events against the scene and the pixel model's predictions, the
 //! footprint logic against the full-frame reference, tiles, splitting and noise statistics.
 
-use super::*;
 use super::config::RefractoryModel;
+use super::*;
 use nalgebra::UnitQuaternion;
 use nalgebra::Vector3;
 use std::collections::HashMap;
@@ -326,7 +326,12 @@ fn splitting_an_interval_preserves_events() {
     // input's level read off a segment's chord, and the count moves with the instants
     // (measured 2.4 %; see the_circuit_s_hold_fires_fewer_events_and_needs_a_finer_step)
     for (config, tolerance) in [(noise_free_config(), 0.03), (esim_config(), 1e-9)] {
-        let whole = run(&mut EventCamera::new(davis(), config.clone(), 1, 0), 600_000, 1000, &ball);
+        let whole = run(
+            &mut EventCamera::new(davis(), config.clone(), 1, 0),
+            600_000,
+            1000,
+            &ball,
+        );
         let mut cam = EventCamera::new(davis(), config.clone(), 1, 0);
         let mut odd = Vec::new();
         for chunk in [137, 2711, 53, 999, 4321].iter().cycle() {
@@ -336,7 +341,11 @@ fn splitting_an_interval_preserves_events() {
             cam.advance((cam.t_last_us() + chunk).min(600_000), BALL_R_M, &ball, &mut odd);
         }
         let (a, b) = (whole.len() as f64, odd.len() as f64);
-        assert!((a - b).abs() <= tolerance * a, "{:?}: {a} vs {b}", config.refractory_model);
+        assert!(
+            (a - b).abs() <= tolerance * a,
+            "{:?}: {a} vs {b}",
+            config.refractory_model
+        );
     }
 }
 

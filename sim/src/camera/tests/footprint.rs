@@ -575,13 +575,7 @@ fn camera_deferred_interior_ends_when_the_ball_leaves() {
         )
     };
     let run_with = |interior_step_px: f64| {
-        let (out, cam) = run_interior(
-            interior_step_px,
-            &esim_config(),
-            Distortion::none(),
-            &scene,
-            60_000,
-        );
+        let (out, cam) = run_interior(interior_step_px, &esim_config(), Distortion::none(), &scene, 60_000);
         let settled = cam
             .pixel_states()
             .zip(&cam.image.l_static)
