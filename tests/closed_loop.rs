@@ -87,7 +87,9 @@ fn stare_cycles_sample_only_the_past_and_follow_each_other() {
 
 #[test]
 fn frame_sampling_starts_only_on_frame_instants_and_skips_while_busy() {
-    // 40 Hz frames with a 30 ms tracker: every other frame is skipped.
+    // 40 Hz frames with a 30 ms tracker: every other frame is skipped. (Trial 2: at 20 Hz a
+    // trial publishes only a handful of estimates, trial 1 two under the circuit's refractory
+    // rule, too few for the visibility check.)
     let (_, trace) = traced(
         config(
             None,
@@ -98,7 +100,7 @@ fn frame_sampling_starts_only_on_frame_instants_and_skips_while_busy() {
                 "perception.latency.fixed_ms=30",
             ],
         ),
-        1,
+        2,
     );
     assert_rates(&trace);
     assert_visibility(&trace);
@@ -263,9 +265,9 @@ fn the_full_scene_s_arm_and_bat_fire_and_cost_returns_unless_self_filtered() {
     // The same trials with the cameras drawing the full scene (table, net, textured ball,
     // the moving arm and bat): the arm and bat fire too (trial 0: 164,943 events vs 117,959).
     // Without the self-filter the trackers, calibrated on the ball alone, are drawn to them:
-    // 100 trials, batch seed 1, measured 85 vs 65 returns; the Wilson 95 % intervals must not
-    // overlap. With it (the default) the full scene returns as many as the ball alone
-    // (measured 85 and 85; over 200 trials 162 and 166): within 5 of 100.
+    // 100 trials, batch seed 1, measured 86 vs 68 returns; the Wilson 95 % intervals must not
+    // overlap. With it (the default) the full scene returns about as many as the ball alone
+    // (measured 84 and 86; over 200 trials 164 and 166): within 5 of 100.
     let full = ["camera.scene=\"full\""];
     let unfiltered = ["camera.scene=\"full\"", "perception.self_filter.enabled=false"];
     let (ball_rec, _) = traced(config(None, &[]), 0);
