@@ -388,3 +388,19 @@ fn the_lens_is_undone_by_perception_s_calibration() {
         "2 % focal error {long}, calibrated {calibrated}"
     );
 }
+
+/// The self-filter's drops, as a replay shows them: in the full scene most of a trial's
+/// events lie on the arm and bat and are dropped; in the ball scene only the ball's where it
+/// passes across the arm's image (the filter has no depth). Measured, trial 0: 32.7 % and
+/// 1.2 % of the events.
+#[test]
+fn the_self_filter_drops_the_arm_s_events_and_few_of_the_ball_s() {
+    let dropped_share = |sets: &[&str]| {
+        let (rec, trace) = traced(config(None, sets), 0);
+        let dropped: usize = trace.cycles.iter().flat_map(|c| &c.self_filtered).map(Vec::len).sum();
+        dropped as f64 / rec.events as f64
+    };
+    let full = dropped_share(&["camera.scene=\"full\""]);
+    let ball = dropped_share(&[]);
+    assert!(full > 0.25 && ball < 0.03, "full scene {full}, ball scene {ball}");
+}

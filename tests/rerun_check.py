@@ -1,6 +1,7 @@
 """A replay written by `pingpong batch --rerun` opens in rerun's own reader (rerun-sdk, the
 version the product links) and holds what the trial record says: one ball, bat and arm row
-per physics step, one estimate row per published estimate, one event row per camera per
+(and the links' capsules and the blade) per physics step, the self-filter's dropped events
+per camera per cycle, one estimate row per published estimate, one event row per camera per
 perception cycle, one latency row per completed cycle, a policy-tick row every 500 us, a
 latch row every 5 ms, the plan, the outcome, and the static scene; several trials each under
 their own prefix."""
@@ -31,10 +32,12 @@ def entity_rows(rrd):
 
 def check_trial(rows, row, p=""):
     """The entities of one trial (prefix p) against its trials.csv row."""
-    for static in ["/world/table", "/world/net", "/world/cameras"]:
+    for static in ["/world/table", "/world/net", "/world/net_posts", "/world/cameras"]:
         assert rows.get(p + static) == 1, (p, static)
     steps = float(row["duration_s"]) * 1000.0
     assert rows[p + "/world/ball"] == rows[p + "/world/bat"] == rows[p + "/world/arm"]
+    # the links and blade as the cameras draw them, every step
+    assert rows[p + "/world/arm_links"] == rows[p + "/world/bat_blade"] == rows[p + "/world/ball"]
     assert abs(rows[p + "/world/ball"] - steps) <= 1.0, (rows[p + "/world/ball"], steps)
     assert rows[p + "/world/estimate"] == int(row["estimates"])
     assert rows[p + "/timeline/estimate_error_m/capture"] == int(row["estimates"])
@@ -43,6 +46,8 @@ def check_trial(rows, row, p=""):
     for cam in ["/camera0/events", "/camera1/events"]:
         assert rows[p + cam] in (cycles, cycles + 1), (cam, rows[p + cam], cycles)
         assert 0 < rows[p + cam.replace("events", "true_box")] <= rows[p + cam]
+        # the self-filter's dropped events, every cycle (the filter is on by default)
+        assert rows[p + cam.replace("events", "self_filtered")] == rows[p + cam]
     # 2 kHz policy ticks and 200 Hz latches over the trial (the last step may be cut short)
     assert abs(rows[p + "/timeline/policy_tick"] - 2 * steps) <= 2
     assert 0 < rows[p + "/timeline/estimate_age_ms"] < rows[p + "/timeline/policy_tick"]

@@ -216,13 +216,15 @@ impl SelfFilter {
     /// Drops from `events` (in time order) those the body explains at their instant:
     /// `body_at(t_us, parts)` places the body (the robot's model at its encoders' readings)
     /// into `parts` (cleared); `ray(x, y)` is pixel `(x, y)`'s centre in `pinhole`'s ideal
-    /// normalised coordinates (its calibrated lens undone). Returns how many were dropped.
+    /// normalised coordinates (its calibrated lens undone). Returns how many were dropped, and
+    /// appends them to `dropped` if given.
     pub fn retain(
         &self,
         pinhole: &Pinhole,
         ray: impl Fn(u16, u16) -> (f64, f64),
         events: &mut Vec<Event>,
         mut body_at: impl FnMut(f64, &mut Vec<BodyPart>),
+        mut dropped: Option<&mut Vec<Event>>,
     ) -> usize {
         let n = events.len();
         let mut bucket = i64::MIN;
@@ -236,7 +238,11 @@ impl SelfFilter {
                 body_at(mid, &mut parts);
                 silhouette.set(pinhole, &parts, self.margin_px);
             }
-            !silhouette.covers_ray(pinhole, ray(e.x, e.y))
+            let covered = silhouette.covers_ray(pinhole, ray(e.x, e.y));
+            if covered && let Some(d) = dropped.as_mut() {
+                d.push(*e);
+            }
+            !covered
         });
         n - events.len()
     }
@@ -362,7 +368,14 @@ mod tests {
             })
             .collect();
         let ray = |x: u16, y: u16| ((x as f64 + 0.5 - cam.cx) / cam.fx, (y as f64 + 0.5 - cam.cy) / cam.fy);
-        let dropped = filter.retain(&cam, ray, &mut events, body_at);
+        let mut kept_out = Vec::new();
+        let dropped = filter.retain(&cam, ray, &mut events, body_at, Some(&mut kept_out));
+        assert_eq!(kept_out.len(), dropped);
+        assert!(
+            kept_out
+                .iter()
+                .all(|e| e.x == 173 && (9_550..=11_450).contains(&e.t_us))
+        );
         let gap: Vec<i64> = (0..200)
             .map(|k| k * 100 + 50)
             .filter(|t| !events.iter().any(|e| e.t_us == *t))

@@ -54,8 +54,6 @@ pub(crate) struct PerceptionState {
     self_filter: Option<SelfFilter>,
     /// What perception knows of the cameras (it never reads the renderer's optics).
     calibrations: Arc<[Calibration; 2]>,
-    /// The events the self-filter dropped, per camera.
-    pub self_filtered: [u64; 2],
 }
 
 impl PerceptionState {
@@ -131,7 +129,6 @@ impl PerceptionState {
             max_reprojection_px: p.max_reprojection_px,
             self_filter: p.self_filter.filter(),
             calibrations: rig.calibrations.clone(),
-            self_filtered: [0; 2],
         }
     }
 
@@ -174,15 +171,17 @@ impl PerceptionState {
         let measure = matches!(self.latency.model(), LatencyModel::Measured { .. });
         let wall = measure.then(std::time::Instant::now);
         // the robot's own body out, then into the streams (a measured latency times this)
+        let mut filtered: Vec<Vec<Event>> = vec![Vec::new(); self.cams.len()];
         for (k, (scratch, stream)) in self.scratch.iter_mut().zip(&mut self.streams).enumerate() {
             if let (Some(filter), Some(body)) = (&self.self_filter, body) {
                 let cal = &self.calibrations[k];
-                self.self_filtered[k] += filter.retain(
+                filter.retain(
                     &cal.pinhole,
                     |x, y| cal.ray(x, y),
                     scratch,
                     |t, parts| body.body_at(t, parts),
-                ) as u64;
+                    trace.is_some().then_some(&mut filtered[k]),
+                );
             }
             stream.push_sorted(scratch).expect("cameras emit in time order");
         }
@@ -258,6 +257,7 @@ impl PerceptionState {
                 boxes: self.last_boxes.clone(),
                 events: windows,
                 true_boxes,
+                self_filtered: filtered,
             });
         }
         self.pending = Some(Pending {

@@ -50,6 +50,9 @@ pub struct CycleTrace {
     pub events: Vec<Vec<Event>>,
     /// Per camera: the true ball's box at t_in.
     pub true_boxes: Vec<Option<BBox>>,
+    /// Per camera: the events of the stretch up to t_in that the self-filter dropped (empty
+    /// without it).
+    pub self_filtered: Vec<Vec<Event>>,
 }
 
 /// The result of one trial, one row of trials.csv.
