@@ -23,7 +23,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use sim::ball::RADIUS;
 use sim::camera::{ArmPose, EventCamera, Scene, SceneState};
-use sim::optics::SensorPreset;
+use sim::optics::{Distortion, SensorPreset};
 use std::path::Path;
 
 /// What an exported sequence shows.
@@ -115,6 +115,10 @@ pub struct ExportedSequence {
     /// Per event, whether it is signal (not noise).
     pub labels: Vec<bool>,
     pub anno: String,
+    /// The camera it was rendered with (`calibration/<seq>.json`).
+    pub camera: crate::body::CameraFile,
+    /// A full-scene sequence's robot at its encoder readings (`robot/<seq>.json`).
+    pub robot: Option<crate::body::RobotFile>,
 }
 
 /// The camera eyes of an export: the rig's left eye, or both.
@@ -211,9 +215,24 @@ pub fn sequence(rig: &Rig, shot: &Shot, seed: u64, index: usize) -> Result<Vec<E
             for f in &trace.frames {
                 arm.push_pose(f.t_us, Point3::from(f.bat), Vector3::from(f.bat_normal), &f.arm);
             }
+            // the robot's own model at its encoders' readings (the bat frame by forward
+            // kinematics, not the simulated body's pose), for the offline self-filter
+            let body: Vec<crate::body::BodyFrame> = trace
+                .frames
+                .iter()
+                .map(|f| {
+                    let tip = rig.chain.fk(&f.q);
+                    crate::body::BodyFrame {
+                        t_us: f.t_us,
+                        skeleton: f.arm.clone(),
+                        bat_center: tip.translation.vector.into(),
+                        bat_normal: (tip.rotation * Vector3::z()).into(),
+                    }
+                })
+                .collect();
             (
                 History::from_samples(std::mem::take(&mut trace.ball_states)),
-                Some(arm),
+                Some((arm, body)),
                 (record.duration_s * 1e6).round() as i64,
             )
         }
@@ -231,16 +250,14 @@ pub fn sequence(rig: &Rig, shot: &Shot, seed: u64, index: usize) -> Result<Vec<E
             let (w, h, f) = sensor.geometry();
             let pin = Pinhole::look_at(w, h, f, eye.into(), c.target.into(), Vector3::z());
             let cam_seed = s ^ 0x5eed ^ k;
+            let lens = match &arm {
+                None => Distortion::none(),
+                Some(_) => sensor.preset().lens_distortion(),
+            };
+            let camera = crate::body::CameraFile::new(&pin, &lens);
             let mut cam = match &arm {
                 None => EventCamera::new(pin, c.sensor.clone(), cam_seed, 0),
-                Some(_) => EventCamera::with_scene(
-                    pin,
-                    sensor.preset().lens_distortion(),
-                    Scene::table_tennis(),
-                    c.sensor.clone(),
-                    cam_seed,
-                    0,
-                ),
+                Some(_) => EventCamera::with_scene(pin, lens, Scene::table_tennis(), c.sensor.clone(), cam_seed, 0),
             }
             .with_tiles(tiles);
             let name = format!("pingpong_{index:04}{suffix}");
@@ -282,7 +299,7 @@ pub fn sequence(rig: &Rig, shot: &Shot, seed: u64, index: usize) -> Result<Vec<E
                     };
                     cam.advance_scene(end_us, &flying, &mut events, Some(&mut labels));
                 }
-                Some(arm) => {
+                Some((arm, _)) => {
                     // 1 ms calls: each gets the render step its own motion needs.
                     while cam.t_last_us() < end_us {
                         let t = (cam.t_last_us() + 1000).min(end_us);
@@ -308,6 +325,20 @@ pub fn sequence(rig: &Rig, shot: &Shot, seed: u64, index: usize) -> Result<Vec<E
                     lead_in_ms,
                 });
             }
+            // (on the clock the evaluation re-bases the events to: 0 at the first event)
+            let t_first = events.first().map_or(t_view, |e| e.t_us);
+            let robot = arm.as_ref().map(|(track, body)| crate::body::RobotFile {
+                link_radius_m: track.link_radius_m(),
+                bat_radius_m: track.bat_radius_m(),
+                frames: body
+                    .iter()
+                    .filter(|f| f.t_us >= t_first - ROW_US && f.t_us <= end_us + ROW_US)
+                    .map(|f| crate::body::BodyFrame {
+                        t_us: f.t_us - t_first,
+                        ..f.clone()
+                    })
+                    .collect(),
+            });
             Ok(ExportedSequence {
                 name,
                 width: w,
@@ -315,6 +346,8 @@ pub fn sequence(rig: &Rig, shot: &Shot, seed: u64, index: usize) -> Result<Vec<E
                 events,
                 labels,
                 anno,
+                camera,
+                robot,
             })
         })
         .collect()
@@ -384,9 +417,14 @@ pub fn write_dataset(dir: &Path, seqs: &[ExportedSequence]) -> Result<Vec<String
             error,
         })
     };
-    for sub in ["aedat4", "anno_t", "labels"] {
+    let robots = seqs.iter().any(|s| s.robot.is_some());
+    for sub in ["aedat4", "anno_t", "labels", "calibration"]
+        .into_iter()
+        .chain(robots.then_some("robot"))
+    {
         written(&dir.join(sub), std::fs::create_dir_all(dir.join(sub)))?;
     }
+
     let mut names = Vec::new();
     for s in seqs {
         let mut bytes = Vec::new();
@@ -398,6 +436,14 @@ pub fn write_dataset(dir: &Path, seqs: &[ExportedSequence]) -> Result<Vec<String
         let (labels, mut bytes) = (dir.join("labels").join(format!("{}.npy", s.name)), Vec::new());
         written(&labels, write_npy_flags(&mut bytes, &s.labels))?;
         written(&labels, crate::output::write_atomic(&labels, &bytes))?;
+        let cal = dir.join("calibration").join(format!("{}.json", s.name));
+        let text = serde_json::to_string_pretty(&s.camera).expect("plain data") + "\n";
+        written(&cal, crate::output::write_atomic(&cal, text.as_bytes()))?;
+        if let Some(robot) = &s.robot {
+            let path = dir.join("robot").join(format!("{}.json", s.name));
+            let text = serde_json::to_string(robot).expect("plain data") + "\n";
+            written(&path, crate::output::write_atomic(&path, text.as_bytes()))?;
+        }
         names.push(s.name.clone());
     }
     let list: String = names.iter().map(|n| format!("{n}\n")).collect();

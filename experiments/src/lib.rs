@@ -5,6 +5,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod batch;
+pub mod body;
 pub mod config;
 pub mod evaluation;
 pub mod export;

@@ -767,3 +767,61 @@ fn a_bad_trace_is_named_by_file_and_line() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("perception.latency.trace"));
 }
+
+/// Offline, the self-filter gives back what the arm and bat cost the trackers: on 4 full-scene
+/// DAVIS346 exports (seed 1, `--window-ms 10 --latency fixed:0`) the centroid's AUC rises from
+/// 23.8 to 30.6 with `--self-filter` and the motion-centroid's from 32.8 to 43.7 (on the ball
+/// alone 36.0 and 41.8): the robot's model at its recorded encoder readings, through the
+/// recorded calibration, masks its own events. Asserted at a 1 ms latency (a zero-latency run
+/// samples every microsecond and takes ~45 s), measured 19.9 -> 24.5 and 30.8 -> 40.6. A sequence without a robot file (a ball-scene
+/// export) or a bad margin exits 2 and writes nothing.
+#[test]
+fn the_self_filter_gives_back_offline_what_the_arm_costs() {
+    let full = tmp("self-filter-full");
+    let o = pingpong()
+        .args(["export", "--sequences", "4", "--seed", "1", "--scene", "full", "--out"])
+        .arg(&full)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(full.join("robot/pingpong_0003.json").exists() && full.join("calibration/pingpong_0003.json").exists());
+    let auc = |tracker: &str, filtered: bool| {
+        let out = tmp(&format!("self-filter-{tracker}-{filtered}"));
+        let mut args = vec!["--tracker", tracker, "--window-ms", "10", "--latency", "fixed:1"];
+        if filtered {
+            args.push("--self-filter");
+        }
+        stare(&full, &out, &args);
+        overall_auc(&out)
+    };
+    let (c, cf) = (auc("centroid", false), auc("centroid", true));
+    let (m, mf) = (auc("motion-centroid", false), auc("motion-centroid", true));
+    assert!(cf > c + 3.0, "centroid {c} -> {cf}");
+    assert!(mf > m + 7.0, "motion-centroid {m} -> {mf}");
+    // no robot file: a ball-scene export
+    let ball = tmp("self-filter-ball");
+    let o = pingpong()
+        .args(["export", "--sequences", "1", "--out"])
+        .arg(&ball)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    for (ds, flag, needle) in [
+        (&ball, "--self-filter", "robot/pingpong_0000.json"),
+        (&full, "--self-filter=-1", "--self-filter -1: allowed 0 ..= 100"),
+    ] {
+        let out = tmp("self-filter-refused");
+        let o = pingpong()
+            .args(["stare", "--dataset"])
+            .arg(ds)
+            .arg("--out")
+            .arg(&out)
+            .args(["--latency", "fixed:0", flag])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains(needle), "{err}");
+        assert!(!out.exists(), "nothing written");
+    }
+}

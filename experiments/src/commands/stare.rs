@@ -58,6 +58,12 @@ pub struct Args {
     /// The residual tracker's latency (with --asynchronous).
     #[arg(long, default_value = "fixed:1")]
     pub residual_latency: String,
+    /// The robot's self-filter before the tracker, margin in px (bare flag: 1.5): the events
+    /// the robot's own body explains are dropped, placed by the sequence's robot/<seq>.json
+    /// (its model at its encoder readings) through calibration/<seq>.json, which a
+    /// full-scene export writes.
+    #[arg(long, value_name = "MARGIN_PX", num_args = 0..=1, default_missing_value = "1.5")]
+    pub self_filter: Option<f64>,
     /// Output folder for <seq>.txt and metrics.csv.
     #[arg(long, default_value = "out/stare")]
     pub out: PathBuf,
@@ -81,8 +87,18 @@ pub fn run(args: Args) -> Result<(), CliError> {
         cas,
         asynchronous,
         residual_latency,
+        self_filter,
         out,
     } = args;
+    if let Some(m) = self_filter
+        && !(m.is_finite() && (0.0..=100.0).contains(&m))
+    {
+        return Err(bad_input(format!("--self-filter {m}: allowed 0 ..= 100 (px)")));
+    }
+    let self_filter = self_filter.map(|margin_px| perception::SelfFilter {
+        margin_px,
+        ..perception::SelfFilter::default()
+    });
     if !(window_ms > 0.0 && window_ms <= 1000.0) {
         return Err(bad_input(format!("--window-ms {window_ms}: allowed 0 < W <= 1000")));
     }
@@ -130,7 +146,14 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let mut rows = Vec::new();
     let mut failed = None;
     for (i, name) in names.iter().enumerate() {
-        let seq = perception::dataset::load_sequence(&dataset, name).map_err(bad_input)?;
+        let mut seq = perception::dataset::load_sequence(&dataset, name).map_err(bad_input)?;
+        if let Some(filter) = &self_filter {
+            let (body, calibration) =
+                experiments::body::load(&dataset, name, (seq.width, seq.height)).map_err(bad_input)?;
+            let mut events = seq.events.events().to_vec();
+            experiments::body::filter_events(filter, &body, &calibration, &mut events);
+            seq.events = perception::EventStream::from_sorted(events).expect("a subsequence stays sorted");
+        }
         let ev::SequenceRun { boxes, latencies_us } = match ev::run_sequence(&seq, &spec) {
             Ok(run) => run,
             Err(ev::RunError::Input(m)) => return Err(bad_input(m)),

@@ -50,6 +50,16 @@ impl Calibration {
         }
     }
 
+    /// An exact calibration of `pinhole` with `lens`.
+    pub fn exact(pinhole: &Pinhole, lens: &Distortion) -> Self {
+        let exact = CalibrationConfig {
+            focal_scale: 1.0,
+            principal_offset_px: [0.0, 0.0],
+            distortion_scale: 1.0,
+        };
+        Self::new(pinhole, lens, &exact)
+    }
+
     /// An image point (px, as the lens forms it) in the calibrated ideal pinhole's pixels: what
     /// triangulation takes.
     pub fn undistort_px(&self, (u, v): (f64, f64)) -> (f64, f64) {

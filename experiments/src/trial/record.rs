@@ -36,6 +36,8 @@ pub struct Frame {
     pub bat_normal: [f64; 3],
     /// The arm's base, joint origins and bat centre (from the encoders' q).
     pub arm: Vec<[f64; 3]>,
+    /// The encoders' joint angles (rad).
+    pub q: Vec<f64>,
 }
 
 #[derive(Clone, Debug)]

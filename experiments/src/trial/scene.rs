@@ -37,11 +37,27 @@ impl ArmTrack {
     /// An empty track drawn with the rig's arm sizes: the URDF's bat cylinder and the mean of
     /// its links' cylinders (else a standard blade, ~150 mm across, and a cobot's ~4 cm links).
     pub fn new(rig: &Rig) -> Self {
+        Self::with_radii(
+            rig.arm.link_radius().unwrap_or(0.04),
+            rig.arm.bat_radius().unwrap_or(0.076),
+        )
+    }
+
+    /// An empty track drawn with these radii (m).
+    pub fn with_radii(link_radius_m: f64, bat_radius_m: f64) -> Self {
         Self {
             frames: Vec::new(),
-            bat_radius_m: rig.arm.bat_radius().unwrap_or(0.076),
-            link_radius_m: rig.arm.link_radius().unwrap_or(0.04),
+            bat_radius_m,
+            link_radius_m,
         }
+    }
+
+    pub fn link_radius_m(&self) -> f64 {
+        self.link_radius_m
+    }
+
+    pub fn bat_radius_m(&self) -> f64 {
+        self.bat_radius_m
     }
 
     pub fn push(&mut self, t_us: i64, bat: &BatState, skeleton: &[[f64; 3]]) {
@@ -227,6 +243,7 @@ mod tests {
                     |x, y| cal.ray(x, y),
                     &mut e,
                     |t, parts| body.body_at(t, parts),
+                    None,
                 );
                 e.len() as f64 / fired as f64
             };

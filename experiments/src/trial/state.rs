@@ -264,13 +264,14 @@ impl<'r> TrialState<'r> {
         }
         if let Some(tr) = &mut self.trace {
             let b = self.arm.bat();
-            let arm = rig.chain.skeleton(&self.arm.q());
+            let q = self.arm.q();
             tr.frames.push(Frame {
                 t_us: t + dt_us,
                 ball: self.ball.p.into(),
                 bat: b.center.coords.into(),
                 bat_normal: b.normal.into(),
-                arm,
+                arm: rig.chain.skeleton(&q),
+                q,
             });
         }
         self.next_phys_us += dt_us;
