@@ -390,6 +390,22 @@ mod tests {
         }
     }
 
+    /// A pixel at rest at `l0` whose full-white input steps to `l1` at t = 0.
+    fn stepped_pixel(l0: f64, l1: f64, c: f64) -> PixelState {
+        PixelState {
+            l_ref: l0,
+            lf: l0,
+            tf_us: 0.0,
+            l_in: l1,
+            i_in: 1.0,
+            c_on: c,
+            c_off: c,
+            in_active: false,
+            deferred: false,
+            hold_end_us: NO_HOLD,
+        }
+    }
+
     /// The pixel circuit's refractory hold on a log ramp `L = L0 + r t` (no low-pass): the k-th
     /// event fires at `t_k = k C / r + (k - 1) T_r` (C / r to the first threshold; then each
     /// hold ends T_r later with the reference at the ramp's level there, one more C / r to
@@ -461,18 +477,7 @@ mod tests {
     fn the_refractory_hold_on_the_lowpass_tail_matches_the_closed_form() {
         let (l0, l1, c, t_r) = (-1.9, -0.05, 0.2, 300.0);
         let tau = lowpass_tau_us(300.0, 1.0);
-        let mut px = PixelState {
-            l_ref: l0,
-            lf: l0,
-            tf_us: 0.0,
-            l_in: l1,
-            i_in: 1.0,
-            c_on: c,
-            c_off: c,
-            in_active: false,
-            deferred: false,
-            hold_end_us: NO_HOLD,
-        };
+        let mut px = stepped_pixel(l0, l1, c);
         let mut times = Vec::new();
         settle(&mut px, 700.0, tau, t_r, |t, on| times.push((t, on)));
         assert!(px.hold_end_us > 700.0, "the first piece ends inside a hold");
@@ -511,18 +516,7 @@ mod tests {
         let tau = lowpass_tau_us(300.0, 1.0);
         assert!((tau - 1e6 / (2.0 * std::f64::consts::PI * 300.0)).abs() < 1e-9);
         assert!(lowpass_tau_us(300.0, 0.1) > 4.0 * tau);
-        let mut px = PixelState {
-            l_ref: l0,
-            lf: l0,
-            tf_us: 0.0,
-            l_in: l1,
-            i_in: 1.0,
-            c_on: c,
-            c_off: c,
-            in_active: false,
-            deferred: false,
-            hold_end_us: NO_HOLD,
-        };
+        let mut px = stepped_pixel(l0, l1, c);
         let mut times = Vec::new();
         // In two pieces, to check that the tail resumes exactly.
         settle(&mut px, 700.0, tau, 0.0, |t, on| times.push((t, on)));
@@ -535,18 +529,7 @@ mod tests {
         }
         assert!((px.lf - l1).abs() < 1e-12 && !has_pending_crossing(&px));
         // The crossings alone, the state left anchored: the same instants (to rounding).
-        let mut anchored = PixelState {
-            l_ref: l0,
-            lf: l0,
-            tf_us: 0.0,
-            l_in: l1,
-            i_in: 1.0,
-            c_on: c,
-            c_off: c,
-            in_active: false,
-            deferred: false,
-            hold_end_us: NO_HOLD,
-        };
+        let mut anchored = stepped_pixel(l0, l1, c);
         let mut again = Vec::new();
         let next = tail_crossings(&mut anchored, 700.0, tau, 0.0, |t, on| again.push((t, on)));
         assert!(
