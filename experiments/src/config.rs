@@ -412,6 +412,21 @@ impl Config {
         {
             range(&format!("camera.distortion ({k})"), *v, -lim, lim)?;
         }
+        // the lens must not fold the image: r_d = r (1 + k1 r^2 + k2 r^4) rising with r out to
+        // past the image's corner (else a distorted point has two ideal ones)
+        let [k1, k2, _, _] = c.distortion;
+        let r_corner = (0.25 * (c.width as f64).powi(2) + 0.25 * (c.height as f64).powi(2)).sqrt() / c.focal_px;
+        if let Some(r) = (0..=100)
+            .map(|i| 1.2 * r_corner * i as f64 / 100.0)
+            .find(|r| 1.0 + 3.0 * k1 * r * r + 5.0 * k2 * r.powi(4) <= 0.0)
+        {
+            return Err(ConfigError(format!(
+                "camera.distortion = {:?} folds the image at {:.0} px from its centre (the corner is at {:.0} px): allowed coefficients keep 1 + 3 k1 r^2 + 5 k2 r^4 > 0 out to 1.2x the corner's radius",
+                c.distortion,
+                r * c.focal_px,
+                r_corner * c.focal_px
+            )));
+        }
         range("camera.calibration.focal_scale", c.calibration.focal_scale, 0.5, 2.0)?;
         for (k, v) in ["x", "y"].iter().zip(c.calibration.principal_offset_px) {
             range(
@@ -692,6 +707,23 @@ mod tests {
             ),
             (0.03, 300.0, 1e-4)
         );
+    }
+
+    /// A lens that folds the image (r_d falling with r before the corner) is refused, naming
+    /// where: k1 = -0.5 folds at r = 1 / sqrt(1.5) = 0.816, 176 px at f = 216 (the corner is at
+    /// 216 px); the DAVIS346 C-mount lens does not.
+    #[test]
+    fn a_lens_that_folds_the_image_is_refused() {
+        let e = load_sets(&["camera.distortion=[-0.5, 0, 0, 0]"]).unwrap_err().0;
+        assert!(
+            e.contains("camera.distortion")
+                && e.contains("folds the image at 177 px")
+                && e.contains("corner is at 216 px"),
+            "{e}"
+        );
+        assert!(load_sets(&["camera.distortion=[-0.12, 0.02, 1e-4, -1e-4]"]).is_ok());
+        let e = load_sets(&["camera.distortion=[0, 0, 0.2, 0]"]).unwrap_err().0;
+        assert!(e.contains("camera.distortion (p1)") && e.contains("0.05"), "{e}");
     }
 
     #[test]
