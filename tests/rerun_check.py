@@ -46,8 +46,9 @@ def check_trial(rows, row, p=""):
     for cam in ["/camera0/events", "/camera1/events"]:
         assert rows[p + cam] in (cycles, cycles + 1), (cam, rows[p + cam], cycles)
         assert 0 < rows[p + cam.replace("events", "true_box")] <= rows[p + cam]
-        # the self-filter's dropped events, every cycle (the filter is on by default)
+        # the self-filter's dropped events and its mask, every cycle (on by default)
         assert rows[p + cam.replace("events", "self_filtered")] == rows[p + cam]
+        assert rows[p + cam.replace("events", "self_filter_mask")] == rows[p + cam]
     # 2 kHz policy ticks and 200 Hz latches over the trial (the last step may be cut short)
     assert abs(rows[p + "/timeline/policy_tick"] - 2 * steps) <= 2
     assert 0 < rows[p + "/timeline/estimate_age_ms"] < rows[p + "/timeline/policy_tick"]

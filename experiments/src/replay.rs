@@ -7,20 +7,24 @@
 //!   capsules) every physics step; the published 3D estimates; the policy's predicted ball
 //!   path and planned hit point each time its plan changes;
 //! - `cameraK/`: the events of every sampling window (blue ON, red OFF), the tracker's box and
-//!   the true ball's box, and the events the self-filter dropped since the last cycle (grey);
+//!   the true ball's box, the events the self-filter dropped since the last cycle (grey), and
+//!   its mask at the sampling instant (the outlines of the robot's model as the calibration
+//!   sees it: each link's two end disks grown by the margin and their outer tangents, the
+//!   blade's rim);
 //! - `timeline/`: the perception latency per cycle, the estimate's error at capture and at
 //!   publication, the policy ticks and the age of the estimate held at each, the command latches,
 //!   and the outcome as a text log.
 
-use crate::trial::Rig;
 use crate::trial::scene::ArmTrack;
+use crate::trial::{Calibration, Rig};
 use crate::trial::{Trace, TrialRecord};
 use control::ballistics;
 use nalgebra::{UnitQuaternion, Vector3};
 use perception::BBox;
+use perception::BodyPart;
 use rerun::{
-    Arrows3D, Boxes2D, Boxes3D, Capsules3D, Color, Cylinders3D, LineStrips3D, Points2D, Points3D, Quaternion,
-    RecordingStream, RecordingStreamBuilder, Scalars, TextLog,
+    Arrows3D, Boxes2D, Boxes3D, Capsules3D, Color, Cylinders3D, LineStrips2D, LineStrips3D, Points2D, Points3D,
+    Quaternion, RecordingStream, RecordingStreamBuilder, Scalars, TextLog,
 };
 use sim::table;
 
@@ -119,6 +123,98 @@ fn arm_shapes(track: &ArmTrack, t_us: i64) -> Option<(Capsules3D, Cylinders3D)> 
     Some((capsules, blade))
 }
 
+/// The self-filter's mask of `parts` in a camera, as outlines (px, through the calibrated
+/// lens): per link the hull of its end disks (radius at each end's depth, grown by
+/// `margin_px`), per blade its rim grown by `margin_px`.
+fn mask_outlines(cal: &Calibration, parts: &[BodyPart], margin_px: f64) -> Vec<Vec<[f32; 2]>> {
+    let pin = &cal.pinhole;
+    // a camera-frame point (in front) to pixels through the lens
+    let px = |c: Vector3<f64>| -> Option<[f32; 2]> {
+        (c.z > 1e-3).then(|| {
+            let (xd, yd) = cal.distortion.distort(c.x / c.z, c.y / c.z);
+            [(pin.fx * xd + pin.cx) as f32, (pin.fy * yd + pin.cy) as f32]
+        })
+    };
+    let n = 24;
+    let mut out = Vec::new();
+    for part in parts {
+        match *part {
+            BodyPart::Link { a, b, radius_m } => {
+                let (ca, cb) = (pin.to_camera(&a), pin.to_camera(&b));
+                if ca.z <= 1e-3 || cb.z <= 1e-3 {
+                    continue;
+                }
+                // each end disk in the image plane through that end (margin at its depth), and
+                // the hull of the two: the disks' points on the far side of the axis's normal
+                let axis = Vector3::new(cb.x / cb.z - ca.x / ca.z, cb.y / cb.z - ca.y / ca.z, 0.0);
+                let along = if axis.norm() > 1e-12 {
+                    axis.normalize()
+                } else {
+                    Vector3::x()
+                };
+                let across = Vector3::new(-along.y, along.x, 0.0);
+                let half = |c: Vector3<f64>, from: f64| -> Vec<Vector3<f64>> {
+                    let r = radius_m + margin_px * c.z / pin.fx;
+                    (0..=n / 2)
+                        .map(|k| {
+                            let phi = from + std::f64::consts::PI * k as f64 / (n / 2) as f64;
+                            c + (across * phi.cos() + along * phi.sin()) * r
+                        })
+                        .collect()
+                };
+                // b's half turns from +across through +along to -across, a's back
+                let ring: Vec<[f32; 2]> = half(cb, 0.0)
+                    .into_iter()
+                    .chain(half(ca, std::f64::consts::PI))
+                    .filter_map(px)
+                    .collect();
+                if let Some(&first) = ring.first() {
+                    out.push(ring.into_iter().chain([first]).collect());
+                }
+            }
+            BodyPart::Blade {
+                center,
+                normal,
+                radius_m,
+            } => {
+                let n_hat = normal.normalize();
+                let u = n_hat.cross(&Vector3::z()).try_normalize(1e-9).unwrap_or(Vector3::x());
+                let v = n_hat.cross(&u);
+                let rim: Vec<[f32; 2]> = (0..n)
+                    .map(|k| {
+                        let phi = std::f64::consts::TAU * k as f64 / n as f64;
+                        pin.to_camera(&(center + (u * phi.cos() + v * phi.sin()) * radius_m))
+                    })
+                    .filter_map(px)
+                    .collect();
+                if rim.len() < n {
+                    continue; // partly behind the camera
+                }
+                // grown by the margin in the image: each vertex out along its normal
+                let m = rim.len();
+                let (cx, cy) = rim
+                    .iter()
+                    .fold((0.0, 0.0), |(x, y), p| (x + p[0] / m as f32, y + p[1] / m as f32));
+                let grown: Vec<[f32; 2]> = (0..m)
+                    .map(|i| {
+                        let (prev, next) = (rim[(i + m - 1) % m], rim[(i + 1) % m]);
+                        let (mut nx, mut ny) = (next[1] - prev[1], prev[0] - next[0]);
+                        let len = (nx * nx + ny * ny).sqrt().max(1e-6);
+                        (nx, ny) = (nx / len, ny / len);
+                        if nx * (rim[i][0] - cx) + ny * (rim[i][1] - cy) < 0.0 {
+                            (nx, ny) = (-nx, -ny);
+                        }
+                        let g = margin_px as f32;
+                        [rim[i][0] + g * nx, rim[i][1] + g * ny]
+                    })
+                    .collect();
+                out.push(grown.iter().chain(grown.first()).copied().collect());
+            }
+        }
+    }
+    out
+}
+
 /// Writes the trials to `path` as one .rrd recording (atomically: a temporary file in the
 /// same folder, renamed when complete).
 pub fn write(trials: &[Replay], path: &std::path::Path) -> Result<(), Box<dyn std::error::Error>> {
@@ -136,10 +232,14 @@ pub fn write(trials: &[Replay], path: &std::path::Path) -> Result<(), Box<dyn st
 fn record(rec: &RecordingStream, r: &Replay) -> Result<(), Box<dyn std::error::Error>> {
     let (p, trace) = (r.prefix.as_str(), r.trace);
     static_scene(rec, p, r.rig)?;
-    let mut track = ArmTrack::new(r.rig);
+    // what the cameras drew, and the robot's own model at its encoders' readings (the mask's)
+    let (mut track, mut body) = (ArmTrack::new(r.rig), ArmTrack::new(r.rig));
     for f in &trace.frames {
         track.push_pose(f.t_us, f.bat.into(), f.bat_normal.into(), &f.arm);
+        body.push_encoders(f.t_us, &r.rig.chain, &f.q);
     }
+    let filter = r.rig.cfg.perception.self_filter.filter();
+    let mut parts = Vec::new();
     for f in &trace.frames {
         rec.set_duration_secs("sim_time", secs(f.t_us));
         rec.log(
@@ -191,6 +291,17 @@ fn record(rec: &RecordingStream, r: &Replay) -> Result<(), Box<dyn std::error::E
     }
     for c in &trace.cycles {
         rec.set_duration_secs("sim_time", secs(c.t_in_us));
+        if let Some(f) = &filter {
+            parts.clear();
+            body.body_at(c.t_in_us as f64, &mut parts);
+            for (k, cal) in r.rig.calibrations.iter().enumerate().take(c.events.len()) {
+                rec.log(
+                    format!("{p}camera{k}/self_filter_mask"),
+                    &LineStrips2D::new(mask_outlines(cal, &parts, f.margin_px))
+                        .with_colors([Color::from_rgb(200, 200, 60)]),
+                )?;
+            }
+        }
         for (k, events) in c.events.iter().enumerate() {
             let pos: Vec<[f32; 2]> = events.iter().map(|e| [e.x as f32 + 0.5, e.y as f32 + 0.5]).collect();
             let col: Vec<Color> = events
@@ -276,4 +387,69 @@ fn record(rec: &RecordingStream, r: &Replay) -> Result<(), Box<dyn std::error::E
     );
     rec.log(format!("{p}timeline/outcome"), &TextLog::new(text))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Point3;
+    use perception::Silhouette;
+    use sim::optics::Distortion;
+    use vocabulary::Pinhole;
+
+    fn inside(poly: &[[f32; 2]], x: f64, y: f64) -> bool {
+        let mut c = false;
+        for (p, q) in poly.iter().zip(poly.iter().skip(1)) {
+            let (px, py, qx, qy) = (p[0] as f64, p[1] as f64, q[0] as f64, q[1] as f64);
+            if (py > y) != (qy > y) && x < px + (y - py) * (qx - px) / (qy - py) {
+                c = !c;
+            }
+        }
+        c
+    }
+
+    /// The replay's mask outlines are the self-filter's mask: over a slanted link and a blade
+    /// seen obliquely, the pixels inside an outline are the pixels the filter masks, except
+    /// along the outline (the outline is sampled at 24 points and the link's end disks are
+    /// drawn in the image plane: measured 5 of 1,188 masked pixels disagree).
+    #[test]
+    fn the_mask_outlines_enclose_the_masked_pixels() {
+        let pin = Pinhole::look_at(
+            346,
+            260,
+            216.0,
+            Point3::origin(),
+            Point3::new(0.0, 1.0, 0.0),
+            Vector3::z(),
+        );
+        let cal = Calibration::exact(&pin, &Distortion::none());
+        let parts = [
+            BodyPart::Link {
+                a: Point3::new(-0.3, 1.8, -0.2),
+                b: Point3::new(0.2, 2.4, 0.25),
+                radius_m: 0.04,
+            },
+            BodyPart::Blade {
+                center: Point3::new(0.35, 2.0, -0.1),
+                normal: Vector3::new(0.5, 1.0, 0.3),
+                radius_m: 0.076,
+            },
+        ];
+        let margin = 1.5;
+        let outlines = mask_outlines(&cal, &parts, margin);
+        assert_eq!(outlines.len(), 2);
+        let s = Silhouette::new(&pin, &parts, margin);
+        let (mut masked, mut differ) = (0, 0);
+        for y in 0..pin.height {
+            for x in 0..pin.width {
+                let (u, v) = (x as f64 + 0.5, y as f64 + 0.5);
+                let drawn = outlines.iter().any(|o| inside(o, u, v));
+                let covered = s.covers(&pin, x, y);
+                masked += covered as usize;
+                differ += (drawn != covered) as usize;
+            }
+        }
+        assert!(masked > 1000, "{masked}");
+        assert!((differ as f64) < 0.01 * masked as f64, "{differ} of {masked}");
+    }
 }
