@@ -31,6 +31,7 @@ record() {
     step "batch events";  "${run[@]}" batch --trials 100 --seed 1 --out "$out/batch-events" > "$out/batch-events.stdout"
     step "batch oracle";  "${run[@]}" batch --trials 100 --seed 1 --perception oracle --out "$out/batch-oracle" > "$out/batch-oracle.stdout"
     step "batch full";    "${run[@]}" batch --trials 50 --set camera.scene='"full"' --out "$out/batch-full" > "$out/batch-full.stdout"
+    step "batch rig";     "${run[@]}" batch --trials 30 --config "$(dirname "$0")/../experiments/configs/full-scene.toml" --out "$out/batch-rig" > "$out/batch-rig.stdout"
     step "reproduce";     "${run[@]}" reproduce --batches 2 --out "$out/reproduce" > "$out/reproduce.stdout"
     step "export";        "${run[@]}" export --sequences 4 --scene full --stereo --out "$out/export" > "$out/export.stdout"
     # the stereo export's split lists both cameras' sequences (<seq>_left, <seq>_right)
@@ -40,6 +41,9 @@ record() {
         "${run[@]}" stare --dataset "$ds" --tracker "$tracker" --window-ms 10 --latency fixed:10 \
             --out "$out/stare-$tracker" > "$out/stare-$tracker.stdout"
     done
+    step "stare self-filtered"
+    "${run[@]}" stare --dataset "$ds" --tracker centroid --window-ms 10 --latency fixed:10 --self-filter \
+        --out "$out/stare-self-filter" > "$out/stare-self-filter.stdout"
     # the PNG is a rasterisation of the SVG (by resvg, with the system's fonts): compared as
     # its SVG, so that the check does not depend on the fonts installed
     find "$out" -name '*.png' -delete
