@@ -145,12 +145,18 @@ impl Chain {
 
     /// The arm as a polyline for drawing: the base, every joint's origin and the tip (world).
     pub fn skeleton(&self, q: &[f64]) -> Vec<[f64; 3]> {
+        self.skeleton_and_tip(q).0
+    }
+
+    /// [`Chain::skeleton`] and [`Chain::fk`] from one pass over the joints.
+    pub fn skeleton_and_tip(&self, q: &[f64]) -> (Vec<[f64; 3]>, Isometry3<f64>) {
         let (tip, frames) = self.frames(q);
         let point = |t: &Isometry3<f64>| t.translation.vector.into();
-        std::iter::once(point(&self.base))
+        let skeleton = std::iter::once(point(&self.base))
             .chain(frames.iter().map(point))
             .chain(std::iter::once(point(&tip)))
-            .collect()
+            .collect();
+        (skeleton, tip)
     }
 
     /// Forward kinematics: the tip pose in the world frame.

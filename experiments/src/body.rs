@@ -8,7 +8,6 @@
 use crate::trial::Calibration;
 use crate::trial::scene::ArmTrack;
 use nalgebra::{Matrix3, Point3, Rotation3, Vector3};
-use perception::{Event, SelfFilter};
 use serde::{Deserialize, Serialize};
 use sim::optics::Distortion;
 use std::path::{Path, PathBuf};
@@ -180,22 +179,6 @@ pub fn load(dataset: &Path, name: &str, size: (u16, u16)) -> Result<(ArmTrack, C
         );
     }
     Ok((track, cam.calibration()))
-}
-
-/// Drops the events `body` explains through `calibration`; returns how many.
-pub fn filter_events(
-    filter: &SelfFilter,
-    body: &ArmTrack,
-    calibration: &Calibration,
-    events: &mut Vec<Event>,
-) -> usize {
-    filter.retain(
-        &calibration.pinhole,
-        |x, y| calibration.ray(x, y),
-        events,
-        |t, parts| body.body_at(t, parts),
-        None,
-    )
 }
 
 #[cfg(test)]

@@ -221,12 +221,12 @@ pub fn sequence(rig: &Rig, shot: &Shot, seed: u64, index: usize) -> Result<Vec<E
                 .frames
                 .iter()
                 .map(|f| {
-                    let tip = rig.chain.fk(&f.q);
+                    let pose = scene::EncoderPose::new(&rig.chain, &f.q);
                     crate::body::BodyFrame {
                         t_us: f.t_us,
-                        skeleton: f.arm.clone(),
-                        bat_center: tip.translation.vector.into(),
-                        bat_normal: (tip.rotation * Vector3::z()).into(),
+                        skeleton: pose.skeleton,
+                        bat_center: pose.bat_center.into(),
+                        bat_normal: pose.bat_normal.into(),
                     }
                 })
                 .collect();

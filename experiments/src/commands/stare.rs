@@ -151,7 +151,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             let (body, calibration) =
                 experiments::body::load(&dataset, name, (seq.width, seq.height)).map_err(bad_input)?;
             let mut events = seq.events.events().to_vec();
-            experiments::body::filter_events(filter, &body, &calibration, &mut events);
+            body.mask_events(filter, &calibration, &mut events, None);
             seq.events = perception::EventStream::from_sorted(events).expect("a subsequence stays sorted");
         }
         let ev::SequenceRun { boxes, latencies_us } = match ev::run_sequence(&seq, &spec) {

@@ -76,8 +76,8 @@ impl Calibration {
     /// Pixel `(x, y)`'s centre in ideal normalised coordinates (its ray's direction `(x, y, 1)`).
     pub fn ray(&self, x: u16, y: u16) -> (f64, f64) {
         match self.rays.get(y as usize * self.pinhole.width as usize + x as usize) {
-            Some(&r) if !self.rays.is_empty() => r,
-            _ => (
+            Some(&r) => r,
+            None => (
                 (x as f64 + 0.5 - self.pinhole.cx) / self.pinhole.fx,
                 (y as f64 + 0.5 - self.pinhole.cy) / self.pinhole.fy,
             ),

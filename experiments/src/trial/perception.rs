@@ -171,17 +171,14 @@ impl PerceptionState {
         let measure = matches!(self.latency.model(), LatencyModel::Measured { .. });
         let wall = measure.then(std::time::Instant::now);
         // the robot's own body out, then into the streams (a measured latency times this)
-        let mut filtered: Vec<Vec<Event>> = vec![Vec::new(); self.cams.len()];
+        // (the dropped events are kept for a trace only)
+        let mut filtered: Vec<Vec<Event>> = Vec::new();
+        if trace.is_some() {
+            filtered.resize(self.cams.len(), Vec::new());
+        }
         for (k, (scratch, stream)) in self.scratch.iter_mut().zip(&mut self.streams).enumerate() {
             if let (Some(filter), Some(body)) = (&self.self_filter, body) {
-                let cal = &self.calibrations[k];
-                filter.retain(
-                    &cal.pinhole,
-                    |x, y| cal.ray(x, y),
-                    scratch,
-                    |t, parts| body.body_at(t, parts),
-                    trace.is_some().then_some(&mut filtered[k]),
-                );
+                body.mask_events(filter, &self.calibrations[k], scratch, filtered.get_mut(k));
             }
             stream.push_sorted(scratch).expect("cameras emit in time order");
         }

@@ -2,16 +2,38 @@
 //! position, and its orientation from the spin) and the arm's skeleton and bat per physics
 //! step, interpolated between samples for any render instant.
 
+use super::calibration::Calibration;
 use super::history::History;
 use super::rig::Rig;
 use control::kinematics::Chain;
 use nalgebra::{Point3, Vector3};
-use perception::BodyPart;
+use perception::{BodyPart, Event, SelfFilter};
 use sim::arm::BatState;
 use sim::camera::{ArmPose, BatPose, Capsule, SceneState};
 
 /// The bat's handle (m): ~25 mm thick.
 const HANDLE_RADIUS_M: f64 = 0.0125;
+
+/// The robot's own model at one encoder reading, by forward kinematics of the URDF chain: its
+/// skeleton (base, joint origins, bat frame) and its bat frame's centre and face normal (the
+/// frame's z axis).
+#[derive(Clone, Debug)]
+pub struct EncoderPose {
+    pub skeleton: Vec<[f64; 3]>,
+    pub bat_center: Point3<f64>,
+    pub bat_normal: Vector3<f64>,
+}
+
+impl EncoderPose {
+    pub fn new(chain: &Chain, q: &[f64]) -> Self {
+        let (skeleton, tip) = chain.skeleton_and_tip(q);
+        Self {
+            skeleton,
+            bat_center: Point3::from(tip.translation.vector),
+            bat_normal: tip.rotation * Vector3::z(),
+        }
+    }
+}
 
 /// The arm at one physics step's end.
 #[derive(Clone, Debug)]
@@ -73,13 +95,33 @@ impl ArmTrack {
         });
     }
 
-    /// Appends the robot's own model at its encoders' reading `q` at `t_us`: the URDF chain's
-    /// skeleton and its bat frame (centre, face normal = the frame's z axis), by forward
-    /// kinematics. What the self-filter places; the cameras' track takes the simulated bat.
+    /// Appends the robot's own model at its encoders' reading `q` at `t_us` ([`EncoderPose`]).
+    /// What the self-filter places; the cameras' track takes the simulated bat.
     pub fn push_encoders(&mut self, t_us: i64, chain: &Chain, q: &[f64]) {
-        let tip = chain.fk(q);
-        let center = Point3::from(tip.translation.vector);
-        self.push_pose(t_us, center, tip.rotation * Vector3::z(), &chain.skeleton(q));
+        self.push_model(t_us, &EncoderPose::new(chain, q));
+    }
+
+    /// Appends a pose of the robot's own model at `t_us`.
+    pub fn push_model(&mut self, t_us: i64, pose: &EncoderPose) {
+        self.push_pose(t_us, pose.bat_center, pose.bat_normal, &pose.skeleton);
+    }
+
+    /// The self-filter's drops from `events` (in time order) with this track as the body,
+    /// seen through `calibration`; returns how many, appended to `dropped` if given.
+    pub fn mask_events(
+        &self,
+        filter: &SelfFilter,
+        calibration: &Calibration,
+        events: &mut Vec<Event>,
+        dropped: Option<&mut Vec<Event>>,
+    ) -> usize {
+        filter.retain(
+            &calibration.pinhole,
+            |x, y| calibration.ray(x, y),
+            events,
+            |t, parts| self.body_at(t, parts),
+            dropped,
+        )
     }
 
     /// The body at `t_us` as self-filter parts, appended to `parts`: the links' capsules and
@@ -173,10 +215,8 @@ pub fn state_at(history: &History, arm: &ArmTrack, t_us: f64) -> SceneState {
 mod tests {
     use super::*;
     use crate::config::{CameraScene, Sources, load};
-    use perception::SelfFilter;
     use sim::arm::{Arm, ServoGains};
     use sim::camera::EventCamera;
-    use vocabulary::Event;
 
     /// The arm swinging in the full scene, the ball out of view: the self-filter, placing the
     /// URDF model at the simulated arm's joint readings, drops nearly every event the arm and bat
@@ -237,14 +277,7 @@ mod tests {
                     margin_px,
                     ..SelfFilter::default()
                 };
-                let cal = &rig.calibrations[k];
-                filter.retain(
-                    &cal.pinhole,
-                    |x, y| cal.ray(x, y),
-                    &mut e,
-                    |t, parts| body.body_at(t, parts),
-                    None,
-                );
+                body.mask_events(&filter, &rig.calibrations[k], &mut e, None);
                 e.len() as f64 / fired as f64
             };
             // Events fire where the outline moves, in pixels it partly covers: without a

@@ -7,7 +7,7 @@ use super::history::History;
 use super::perception::PerceptionState;
 use super::record::{Frame, Trace, TrialRecord};
 use super::rig::Rig;
-use super::scene::ArmTrack;
+use super::scene::{ArmTrack, EncoderPose};
 use super::seeds::{Stream, rng};
 use super::{COMMAND_PERIOD_US, POLICY_PERIOD_US};
 use crate::config::{CameraScene, Source};
@@ -256,23 +256,28 @@ impl<'r> TrialState<'r> {
         }
         self.ball = next;
         self.history.push(t + dt_us, self.ball);
-        if let Some(track) = &mut self.arm_track {
-            track.push(t + dt_us, &self.arm.bat(), &rig.chain.skeleton(&self.arm.q()));
-        }
-        if let Some(track) = &mut self.body_track {
-            track.push_encoders(t + dt_us, &rig.chain, &self.arm.q());
-        }
-        if let Some(tr) = &mut self.trace {
-            let b = self.arm.bat();
+        // the encoders' reading at the step's end and the robot's model there, once for the
+        // cameras' track, the self-filter's and the trace
+        if self.arm_track.is_some() || self.body_track.is_some() || self.trace.is_some() {
             let q = self.arm.q();
-            tr.frames.push(Frame {
-                t_us: t + dt_us,
-                ball: self.ball.p.into(),
-                bat: b.center.coords.into(),
-                bat_normal: b.normal.into(),
-                arm: rig.chain.skeleton(&q),
-                q,
-            });
+            let pose = EncoderPose::new(&rig.chain, &q);
+            let bat = self.arm.bat();
+            if let Some(track) = &mut self.arm_track {
+                track.push(t + dt_us, &bat, &pose.skeleton);
+            }
+            if let Some(track) = &mut self.body_track {
+                track.push_model(t + dt_us, &pose);
+            }
+            if let Some(tr) = &mut self.trace {
+                tr.frames.push(Frame {
+                    t_us: t + dt_us,
+                    ball: self.ball.p.into(),
+                    bat: bat.center.coords.into(),
+                    bat_normal: bat.normal.into(),
+                    arm: pose.skeleton,
+                    q,
+                });
+            }
         }
         self.next_phys_us += dt_us;
         if self.referee.outcome().is_some() {

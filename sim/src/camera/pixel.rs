@@ -366,9 +366,8 @@ mod tests {
                     tb_us: tb,
                     lb: l_at(tb),
                 };
-                pixel_crossings(&mut l_ref, &mut NO_HOLD.clone(), seg, (c, c), 0.0, |t, on| {
-                    times.push((t, on))
-                });
+                let mut hold_end = NO_HOLD;
+                pixel_crossings(&mut l_ref, &mut hold_end, seg, (c, c), 0.0, |t, on| times.push((t, on)));
                 ta = tb;
                 step = if step > 300.0 { 37.0 } else { step * 1.7 };
             }

@@ -341,7 +341,7 @@ impl Tile {
         } else {
             self.band_continues = false;
         }
-        let lowpass = Circuit {
+        let circuit = Circuit {
             cutoff,
             hold_us: call.hold_us,
             rate_scale: lowpass_rate_scale(cutoff),
@@ -428,7 +428,7 @@ impl Tile {
                         t_to,
                         stored,
                         end,
-                        &lowpass,
+                        &circuit,
                         &mut self.active,
                         &mut emit,
                     );
@@ -459,7 +459,7 @@ impl Tile {
                     tb_us,
                     a,
                     b,
-                    &lowpass,
+                    &circuit,
                     &mut self.active,
                     &mut emit,
                 );
