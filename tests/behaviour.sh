@@ -31,7 +31,7 @@ record() {
     step "batch events";  "${run[@]}" batch --trials 100 --seed 1 --out "$out/batch-events" > "$out/batch-events.stdout"
     step "batch oracle";  "${run[@]}" batch --trials 100 --seed 1 --perception oracle --out "$out/batch-oracle" > "$out/batch-oracle.stdout"
     step "batch full";    "${run[@]}" batch --trials 50 --set camera.scene='"full"' --out "$out/batch-full" > "$out/batch-full.stdout"
-    step "batch rig";     "${run[@]}" batch --trials 30 --config "$(dirname "$0")/../experiments/configs/full-scene.toml" --out "$out/batch-rig" > "$out/batch-rig.stdout"
+    step "batch ball";    "${run[@]}" batch --trials 30 --config "$(dirname "$0")/../experiments/configs/ball-scene.toml" --out "$out/batch-ball" > "$out/batch-ball.stdout"
     step "reproduce";     "${run[@]}" reproduce --batches 2 --out "$out/reproduce" > "$out/reproduce.stdout"
     step "export";        "${run[@]}" export --sequences 4 --scene full --stereo --out "$out/export" > "$out/export.stdout"
     # the stereo export's split lists both cameras' sequences (<seq>_left, <seq>_right)

@@ -17,6 +17,11 @@ fn config(preset: Option<&str>, sets: &[&str]) -> Config {
     .expect("valid config")
 }
 
+/// The cameras through an ideal lens (the default is the DAVIS346 lens), and the flat ball
+/// alone through it (the default is the full scene).
+const IDEAL_LENS: &str = "camera.distortion=[0, 0, 0, 0]";
+const BALL_SCENE: [&str; 2] = ["camera.scene=\"ball\"", IDEAL_LENS];
+
 fn traced(cfg: Config, index: usize) -> (experiments::trial::TrialRecord, Trace) {
     let rig = Rig::new(cfg).expect("rig");
     let mut trace = Trace::default();
@@ -263,14 +268,14 @@ fn latency_compensation_holds_up_where_the_naive_planner_collapses() {
 #[test]
 fn the_full_scene_s_arm_and_bat_fire_and_cost_returns_unless_self_filtered() {
     // The same trials with the cameras drawing the full scene (table, net, textured ball,
-    // the moving arm and bat): the arm and bat fire too (trial 0: 152,030 events vs 85,814).
+    // the moving arm and bat) or the ball alone, both through an ideal lens: the arm and bat fire too (trial 0: 152,030 events vs 85,814).
     // Without the self-filter the trackers, calibrated on the ball alone, are drawn to them:
     // 100 trials, batch seed 1, measured 86 vs 68 returns; the Wilson 95 % intervals must not
     // overlap. With it (the default) the full scene returns about as many as the ball alone
     // (measured 84 and 86; over 200 trials 164 and 166): within 5 of 100.
-    let full = ["camera.scene=\"full\""];
-    let unfiltered = ["camera.scene=\"full\"", "perception.self_filter.enabled=false"];
-    let (ball_rec, _) = traced(config(None, &[]), 0);
+    let full = [IDEAL_LENS];
+    let unfiltered = [IDEAL_LENS, "perception.self_filter.enabled=false"];
+    let (ball_rec, _) = traced(config(None, &BALL_SCENE), 0);
     let (full_rec, _) = traced(config(None, &full), 0);
     assert!(
         full_rec.events as f64 > 1.25 * ball_rec.events as f64,
@@ -289,7 +294,7 @@ fn the_full_scene_s_arm_and_bat_fire_and_cost_returns_unless_self_filtered() {
             s["ci95"][1].as_f64().unwrap(),
         )
     };
-    let (k_ball, lo_ball, _) = rate(config(None, &[]));
+    let (k_ball, lo_ball, _) = rate(config(None, &BALL_SCENE));
     let (k_raw, _, hi_raw) = rate(config(None, &unfiltered));
     assert!(
         hi_raw < lo_ball,
@@ -374,10 +379,12 @@ fn the_lens_is_undone_by_perception_s_calibration() {
         errors.sort_by(f64::total_cmp);
         errors[errors.len() * 9 / 10]
     };
-    let ideal = p90_error(&[model, zero]);
-    let calibrated = p90_error(&[model, zero, lens]);
-    let ignored = p90_error(&[model, zero, lens, "camera.calibration.distortion_scale=0"]);
-    let long = p90_error(&[model, zero, lens, "camera.calibration.focal_scale=1.02"]);
+    // (the ball scene: the lens's effect alone)
+    let ball = BALL_SCENE[0];
+    let ideal = p90_error(&[ball, model, zero, IDEAL_LENS]);
+    let calibrated = p90_error(&[ball, model, zero, lens]);
+    let ignored = p90_error(&[ball, model, zero, lens, "camera.calibration.distortion_scale=0"]);
+    let long = p90_error(&[ball, model, zero, lens, "camera.calibration.focal_scale=1.02"]);
     assert!(
         (calibrated - ideal).abs() < 0.05 * ideal,
         "calibrated {calibrated}, ideal {ideal}"
@@ -400,7 +407,7 @@ fn the_self_filter_drops_the_arm_s_events_and_few_of_the_ball_s() {
         let dropped: usize = trace.cycles.iter().flat_map(|c| &c.self_filtered).map(Vec::len).sum();
         dropped as f64 / rec.events as f64
     };
-    let full = dropped_share(&["camera.scene=\"full\""]);
-    let ball = dropped_share(&[]);
+    let full = dropped_share(&[IDEAL_LENS]);
+    let ball = dropped_share(&BALL_SCENE);
     assert!(full > 0.25 && ball < 0.03, "full scene {full}, ball scene {ball}");
 }
