@@ -35,5 +35,9 @@ fn fig5c_at_ten_batches() {
     // direction (significant on seed 2 and at 40 batches, not on this seed's 10)
     let z: Vec<f64> = FINDINGS.iter().map(|f| f.z(&rs).unwrap()).collect();
     assert!(z[0] > Z_ONE_SIDED_95 && z[2] > Z_ONE_SIDED_95, "z = {z:.2?}\n{table}");
-    assert!(z[1] > 0.0, "continuous sampling loses to frames: z = {:.2}\n{table}", z[1]);
+    assert!(
+        z[1] > 0.0,
+        "continuous sampling loses to frames: z = {:.2}\n{table}",
+        z[1]
+    );
 }
