@@ -9,8 +9,9 @@
 //! hypervisor steals (`st` in `top`). Baselines measured in the same run: the full-frame
 //! reference (every pixel at every render instant, the straightforward evaluation) over a short
 //! window of the rally, and the closed loop's path (flat ball only, `advance`, ideal sensor)
-//! over the whole rally, and the ball's interior rendered at every step
-//! (`interior_step_px = max_step_px`) against its stretches.
+//! over the whole rally, the ball's interior rendered at every step
+//! (`interior_step_px = max_step_px`) against its stretches, and where the full scene's cost
+//! lies: the same rally without the arm and bat, and without the ball.
 //!
 //! `CAMERA_BENCH_MS` shortens the rally, `CAMERA_BENCH_PRESET=imx636` or `davis346` runs one
 //! preset, `CAMERA_BENCH_PROFILE=1` runs each configuration once on one thread and skips the
@@ -52,6 +53,31 @@ fn rally(t_us: f64) -> SceneState {
     }
 }
 
+/// The rally without the arm and bat (the camera's cost of the ball and the static scene).
+fn rally_without_arm(t_us: f64) -> SceneState {
+    SceneState {
+        bat: None,
+        arm: ArmPose::default(),
+        ..rally(t_us)
+    }
+}
+
+/// The rally with the ball behind both cameras (the camera's cost of the arm and bat).
+fn rally_without_ball(t_us: f64) -> SceneState {
+    SceneState {
+        ball_center: Point3::new(50.0, 0.0, 0.0),
+        ..rally(t_us)
+    }
+}
+
+/// What a run's cameras are shown: the closed loop's flat ball alone through `advance`, or
+/// a full scene through `advance_scene`.
+#[derive(Clone, Copy)]
+enum Shown {
+    BallPath,
+    Scene(fn(f64) -> SceneState),
+}
+
 /// An arm behind the robot's end line reaching the bat: base column, upper arm, forearm,
 /// the wrist to the bat's handle (link radii of a 6-DoF cobot's, ~4 cm).
 fn arm(bat_x: f64) -> ArmPose {
@@ -91,16 +117,15 @@ fn stereo(preset: SensorPreset, scene: &Scene, config: &EventCameraConfig, t0_us
 }
 
 /// Advances one camera to `t1_us` in 1 ms calls; returns its events and the wall time.
-fn drive(cam: &mut EventCamera, t1_us: i64, full_scene: bool) -> (Vec<Event>, f64) {
+fn drive(cam: &mut EventCamera, t1_us: i64, shown: Shown) -> (Vec<Event>, f64) {
     let clock = Instant::now();
     let ball_only = |t: f64| rally(t).ball_center;
     let (mut out, mut labels) = (Vec::with_capacity(1 << 20), Vec::with_capacity(1 << 20));
     while cam.t_last_us() < t1_us {
         let t = (cam.t_last_us() + 1000).min(t1_us);
-        if full_scene {
-            cam.advance_scene(t, &rally, &mut out, Some(&mut labels));
-        } else {
-            cam.advance(t, 0.02, &ball_only, &mut out);
+        match shown {
+            Shown::Scene(scene) => cam.advance_scene(t, &scene, &mut out, Some(&mut labels)),
+            Shown::BallPath => cam.advance(t, 0.02, &ball_only, &mut out),
         }
     }
     (out, clock.elapsed().as_secs_f64())
@@ -132,20 +157,20 @@ enum Threads {
 }
 
 /// Both cameras over `(t0, t1]`.
-fn run(mut cams: Vec<EventCamera>, t1_us: i64, full_scene: bool, threads: Threads) -> Run {
+fn run(mut cams: Vec<EventCamera>, t1_us: i64, shown: Shown, threads: Threads) -> Run {
     let clock = Instant::now();
     let runs: Vec<(Vec<Event>, f64)> = match threads {
-        Threads::One => cams.iter_mut().map(|cam| drive(cam, t1_us, full_scene)).collect(),
+        Threads::One => cams.iter_mut().map(|cam| drive(cam, t1_us, shown)).collect(),
         Threads::PerCamera => std::thread::scope(|s| {
             let handles: Vec<_> = cams
                 .iter_mut()
-                .map(|cam| s.spawn(move || drive(cam, t1_us, full_scene)))
+                .map(|cam| s.spawn(move || drive(cam, t1_us, shown)))
                 .collect();
             handles.into_iter().map(|h| h.join().expect("camera thread")).collect()
         }),
         Threads::Pool => {
             use rayon::prelude::*;
-            cams.par_iter_mut().map(|cam| drive(cam, t1_us, full_scene)).collect()
+            cams.par_iter_mut().map(|cam| drive(cam, t1_us, shown)).collect()
         }
     };
     let wall_s = clock.elapsed().as_secs_f64();
@@ -182,7 +207,7 @@ fn main() {
         let base = run(
             stereo(preset, &Scene::ball_only(0.02), &ideal, 0),
             rally_us,
-            false,
+            Shown::BallPath,
             Threads::One,
         );
         println!(
@@ -203,7 +228,12 @@ fn main() {
             ("ideal, every step", every_step),
         ] {
             let table = Scene::table_tennis();
-            let one = run(stereo(preset, &table, &config, 0), rally_us, true, Threads::One);
+            let one = run(
+                stereo(preset, &table, &config, 0),
+                rally_us,
+                Shown::Scene(rally),
+                Threads::One,
+            );
             let skipped = || Run {
                 events: one.events.clone(),
                 wall_s: f64::NAN,
@@ -213,7 +243,12 @@ fn main() {
             let two = if profile {
                 skipped()
             } else {
-                run(stereo(preset, &table, &config, 0), rally_us, true, Threads::PerCamera)
+                run(
+                    stereo(preset, &table, &config, 0),
+                    rally_us,
+                    Shown::Scene(rally),
+                    Threads::PerCamera,
+                )
             };
             let tiles = tiles.unwrap_or(2 * cores);
             let tiled = if profile {
@@ -225,7 +260,7 @@ fn main() {
                         .map(|c| c.with_tiles(tiles))
                         .collect(),
                     rally_us,
-                    true,
+                    Shown::Scene(rally),
                     Threads::Pool,
                 )
             };
@@ -254,6 +289,27 @@ fn main() {
             );
             walls.push((one.wall_s, one.evals, one.n()));
         }
+        // Where the full scene's cost lies: the same rally without the arm, without the ball.
+        let split = |shown: Shown| {
+            run(
+                stereo(preset, &Scene::table_tennis(), &ideal, 0),
+                rally_us,
+                shown,
+                Threads::One,
+            )
+        };
+        let (no_arm, no_ball) = (
+            split(Shown::Scene(rally_without_arm)),
+            split(Shown::Scene(rally_without_ball)),
+        );
+        println!(
+            "  the full scene's cost (noise-free ideal, one thread): all {:.3} s wall, without the arm and bat {:.3} s ({} events), without the ball {:.3} s ({} events)",
+            walls[1].0,
+            no_arm.wall_s,
+            no_arm.n(),
+            no_ball.wall_s,
+            no_ball.n()
+        );
         println!(
             "  the ball's interior in stretches of interior_step_px vs at every step (ideal): {:.2}x faster, {:.2}x fewer pixel evals, {:+.3} % events",
             walls[2].0 / walls[1].0,
@@ -268,14 +324,19 @@ fn main() {
                 ("noise-free ideal", ideal.clone()),
             ] {
                 let table = Scene::table_tennis();
-                let fast = run(stereo(preset, &table, &config, w0), w1, true, Threads::One);
+                let fast = run(
+                    stereo(preset, &table, &config, w0),
+                    w1,
+                    Shown::Scene(rally),
+                    Threads::One,
+                );
                 let reference = run(
                     stereo(preset, &table, &config, w0)
                         .into_iter()
                         .map(EventCamera::full_frame_reference)
                         .collect(),
                     w1,
-                    true,
+                    Shown::Scene(rally),
                     Threads::One,
                 );
                 println!(
