@@ -433,6 +433,7 @@ fn crossing_ball_event_rate_and_throughput() {
     );
 }
 
+mod fidelity;
 mod footprint;
 mod scene_noise;
 
