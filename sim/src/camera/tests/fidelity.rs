@@ -153,5 +153,7 @@ fn the_default_step_s_fidelity_against_a_converged_render() {
             f.dt_mean_us > 25.0 && f.last_off_dt_us > 150.0 && f.last_off_dt_us < 400.0,
             "{model:?}: {f:?}"
         );
+        // (a pixel's first event lags by a tenth of its last OFF's)
+        assert!(f.first_dt_us.abs() < 60.0, "{model:?}: {f:?}");
     }
 }
