@@ -30,7 +30,7 @@ record() {
     step() { echo "behaviour.sh: $*" >&2; }
     step "batch events";  "${run[@]}" batch --trials 100 --seed 1 --out "$out/batch-events" > "$out/batch-events.stdout"
     step "batch oracle";  "${run[@]}" batch --trials 100 --seed 1 --perception oracle --out "$out/batch-oracle" > "$out/batch-oracle.stdout"
-    step "batch full";    "${run[@]}" batch --trials 50 --set camera.scene='"full"' --out "$out/batch-full" > "$out/batch-full.stdout"
+    step "batch ideal";   "${run[@]}" batch --trials 50 --set 'camera.distortion=[0, 0, 0, 0]' --out "$out/batch-ideal" > "$out/batch-ideal.stdout"
     step "batch ball";    "${run[@]}" batch --trials 30 --config "$(dirname "$0")/../experiments/configs/ball-scene.toml" --out "$out/batch-ball" > "$out/batch-ball.stdout"
     step "reproduce";     "${run[@]}" reproduce --batches 2 --out "$out/reproduce" > "$out/reproduce.stdout"
     step "export";        "${run[@]}" export --sequences 4 --scene full --stereo --out "$out/export" > "$out/export.stdout"

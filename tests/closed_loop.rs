@@ -268,7 +268,8 @@ fn latency_compensation_holds_up_where_the_naive_planner_collapses() {
 #[test]
 fn the_full_scene_s_arm_and_bat_fire_and_cost_returns_unless_self_filtered() {
     // The same trials with the cameras drawing the full scene (table, net, textured ball,
-    // the moving arm and bat) or the ball alone, both through an ideal lens: the arm and bat fire too (trial 0: 152,030 events vs 85,814).
+    // the moving arm and bat) or the ball alone, both through an ideal lens: the arm and bat
+    // fire too (trial 0: 152,030 events vs 85,814).
     // Without the self-filter the trackers, calibrated on the ball alone, are drawn to them:
     // 100 trials, batch seed 1, measured 86 vs 68 returns; the Wilson 95 % intervals must not
     // overlap. With it (the default) the full scene returns about as many as the ball alone

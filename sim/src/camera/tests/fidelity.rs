@@ -42,24 +42,24 @@ pub(super) fn fidelity(events: &[Event], reference: &[Event]) -> Fidelity {
         .map(|(_, v)| v.len())
         .sum::<usize>();
     // each pixel's first event and last OFF event, where both streams have one
-    let (mut first, mut last_off) = (Vec::new(), Vec::new());
-    let px_first = |m: &HashMap<(u16, u16, bool), Vec<i64>>, x: u16, y: u16| {
+    let first_at = |m: &HashMap<(u16, u16, bool), Vec<i64>>, x: u16, y: u16| {
         [true, false]
             .iter()
             .filter_map(|&on| m.get(&(x, y, on)).map(|v| v[0]))
             .min()
     };
-    for (&(x, y, on), tr) in &r {
-        if on {
-            continue;
-        }
-        if let Some(ta) = a.get(&(x, y, false)) {
-            last_off.push((ta[ta.len() - 1] - tr[tr.len() - 1]) as f64);
-        }
-        if let (Some(fa), Some(fr)) = (px_first(&a, x, y), px_first(&r, x, y)) {
-            first.push((fa - fr) as f64);
-        }
-    }
+    let pixels: std::collections::BTreeSet<(u16, u16)> = r.keys().map(|&(x, y, _)| (x, y)).collect();
+    let first: Vec<f64> = pixels
+        .iter()
+        .filter_map(|&(x, y)| Some((first_at(&a, x, y)? - first_at(&r, x, y)?) as f64))
+        .collect();
+    let last_off: Vec<f64> = pixels
+        .iter()
+        .filter_map(|&(x, y)| {
+            let (ta, tr) = (a.get(&(x, y, false))?, r.get(&(x, y, false))?);
+            Some((ta[ta.len() - 1] - tr[tr.len() - 1]) as f64)
+        })
+        .collect();
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     let mut abs: Vec<f64> = dts.iter().map(|d| d.abs()).collect();
     abs.sort_by(f64::total_cmp);
@@ -107,7 +107,7 @@ fn rally(t_us: f64) -> SceneState {
 /// the full scene through the DAVIS346 lens, 300 ms of 1 ms calls, noise off. Measured
 /// (circuit / ESIM): count ratio 1.003 / 1.003, histogram L1 0.016 / 0.011, |dt| median 17 /
 /// 13 us and 90th percentile 236 / 152 us, mean dt +49 / +53 us; each pixel's first event
-/// +11 / +28 us, its last OFF event +216 / +295 us. The counts agree (the circuit's step bias
+/// +10 / +25 us, its last OFF event +216 / +295 us. The counts agree (the circuit's step bias
 /// on the crossing ball's long ramps, +10 %, is small on the full scene's sharp outlines); the
 /// times lag: a pixel's input is interpolated between renders half a pixel of motion apart,
 /// so the level it settles at (its last OFF event, on the background again) is reached at the
