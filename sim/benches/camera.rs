@@ -11,14 +11,16 @@
 //! window of the rally, and the closed loop's path (flat ball only, `advance`, ideal sensor)
 //! over the whole rally, the ball's interior rendered at every step
 //! (`interior_step_px = max_step_px`) against its stretches, and where the full scene's cost
-//! lies: the same rally without the arm and bat, and without the ball.
+//! lies: the same rally without the arm and bat, and without the ball. The fast pixel model
+//! (`PixelModel::Fast`) runs the realistic and noise-free configurations too, its events per
+//! second and count against the exact model's printed from the same run.
 //!
 //! `CAMERA_BENCH_MS` shortens the rally, `CAMERA_BENCH_PRESET=imx636` or `davis346` runs one
 //! preset, `CAMERA_BENCH_PROFILE=1` runs each configuration once on one thread and skips the
 //! reference (for a profiler: `valgrind --tool=callgrind --toggle-collect='*advance_inner*'`).
 
 use nalgebra::{Point3, UnitQuaternion, Vector3};
-use sim::camera::{ArmPose, BatPose, Capsule, EventCamera, EventCameraConfig, Scene, SceneState};
+use sim::camera::{ArmPose, BatPose, Capsule, EventCamera, EventCameraConfig, PixelModel, Scene, SceneState};
 use sim::optics::SensorPreset;
 use std::time::Instant;
 use vocabulary::Event;
@@ -222,10 +224,16 @@ fn main() {
             ..ideal.clone()
         };
         let mut walls = Vec::new();
+        let fast = |c: EventCameraConfig| EventCameraConfig {
+            model: PixelModel::Fast,
+            ..c
+        };
         for (name, config) in [
             ("realistic", EventCameraConfig::realistic()),
             ("noise-free ideal", ideal.clone()),
             ("ideal, every step", every_step),
+            ("fast, realistic", fast(EventCameraConfig::realistic())),
+            ("fast, noise-free", fast(ideal.clone())),
         ] {
             let table = Scene::table_tennis();
             let one = run(
@@ -289,10 +297,30 @@ fn main() {
             );
             walls.push((one.wall_s, one.evals, one.n()));
         }
+        // The fast pixel model against the exact one, same scenes, same run.
+        for (name, exact, fast) in [("realistic", 0, 3), ("noise-free ideal", 1, 4)] {
+            let ((we, _, ne), (wf, _, nf)) = (walls[exact], walls[fast]);
+            println!(
+                "  fast vs exact pixel model, {name:>16}: {:.2} vs {:.2} Mev/s per core ({:.2}x), {:+.2} % events",
+                nf as f64 / wf * 1e-6,
+                ne as f64 / we * 1e-6,
+                we / wf,
+                100.0 * (nf as f64 / ne as f64 - 1.0)
+            );
+        }
         // Where the full scene's cost lies: the same rally without the arm, without the ball.
         let split = |shown: Shown| {
             run(
-                stereo(preset, &Scene::table_tennis(), &ideal, 0),
+                stereo(
+                    preset,
+                    &Scene::table_tennis(),
+                    &if std::env::var("FASTSPLIT").is_ok() {
+                        fast(ideal.clone())
+                    } else {
+                        ideal.clone()
+                    },
+                    0,
+                ),
                 rally_us,
                 shown,
                 Threads::One,

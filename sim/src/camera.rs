@@ -65,7 +65,7 @@ mod scene;
 #[cfg(test)]
 mod tests;
 
-pub use config::{EventCameraConfig, RefractoryModel};
+pub use config::{EventCameraConfig, PixelModel, RefractoryModel};
 pub use render::StaticImage;
 pub use scene::{ArmPose, BatPose, Capsule, Logo, NetLook, Scene, SceneState, TableLook};
 
@@ -416,7 +416,7 @@ impl EventCamera {
         };
         let mut passes = Vec::with_capacity(2);
         if !self.full_frame {
-            passes.push(pass(Objects::Ball, steps.ball_us));
+            passes.push(pass(Objects::Ball, steps.ball_pass_us));
             passes.push(pass(Objects::Arm, steps.arm_us));
             let (ball, arm) = (View::ball_bounds(&passes[0].3), View::arm_bounds(&passes[1].3));
             if ball.zip(arm).is_some_and(|(a, b)| a.intersects(&b)) {
@@ -435,6 +435,7 @@ impl EventCamera {
                 // is deferred in its own pass only.
                 let continues = views[0].ball.as_ref().map(|b| b.disk) == self.last_disk;
                 let defers = objects == Objects::Ball && self.defers_interior();
+                let compresses = objects == Objects::Ball && self.config.model == PixelModel::Fast;
                 let mut flushes = Vec::new();
                 stretch_ends(
                     &instants,
@@ -448,6 +449,7 @@ impl EventCamera {
                     views,
                     flushes,
                     defers,
+                    compresses,
                     continues,
                 }
             })
@@ -568,9 +570,11 @@ impl EventCamera {
 
     /// Whether the ball's smooth interior is rendered over stretches of `interior_step_px`
     /// (footprint path, a shaded or logo-bearing ball: a flat one's interior is skipped outright).
+    /// Not under the fast pixel model: its ball pass steps at the interior's step already.
     fn defers_interior(&self) -> bool {
         let sc = &self.image.scene;
         !self.full_frame
+            && self.config.model == PixelModel::Exact
             && self.config.interior_step_px > self.config.max_step_px
             && !(sc.ball_ambient >= 1.0 && sc.logo.is_none())
     }

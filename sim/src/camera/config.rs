@@ -18,6 +18,8 @@ pub struct EventCameraConfig {
     pub refractory_us: i64,
     /// What the refractory period does to the pixel. Default [`RefractoryModel::Circuit`].
     pub refractory_model: RefractoryModel,
+    /// How the ball's own render pass is stepped. Default [`PixelModel::Exact`].
+    pub model: PixelModel,
     /// Intensity of the static background (same arbitrary units as `ball_intensity`). Default 0.15.
     pub background: f64,
     /// Intensity of the ball's lit white surface. Default 1.0.
@@ -55,6 +57,7 @@ impl Default for EventCameraConfig {
             threshold_off: 0.2,
             refractory_us: 100,
             refractory_model: RefractoryModel::Circuit,
+            model: PixelModel::Exact,
             background: 0.15,
             ball_intensity: 1.0,
             noise_rate_hz: 0.05,
@@ -84,7 +87,33 @@ pub enum RefractoryModel {
     Esim,
 }
 
+/// How the ball's own render pass is stepped (docs/reference.md §3). The arm's pass and a pass
+/// drawing the ball and the arm together are the same in both: the arm's cost is its bands'
+/// per call, not its steps.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PixelModel {
+    /// The reference: the ball's rim and its logo's surface move at most `max_step_px` per
+    /// render step, each pixel's log intensity linear between renders.
+    #[default]
+    Exact,
+    /// The ball's pass at steps of `interior_step_px` (4x the exact one's by default), each
+    /// pixel's change over a step compressed into the part of it where the ball's rim or its
+    /// logo's edge (their linearly interpolated distances to the pixel's centre) crosses the
+    /// pixel: a ramp as steep as the exact model's, found from two distances per pixel instead
+    /// of three renders.
+    Fast,
+}
+
 impl EventCameraConfig {
+    /// The largest motion (px) of the ball's rim and logo per step of the ball's own pass.
+    pub(crate) fn ball_pass_step_px(&self) -> f64 {
+        match self.model {
+            PixelModel::Exact => self.max_step_px,
+            PixelModel::Fast => self.interior_step_px.max(self.max_step_px),
+        }
+    }
+
     /// The refractory hold of the pixel circuit (us; 0 under ESIM's rule, which drops the
     /// period's events after the fact instead).
     pub(crate) fn hold_us(&self) -> f64 {

@@ -86,6 +86,8 @@ pub(crate) fn render_instants_us(t0_us: i64, t1_us: i64, step_us: f64, instants:
 /// step), and the longest allowed stretch between renders of the ball's smooth interior.
 pub(crate) struct Steps {
     pub(crate) ball_us: f64,
+    /// The ball's own pass's step: `ball_us`, or coarser under the fast pixel model.
+    pub(crate) ball_pass_us: f64,
     pub(crate) arm_us: f64,
     pub(crate) interior_max_us: f64,
 }
@@ -188,6 +190,7 @@ impl StaticImage {
         (
             Steps {
                 ball_us: step(ball_rate),
+                ball_pass_us: grid_step_us(h_max(config.ball_pass_step_px(), ball_rate).min(span_us as f64)),
                 arm_us: step(arm_rate),
                 interior_max_us: h_max(config.interior_step_px, disk_rate),
             },

@@ -30,6 +30,9 @@ pub(crate) struct Pass {
     pub views: Vec<View>,
     pub flushes: Vec<bool>,
     pub defers: bool,
+    /// Each pixel's change over a segment is compressed into the part of it where the ball's
+    /// rim or logo edge crosses the pixel (the fast pixel model's ball pass).
+    pub compresses: bool,
     /// The ball's disk at the first instant is the one drawn at the end of the last call.
     pub continues: bool,
 }
@@ -191,6 +194,7 @@ impl Tile {
                     first,
                     k > 1 || pass.continues,
                     defer,
+                    pass.compresses,
                 );
                 self.visited.push(visited);
             }
@@ -229,7 +233,10 @@ impl Tile {
     /// previous segment. `defer`: the ball's smooth interior (pixels it covers fully at both
     /// ends, outside its logo's edge band) is not rendered at this step but over one stretch
     /// up to its next flush, `Some(true)` if `tb` is one (or when the pixel leaves it); `None`
-    /// renders every pixel at every step. Whether it visited a pixel.
+    /// renders every pixel at every step. `compresses`: each pixel's change is rendered over
+    /// the part of the segment where the ball's rim or logo edge crosses it (the fast pixel
+    /// model). Whether it visited a pixel.
+    #[allow(clippy::too_many_arguments)]
     fn render_segment(
         &mut self,
         call: &Call,
@@ -238,6 +245,7 @@ impl Tile {
         first: bool,
         continues: bool,
         defer: Option<bool>,
+        compresses: bool,
     ) -> bool {
         let mut fp = std::mem::take(&mut self.footprint);
         fp.clear();
@@ -452,17 +460,12 @@ impl Tile {
                     // output settles in closed form when next rendered, or on the active list).
                     continue;
                 }
-                render_pixel(
-                    &mut self.px[i],
-                    i,
-                    ta_us,
-                    tb_us,
-                    a,
-                    b,
-                    &circuit,
-                    &mut self.active,
-                    &mut emit,
-                );
+                let (t0, t1) = if compresses {
+                    image.ball_change_window((va, vb), x, y, g, (ta_us, tb_us))
+                } else {
+                    (ta_us, tb_us)
+                };
+                render_pixel(&mut self.px[i], i, t0, t1, a, b, &circuit, &mut self.active, &mut emit);
             }
         }
         self.evals += evals;

@@ -23,6 +23,23 @@ pub(crate) const BAT_MARGIN_PX: f64 = 1.0;
 /// beyond; the rest only absorbs rounding.
 pub(crate) const LINK_MARGIN_PX: f64 = 0.501;
 
+/// Half a pixel's diagonal: a pixel square is partly covered by the ball's disk only while the
+/// distance from its centre to the rim is within this (the fast pixel model's rim ramp).
+const RIM_RAMP_PX: f64 = std::f64::consts::FRAC_1_SQRT_2 + 1e-6;
+/// The shortest compressed ramp, as a fraction of its segment.
+const MIN_RAMP: f64 = 0.01;
+
+/// The fraction `(lo, hi)` of a segment over which a distance linear from `da` to `db` lies
+/// within `[-half, half]`, if it does at all.
+fn ramp_window(da: f64, db: f64, half: f64) -> Option<(f64, f64)> {
+    if da == db {
+        return (da.abs() <= half).then_some((0.0, 1.0));
+    }
+    let (s0, s1) = ((-half - da) / (db - da), (half - da) / (db - da));
+    let (lo, hi) = (s0.min(s1).max(0.0), s0.max(s1).min(1.0));
+    (lo <= hi).then_some((lo, hi))
+}
+
 /// A rectangle in pixel coordinates (continuous, unclipped).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct BoxPx {
@@ -78,6 +95,15 @@ pub(crate) struct LogoView {
     pub(crate) cos_r: f64,
     pub(crate) px_per_cos: f64,
     pub(crate) albedo: f64,
+}
+
+impl LogoView {
+    /// The distance (px on the image, near the edge) from the surface point of normal `n` to
+    /// the logo's edge, positive outside the logo.
+    #[inline]
+    fn edge_distance_px(&self, n: &Vector3<f64>) -> f64 {
+        (self.cos_r - n.dot(&self.axis_cam)) * self.px_per_cos
+    }
 }
 
 /// The ball as seen at one instant.
@@ -462,24 +488,74 @@ impl StaticImage {
     /// edge anti-aliased over one pixel).
     #[inline]
     fn ball_radiance(&self, b: &BallView, i: usize) -> f64 {
-        let r = self.rays[i];
-        let d = Vector3::new(r[0], r[1], 1.0);
-        let (a, bb) = (d.norm_squared(), d.dot(&b.c_cam));
-        let disc = bb * bb - a * b.c_sq_minus_r_sq;
-        let n = if disc >= 0.0 {
-            let t = (bb - disc.sqrt()) / a;
-            (d * t - b.c_cam) * b.inv_radius
-        } else {
-            (d * (bb / a) - b.c_cam).try_normalize(1e-15).unwrap_or(-Vector3::z())
-        };
+        let n = self.ball_normal(b, i);
         let sc = &self.scene;
         let shade = sc.ball_ambient + (1.0 - sc.ball_ambient) * n.dot(&b.light_cam).max(0.0);
         let mut albedo = 1.0;
         if let Some(logo) = &b.logo {
-            let dist_px = (logo.cos_r - n.dot(&logo.axis_cam)) * logo.px_per_cos;
-            let frac = (0.5 - dist_px).clamp(0.0, 1.0);
+            let frac = (0.5 - logo.edge_distance_px(&n)).clamp(0.0, 1.0);
             albedo -= frac * (1.0 - logo.albedo);
         }
         b.white * albedo * shade
+    }
+
+    /// The ball's surface normal (camera frame) where pixel `i`'s ray hits it, or at the
+    /// silhouette point nearest to the ray.
+    #[inline]
+    fn ball_normal(&self, b: &BallView, i: usize) -> Vector3<f64> {
+        let r = self.rays[i];
+        let d = Vector3::new(r[0], r[1], 1.0);
+        let (a, bb) = (d.norm_squared(), d.dot(&b.c_cam));
+        let disc = bb * bb - a * b.c_sq_minus_r_sq;
+        if disc >= 0.0 {
+            let t = (bb - disc.sqrt()) / a;
+            (d * t - b.c_cam) * b.inv_radius
+        } else {
+            (d * (bb / a) - b.c_cam).try_normalize(1e-15).unwrap_or(-Vector3::z())
+        }
+    }
+
+    /// The part `(t0, t1)` of a segment `[ta, tb]` (us) of the ball's own pass over which
+    /// pixel `(x, y)` (index `i`) changes, for the fast pixel model: where the distance from
+    /// its centre to the ball's rim, or along the surface to its logo's edge, each linear
+    /// between the segment's ends, lies within its coverage ramp (half a pixel's diagonal for
+    /// the rim's exact area, half a pixel for the logo's anti-aliasing); the union of both.
+    /// The whole segment where neither crosses the pixel (only the shading drifts).
+    pub(crate) fn ball_change_window(
+        &self,
+        (va, vb): (&View, &View),
+        x: usize,
+        y: usize,
+        i: usize,
+        (ta, tb): (f64, f64),
+    ) -> (f64, f64) {
+        let (Some(a), Some(b)) = (&va.ball, &vb.ball) else {
+            return (ta, tb);
+        };
+        let (cx, cy) = (x as f64 + 0.5, y as f64 + 0.5);
+        let rim = |d: &Disk| ((cx - d.u) * (cx - d.u) + (cy - d.v) * (cy - d.v)).sqrt() - d.r_px;
+        let (rim_a, rim_b) = (rim(&a.disk), rim(&b.disk));
+        let mut window = ramp_window(rim_a, rim_b, RIM_RAMP_PX);
+        // (off the ball at both ends, its logo does not show)
+        if let (Some(la), Some(lb)) = (&a.logo, &b.logo)
+            && rim_a.min(rim_b) < RIM_RAMP_PX
+        {
+            let logo_a = la.edge_distance_px(&self.ball_normal(a, i));
+            let logo_b = lb.edge_distance_px(&self.ball_normal(b, i));
+            if let Some((lo, hi)) = ramp_window(logo_a, logo_b, 0.5) {
+                window = Some(window.map_or((lo, hi), |(l, h)| (l.min(lo), h.max(hi))));
+            }
+        }
+        let (lo, hi) = window.unwrap_or((0.0, 1.0));
+        let h = tb - ta;
+        // (a ramp takes some time: one touching the window's end gets at least MIN_RAMP)
+        let (mut t0, mut t1) = (ta + lo * h, ta + hi * h);
+        if t1 - t0 < MIN_RAMP * h {
+            let mid = 0.5 * (t0 + t1);
+            t0 = (mid - 0.5 * MIN_RAMP * h).max(ta);
+            t1 = (t0 + MIN_RAMP * h).min(tb);
+            t0 = t1 - MIN_RAMP * h;
+        }
+        (t0, t1)
     }
 }

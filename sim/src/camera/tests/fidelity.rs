@@ -157,3 +157,72 @@ fn the_default_step_s_fidelity_against_a_converged_render() {
         assert!(f.first_dt_us.abs() < 60.0, "{model:?}: {f:?}");
     }
 }
+
+/// The fast pixel model against the exact one and against the converged render (0.05 px),
+/// on the full scene through each preset's lens (300 ms, noise off, the circuit rule). Measured
+/// (DAVIS346 / IMX636): fast against exact, count +0.9 / +1.0 %, histogram L1 2.2 / 3.5 %,
+/// |dt| median 0 / 0 us, 90th percentile 126 / 40 us; against the converged render, fast's
+/// count +1.2 / +2.1 % (exact's +0.3 / +1.2 %), |dt| median 22 / 18 us (exact's 17 / 10), 90th
+/// percentile 292 / 91 us (exact's 236 / 70), last OFF +268 / +45 us (exact's +216 / +39), with
+/// 15 / 10 % fewer pixel evaluations (the ball is small here; the camera bench's crossing ball
+/// saves more). The bound: the count within 2 % of the exact model's.
+#[test]
+fn the_fast_model_s_fidelity() {
+    for preset in [
+        crate::optics::SensorPreset::Davis346,
+        crate::optics::SensorPreset::Imx636,
+    ] {
+        let pin = preset.pinhole_at(Point3::new(0.0, -2.0, 0.0), Point3::origin(), Vector3::z());
+        let render = |config: EventCameraConfig| {
+            let mut cam = EventCamera::with_scene(
+                pin.clone(),
+                preset.lens_distortion(),
+                Scene::table_tennis(),
+                config,
+                1,
+                0,
+            );
+            let evs = events_after_first_ms(&mut cam, &rally, 300);
+            (evs, cam.stats().pixel_evals)
+        };
+        let exact = noise_free_config();
+        let fast = EventCameraConfig {
+            model: PixelModel::Fast,
+            ..exact.clone()
+        };
+        let converged = EventCameraConfig {
+            max_step_px: 0.05,
+            interior_step_px: 0.05,
+            ..exact.clone()
+        };
+        let ((e, e_evals), (f, f_evals), (c, _)) = (render(exact), render(fast), render(converged));
+        let (fe, fc, ec) = (fidelity(&f, &e), fidelity(&f, &c), fidelity(&e, &c));
+        println!(
+            "{preset:?}: exact {} events ({e_evals} evals), fast {} ({f_evals}), converged {}\n  fast vs exact {fe:?}\n  fast vs converged {fc:?}\n  exact vs converged {ec:?}",
+            e.len(),
+            f.len(),
+            c.len()
+        );
+        assert!(
+            e.len() > 15_000 && f_evals * 20 < e_evals * 19,
+            "{preset:?}: {} events, evals {f_evals} vs {e_evals}",
+            e.len()
+        );
+        assert!(
+            (fe.count_ratio - 1.0).abs() < 0.02 && fe.histogram_l1 < 0.05,
+            "{preset:?}: {fe:?}"
+        );
+        // Most events are the exact model's to the microsecond; the rest no later than its
+        // own lag behind the converged render, give or take a half.
+        assert!(fe.dt_median_us < 5.0 && fe.dt_p90_us < 200.0, "{preset:?}: {fe:?}");
+        assert!((fc.count_ratio - 1.0).abs() < 0.03, "{preset:?}: {fc:?}");
+        assert!(
+            fc.dt_median_us < ec.dt_median_us + 10.0 && fc.dt_p90_us < 1.5 * ec.dt_p90_us,
+            "{preset:?}: fast {fc:?}, exact {ec:?}"
+        );
+        assert!(
+            fc.last_off_dt_us < 1.5 * ec.last_off_dt_us,
+            "{preset:?}: fast {fc:?}, exact {ec:?}"
+        );
+    }
+}
