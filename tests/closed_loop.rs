@@ -412,3 +412,34 @@ fn the_self_filter_drops_the_arm_s_events_and_few_of_the_ball_s() {
     let ball = dropped_share(&BALL_SCENE);
     assert!(full > 0.25 && ball < 0.03, "full scene {full}, ball scene {ball}");
 }
+
+/// The fast pixel model in the loop (the default scene: the full scene through the DAVIS346
+/// lens): over 200 trials (batch seed 1) its returns' Wilson 95 % interval overlaps the exact
+/// model's, and it fires within 2 % of the exact model's events. Measured: 184 vs 178 returns
+/// (87.4-95.0 % vs 83.9-92.6 %), 22.26 M vs 22.66 M events (-1.8 %), 185 of 200 outcomes the same.
+#[test]
+fn the_fast_pixel_model_returns_what_the_exact_one_does() {
+    let n = 200;
+    let run = |sets: &[&str]| {
+        let rig = Rig::new(config(None, sets)).unwrap();
+        let recs = batch::run(&rig, n, 1, 2, false);
+        let s = batch::summary(&rig, &recs, 1);
+        let events: u64 = recs.iter().map(|r| r.events).sum();
+        let ci = (s["ci95"][0].as_f64().unwrap(), s["ci95"][1].as_f64().unwrap());
+        (s["returns"].as_u64().unwrap(), ci, events, recs)
+    };
+    let (k_exact, ci_exact, ev_exact, exact) = run(&[]);
+    let (k_fast, ci_fast, ev_fast, fast) = run(&["camera.sensor.model=\"fast\""]);
+    let same = exact.iter().zip(&fast).filter(|(a, b)| a.outcome == b.outcome).count();
+    println!(
+        "returns exact {k_exact} {ci_exact:?}, fast {k_fast} {ci_fast:?}; events {ev_exact} vs {ev_fast}; {same} outcomes the same"
+    );
+    assert!(
+        ci_fast.0 <= ci_exact.1 && ci_exact.0 <= ci_fast.1,
+        "returns: exact {k_exact}/{n} {ci_exact:?}, fast {k_fast}/{n} {ci_fast:?}"
+    );
+    let ratio = ev_fast as f64 / ev_exact as f64;
+    assert!((ratio - 1.0).abs() < 0.02, "events: fast {ev_fast}, exact {ev_exact}");
+    // (the models differ in the ball's pass alone: most trials end alike)
+    assert!(same >= 170, "{same} of {n} outcomes the same");
+}

@@ -825,3 +825,76 @@ fn the_self_filter_gives_back_offline_what_the_arm_costs() {
         assert!(!out.exists(), "nothing written");
     }
 }
+
+#[test]
+fn the_fast_pixel_model_s_exports_score_as_the_exact_one_s() {
+    // The same 6 full-scene sequences of each preset rendered by the exact and the fast pixel
+    // model, each tracker self-filtered at 1 ms latency (10 ms windows): the overall AUC within
+    // one point, the event count within 2 %. Measured (exact vs fast): DAVIS346 298,354 vs
+    // 297,265 events, centroid 24.81 vs 24.72, motion-centroid 40.77 vs 40.65; IMX636 6,059,860
+    // vs 6,069,731 events, centroid 19.26 vs 19.24, motion-centroid 37.02 vs 36.92.
+    for camera in ["davis346", "imx636"] {
+        let mut runs = Vec::new();
+        for model in ["exact", "fast"] {
+            let ds = tmp(&format!("export-model-{camera}-{model}"));
+            let o = pingpong()
+                .args([
+                    "export",
+                    "--sequences",
+                    "6",
+                    "--scene",
+                    "full",
+                    "--camera",
+                    camera,
+                    "--set",
+                ])
+                .arg(format!("camera.sensor.model=\"{model}\""))
+                .arg("--out")
+                .arg(&ds)
+                .output()
+                .unwrap();
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            // "wrote 6 sequences (N events) to ..." (on stderr, with the progress)
+            let said = String::from_utf8_lossy(&o.stderr);
+            let events: f64 = said
+                .split(" events")
+                .next()
+                .and_then(|s| s.rsplit('(').next())
+                .and_then(|n| n.parse().ok())
+                .unwrap_or_else(|| panic!("no event count in {said:?}"));
+            let mut auc = Vec::new();
+            for tracker in ["centroid", "motion-centroid"] {
+                let out = tmp(&format!("export-model-{camera}-{model}-{tracker}"));
+                stare(
+                    &ds,
+                    &out,
+                    &[
+                        "--tracker",
+                        tracker,
+                        "--window-ms",
+                        "10",
+                        "--latency",
+                        "fixed:1",
+                        "--self-filter",
+                    ],
+                );
+                auc.push(overall_auc(&out));
+            }
+            runs.push((events, auc));
+        }
+        println!("{camera}: exact {:?}, fast {:?}", runs[0], runs[1]);
+        let ((e_exact, auc_exact), (e_fast, auc_fast)) = (&runs[0], &runs[1]);
+        assert!(
+            (e_fast / e_exact - 1.0).abs() < 0.02,
+            "{camera}: events {e_exact} vs {e_fast}"
+        );
+        for (k, tracker) in ["centroid", "motion-centroid"].iter().enumerate() {
+            let (exact, fast) = (auc_exact[k], auc_fast[k]);
+            assert!(exact > 15.0, "{camera} {tracker}: exact {exact}");
+            assert!(
+                (fast - exact).abs() < 1.0,
+                "{camera} {tracker}: exact {exact}, fast {fast}"
+            );
+        }
+    }
+}

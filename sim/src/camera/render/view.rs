@@ -24,7 +24,7 @@ pub(crate) const BAT_MARGIN_PX: f64 = 1.0;
 pub(crate) const LINK_MARGIN_PX: f64 = 0.501;
 
 /// Half a pixel's diagonal: a pixel square is partly covered by the ball's disk only while the
-/// distance from its centre to the rim is within this (the fast pixel model's rim ramp).
+/// distance from its centre to the rim is within this.
 const RIM_RAMP_PX: f64 = std::f64::consts::FRAC_1_SQRT_2 + 1e-6;
 /// The shortest compressed ramp, as a fraction of its segment.
 const MIN_RAMP: f64 = 0.01;
@@ -518,8 +518,9 @@ impl StaticImage {
     /// The part `(t0, t1)` of a segment `[ta, tb]` (us) of the ball's own pass over which
     /// pixel `(x, y)` (index `i`) changes, for the fast pixel model: where the distance from
     /// its centre to the ball's rim, or along the surface to its logo's edge, each linear
-    /// between the segment's ends, lies within its coverage ramp (half a pixel's diagonal for
-    /// the rim's exact area, half a pixel for the logo's anti-aliasing); the union of both.
+    /// between the segment's ends, lies within its coverage ramp (a straight edge's across the
+    /// pixel square for the rim's exact area, half a pixel for the logo's anti-aliasing); the
+    /// union of both.
     /// The whole segment where neither crosses the pixel (only the shading drifts).
     pub(crate) fn ball_change_window(
         &self,
@@ -533,9 +534,20 @@ impl StaticImage {
             return (ta, tb);
         };
         let (cx, cy) = (x as f64 + 0.5, y as f64 + 0.5);
-        let rim = |d: &Disk| ((cx - d.u) * (cx - d.u) + (cy - d.v) * (cy - d.v)).sqrt() - d.r_px;
-        let (rim_a, rim_b) = (rim(&a.disk), rim(&b.disk));
-        let mut window = ramp_window(rim_a, rim_b, RIM_RAMP_PX);
+        // (the distance to the rim, and the half width of a straight edge's ramp across a
+        // pixel square along the rim's normal there: |n_x| / 2 + |n_y| / 2)
+        let rim = |d: &Disk| {
+            let (dx, dy) = (cx - d.u, cy - d.v);
+            let r = (dx * dx + dy * dy).sqrt();
+            let half = if r > 0.0 {
+                0.5 * (dx.abs() + dy.abs()) / r
+            } else {
+                RIM_RAMP_PX
+            };
+            (r - d.r_px, half)
+        };
+        let ((rim_a, half_a), (rim_b, half_b)) = (rim(&a.disk), rim(&b.disk));
+        let mut window = ramp_window(rim_a, rim_b, 0.5 * (half_a + half_b));
         // (off the ball at both ends, its logo does not show)
         if let (Some(la), Some(lb)) = (&a.logo, &b.logo)
             && rim_a.min(rim_b) < RIM_RAMP_PX

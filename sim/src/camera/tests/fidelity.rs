@@ -160,12 +160,13 @@ fn the_default_step_s_fidelity_against_a_converged_render() {
 
 /// The fast pixel model against the exact one and against the converged render (0.05 px),
 /// on the full scene through each preset's lens (300 ms, noise off, the circuit rule). Measured
-/// (DAVIS346 / IMX636): fast against exact, count +0.9 / +1.0 %, histogram L1 2.2 / 3.5 %,
-/// |dt| median 0 / 0 us, 90th percentile 126 / 40 us; against the converged render, fast's
-/// count +1.2 / +2.1 % (exact's +0.3 / +1.2 %), |dt| median 22 / 18 us (exact's 17 / 10), 90th
-/// percentile 292 / 91 us (exact's 236 / 70), last OFF +268 / +45 us (exact's +216 / +39), with
+/// (DAVIS346 / IMX636): fast against exact, count +0.7 / +0.7 %, histogram L1 2.1 / 3.3 %,
+/// |dt| median 0 / 0 us, 90th percentile 116 / 33 us; against the converged render, fast's
+/// count +1.0 / +1.9 % (exact's +0.3 / +1.2 %), |dt| median 22 / 17 us (exact's 17 / 10), 90th
+/// percentile 287 / 89 us (exact's 236 / 70), last OFF +254 / +45 us (exact's +216 / +39), with
 /// 15 / 10 % fewer pixel evaluations (the ball is small here; the camera bench's crossing ball
-/// saves more). The bound: the count within 2 % of the exact model's.
+/// saves more). Bounds: the count within 2 % of the exact model's, its
+/// time errors against the converged render at most 1.5x the exact model's.
 #[test]
 fn the_fast_model_s_fidelity() {
     for preset in [
