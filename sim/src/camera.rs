@@ -73,7 +73,7 @@ use geometry::Disk;
 use noise::{add_noise, fixed_pattern, mark_noisy};
 use output::{EventKeys, NO_EVENT_US, apply_refractory, decode_into, sort_keys};
 use pixel::{NO_HOLD, PixelState, Tail};
-use render::{Call, Objects, Pass, Probe, Tile, View, render_instants_us, stretch_ends};
+use render::{Call, LOGO_MARGIN_PX, Objects, Pass, Probe, Tile, View, render_instants_us, stretch_ends};
 
 /// Work counters, for benchmarks and cost tests.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -450,6 +450,10 @@ impl EventCamera {
                     flushes,
                     defers,
                     compresses,
+                    // (the logo's edge moves up to a step between renders: the band is grown
+                    // by half the step beyond the exact model's)
+                    logo_margin_px: LOGO_MARGIN_PX
+                        + 0.5 * (self.config.ball_pass_step_px() - self.config.max_step_px).max(0.0),
                     continues,
                 }
             })
@@ -570,12 +574,10 @@ impl EventCamera {
 
     /// Whether the ball's smooth interior is rendered over stretches of `interior_step_px`
     /// (footprint path, a shaded or logo-bearing ball: a flat one's interior is skipped outright).
-    /// Not under the fast pixel model: its ball pass steps at the interior's step already.
     fn defers_interior(&self) -> bool {
         let sc = &self.image.scene;
         !self.full_frame
-            && self.config.model == PixelModel::Exact
-            && self.config.interior_step_px > self.config.max_step_px
+            && self.config.interior_stretch_px() > self.config.ball_pass_step_px()
             && !(sc.ball_ambient >= 1.0 && sc.logo.is_none())
     }
 }

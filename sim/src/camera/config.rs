@@ -97,21 +97,34 @@ pub enum PixelModel {
     /// render step, each pixel's log intensity linear between renders.
     #[default]
     Exact,
-    /// The ball's pass at steps of `interior_step_px` (4x the exact one's by default), each
-    /// pixel's change over a step compressed into the part of it where the ball's rim or its
-    /// logo's edge (their linearly interpolated distances to the pixel's centre) crosses the
-    /// pixel: a ramp as steep as the exact model's, found from two distances per pixel instead
-    /// of three renders.
+    /// The ball's own pass at steps 4x as coarse (`max_step_px` x 4, 2 px by default) and its
+    /// smooth interior over stretches 4x as long (`interior_step_px` x 4), each pixel's change
+    /// over a step compressed into the part of it where the ball's rim or its logo's edge
+    /// (their distances to the pixel's centre, linear over the step) crosses the pixel: a
+    /// ramp about as steep as the exact model's, placed from two distances per pixel instead
+    /// of four renders.
     Fast,
+}
+
+impl PixelModel {
+    /// How many times coarser than the configured steps the ball's pass is rendered.
+    fn coarsening(self) -> f64 {
+        match self {
+            PixelModel::Exact => 1.0,
+            PixelModel::Fast => 4.0,
+        }
+    }
 }
 
 impl EventCameraConfig {
     /// The largest motion (px) of the ball's rim and logo per step of the ball's own pass.
     pub(crate) fn ball_pass_step_px(&self) -> f64 {
-        match self.model {
-            PixelModel::Exact => self.max_step_px,
-            PixelModel::Fast => self.interior_step_px.max(self.max_step_px),
-        }
+        self.max_step_px * self.model.coarsening()
+    }
+
+    /// The largest motion (px) of the ball's disk between renders of its smooth interior.
+    pub(crate) fn interior_stretch_px(&self) -> f64 {
+        self.interior_step_px * self.model.coarsening()
     }
 
     /// The refractory hold of the pixel circuit (us; 0 under ESIM's rule, which drops the

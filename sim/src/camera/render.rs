@@ -12,7 +12,7 @@ pub use image::StaticImage;
 pub(super) use steps::{Probe, render_instants_us, stretch_ends};
 #[cfg(test)]
 pub(super) use steps::{Steps, grid_step_us, ladder_step_us};
-pub(super) use tile::{Call, Pass, Tile};
+pub(super) use tile::{Call, LOGO_MARGIN_PX, Pass, Tile};
 #[cfg(test)]
 pub(super) use view::DISK_MARGIN_PX;
 pub(super) use view::{Objects, View};

@@ -192,7 +192,7 @@ impl StaticImage {
                 ball_us: step(ball_rate),
                 ball_pass_us: grid_step_us(h_max(config.ball_pass_step_px(), ball_rate).min(span_us as f64)),
                 arm_us: step(arm_rate),
-                interior_max_us: h_max(config.interior_step_px, disk_rate),
+                interior_max_us: h_max(config.interior_stretch_px(), disk_rate),
             },
             previous,
         )

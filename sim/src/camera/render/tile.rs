@@ -19,7 +19,7 @@ use crate::camera::round::fast_floor;
 /// at the disk's scale: no wider on the image, but for the near side's perspective and the
 /// lens, a few %), the polygon's 0.1 px, and some room. A pixel it misses at every instant
 /// of a stretch sees no ramp at them, and every step would sample the same smooth values.
-const LOGO_MARGIN_PX: f64 = 0.75;
+pub(crate) const LOGO_MARGIN_PX: f64 = 0.75;
 
 /// One render pass planned for a call: the objects it draws, its render instants and the
 /// views at them, which instants end a stretch of the deferred interior, and whether it
@@ -33,6 +33,8 @@ pub(crate) struct Pass {
     /// Each pixel's change over a segment is compressed into the part of it where the ball's
     /// rim or logo edge crosses the pixel (the fast pixel model's ball pass).
     pub compresses: bool,
+    /// The logo band's margin (px): `LOGO_MARGIN_PX`, grown with a coarser step.
+    pub logo_margin_px: f64,
     /// The ball's disk at the first instant is the one drawn at the end of the last call.
     pub continues: bool,
 }
@@ -194,7 +196,7 @@ impl Tile {
                     first,
                     k > 1 || pass.continues,
                     defer,
-                    pass.compresses,
+                    pass,
                 );
                 self.visited.push(visited);
             }
@@ -203,10 +205,10 @@ impl Tile {
         self.settle_active(call);
     }
 
-    /// Stamps the pixels whose centres lie within `LOGO_MARGIN_PX` of the logo's edge at the
+    /// Stamps the pixels whose centres lie within `margin_px` of the logo's edge at the
     /// segment's ends with their instants' numbers (the start's only if the last segment did
     /// not): those stamped `stamp - 1` or `stamp` are not part of the segment's smooth interior.
-    fn stamp_logo_band(&mut self, image: &StaticImage, va: &View, vb: &View) {
+    fn stamp_logo_band(&mut self, image: &StaticImage, va: &View, vb: &View, margin_px: f64) {
         if self.stamp >= u32::MAX - 2 {
             self.band_stamp.fill(0);
             (self.stamp, self.band_continues) = (0, false);
@@ -217,7 +219,7 @@ impl Tile {
             self.stamp += 1;
             let (stamps, stamp, rows) = (&mut self.band_stamp, self.stamp, self.rows);
             if let Some(edge) = v.ball.as_ref().and_then(|b| b.logo_edge.as_ref()) {
-                polygon_band_centres(w, h, rows, edge, LOGO_MARGIN_PX, |y, x| {
+                polygon_band_centres(w, h, rows, edge, margin_px, |y, x| {
                     stamps[(rows.local(y) * w + x) as usize] = stamp
                 });
             }
@@ -233,9 +235,9 @@ impl Tile {
     /// previous segment. `defer`: the ball's smooth interior (pixels it covers fully at both
     /// ends, outside its logo's edge band) is not rendered at this step but over one stretch
     /// up to its next flush, `Some(true)` if `tb` is one (or when the pixel leaves it); `None`
-    /// renders every pixel at every step. `compresses`: each pixel's change is rendered over
-    /// the part of the segment where the ball's rim or logo edge crosses it (the fast pixel
-    /// model). Whether it visited a pixel.
+    /// renders every pixel at every step. With `pass.compresses`, each pixel's change is
+    /// rendered over the part of the segment where the ball's rim or logo edge crosses it (the
+    /// fast pixel model). Whether it visited a pixel.
     #[allow(clippy::too_many_arguments)]
     fn render_segment(
         &mut self,
@@ -245,7 +247,7 @@ impl Tile {
         first: bool,
         continues: bool,
         defer: Option<bool>,
-        compresses: bool,
+        pass: &Pass,
     ) -> bool {
         let mut fp = std::mem::take(&mut self.footprint);
         fp.clear();
@@ -345,7 +347,7 @@ impl Tile {
             alone(va) && alone(vb)
         });
         if defer.is_some() {
-            self.stamp_logo_band(image, va, vb);
+            self.stamp_logo_band(image, va, vb, pass.logo_margin_px);
         } else {
             self.band_continues = false;
         }
@@ -460,7 +462,7 @@ impl Tile {
                     // output settles in closed form when next rendered, or on the active list).
                     continue;
                 }
-                let (t0, t1) = if compresses {
+                let (t0, t1) = if pass.compresses {
                     image.ball_change_window((va, vb), x, y, g, (ta_us, tb_us))
                 } else {
                     (ta_us, tb_us)
