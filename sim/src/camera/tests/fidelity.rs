@@ -103,6 +103,15 @@ fn rally(t_us: f64) -> SceneState {
     }
 }
 
+/// 300 ms of `rally` (after its first millisecond) as a camera of `preset` 2 m from it sees
+/// it through the preset's lens, and the camera's pixel evaluations.
+fn render_rally(preset: crate::optics::SensorPreset, config: EventCameraConfig) -> (Vec<Event>, u64) {
+    let pin = preset.pinhole_at(Point3::new(0.0, -2.0, 0.0), Point3::origin(), Vector3::z());
+    let mut cam = EventCamera::with_scene(pin, preset.lens_distortion(), Scene::table_tennis(), config, 1, 0);
+    let events = events_after_first_ms(&mut cam, &rally, 300);
+    (events, cam.stats().pixel_evals)
+}
+
 /// The default render step against a converged one (0.05 px, the interior at every step) on
 /// the full scene through the DAVIS346 lens, 300 ms of 1 ms calls, noise off. Measured
 /// (circuit / ESIM): count ratio 1.003 / 1.003, histogram L1 0.016 / 0.011, |dt| median 17 /
@@ -114,19 +123,7 @@ fn rally(t_us: f64) -> SceneState {
 /// first render after the outline has left it, on average half a step late.
 #[test]
 fn the_default_step_s_fidelity_against_a_converged_render() {
-    let preset = crate::optics::SensorPreset::Davis346;
-    let pin = preset.pinhole_at(Point3::new(0.0, -2.0, 0.0), Point3::origin(), Vector3::z());
-    let render = |config: EventCameraConfig| {
-        let mut cam = EventCamera::with_scene(
-            pin.clone(),
-            preset.lens_distortion(),
-            Scene::table_tennis(),
-            config,
-            1,
-            0,
-        );
-        events_after_first_ms(&mut cam, &rally, 300)
-    };
+    let render = |config| render_rally(crate::optics::SensorPreset::Davis346, config).0;
     for model in [RefractoryModel::Circuit, RefractoryModel::Esim] {
         let default = EventCameraConfig {
             refractory_model: model,
@@ -173,19 +170,7 @@ fn the_fast_model_s_fidelity() {
         crate::optics::SensorPreset::Davis346,
         crate::optics::SensorPreset::Imx636,
     ] {
-        let pin = preset.pinhole_at(Point3::new(0.0, -2.0, 0.0), Point3::origin(), Vector3::z());
-        let render = |config: EventCameraConfig| {
-            let mut cam = EventCamera::with_scene(
-                pin.clone(),
-                preset.lens_distortion(),
-                Scene::table_tennis(),
-                config,
-                1,
-                0,
-            );
-            let evs = events_after_first_ms(&mut cam, &rally, 300);
-            (evs, cam.stats().pixel_evals)
-        };
+        let render = |config| render_rally(preset, config);
         let exact = noise_free_config();
         let fast = EventCameraConfig {
             model: PixelModel::Fast,
