@@ -415,8 +415,9 @@ fn the_self_filter_drops_the_arm_s_events_and_few_of_the_ball_s() {
 
 /// The fast pixel model in the loop (the default scene: the full scene through the DAVIS346
 /// lens): over 200 trials (batch seed 1) its returns' Wilson 95 % interval overlaps the exact
-/// model's, and it fires within 2 % of the exact model's events. Measured: 184 vs 178 returns
-/// (87.4-95.0 % vs 83.9-92.6 %), 22.26 M vs 22.66 M events (-1.8 %), 185 of 200 outcomes the same.
+/// model's, most trials end alike, and over those it fires within 2 % of the exact model's
+/// events (the others' arms move differently). Measured: 178 vs 178 returns (83.9-92.6 %),
+/// 188 of 200 outcomes the same, 21.25 M vs 21.41 M events over them (-0.7 %).
 #[test]
 fn the_fast_pixel_model_returns_what_the_exact_one_does() {
     let n = 200;
@@ -424,22 +425,29 @@ fn the_fast_pixel_model_returns_what_the_exact_one_does() {
         let rig = Rig::new(config(None, sets)).unwrap();
         let recs = batch::run(&rig, n, 1, 2, false);
         let s = batch::summary(&rig, &recs, 1);
-        let events: u64 = recs.iter().map(|r| r.events).sum();
         let ci = (s["ci95"][0].as_f64().unwrap(), s["ci95"][1].as_f64().unwrap());
-        (s["returns"].as_u64().unwrap(), ci, events, recs)
+        (s["returns"].as_u64().unwrap(), ci, recs)
     };
-    let (k_exact, ci_exact, ev_exact, exact) = run(&[]);
-    let (k_fast, ci_fast, ev_fast, fast) = run(&["camera.sensor.model=\"fast\""]);
-    let same = exact.iter().zip(&fast).filter(|(a, b)| a.outcome == b.outcome).count();
+    let (k_exact, ci_exact, exact) = run(&[]);
+    let (k_fast, ci_fast, fast) = run(&["camera.sensor.pixel_model=\"fast\""]);
+    let alike: Vec<_> = exact
+        .iter()
+        .zip(&fast)
+        .filter(|(a, b)| a.outcome == b.outcome)
+        .collect();
+    let (ev_exact, ev_fast) = alike
+        .iter()
+        .fold((0u64, 0u64), |(e, f), (a, b)| (e + a.events, f + b.events));
     println!(
-        "returns exact {k_exact} {ci_exact:?}, fast {k_fast} {ci_fast:?}; events {ev_exact} vs {ev_fast}; {same} outcomes the same"
+        "returns exact {k_exact} {ci_exact:?}, fast {k_fast} {ci_fast:?}; {} outcomes the same, their events {ev_exact} vs {ev_fast}",
+        alike.len()
     );
     assert!(
         ci_fast.0 <= ci_exact.1 && ci_exact.0 <= ci_fast.1,
         "returns: exact {k_exact}/{n} {ci_exact:?}, fast {k_fast}/{n} {ci_fast:?}"
     );
+    // (the models differ in the ball's own pass alone)
+    assert!(alike.len() >= 175, "{} of {n} outcomes the same", alike.len());
     let ratio = ev_fast as f64 / ev_exact as f64;
     assert!((ratio - 1.0).abs() < 0.02, "events: fast {ev_fast}, exact {ev_exact}");
-    // (the models differ in the ball's pass alone: most trials end alike)
-    assert!(same >= 170, "{same} of {n} outcomes the same");
 }

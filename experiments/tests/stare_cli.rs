@@ -831,8 +831,8 @@ fn the_fast_pixel_model_s_exports_score_as_the_exact_one_s() {
     // The same 6 full-scene sequences of each preset rendered by the exact and the fast pixel
     // model, each tracker self-filtered at 1 ms latency (10 ms windows): the overall AUC within
     // one point, the event count within 2 %. Measured (exact vs fast): DAVIS346 298,354 vs
-    // 297,265 events, centroid 24.81 vs 24.72, motion-centroid 40.77 vs 40.65; IMX636 6,059,860
-    // vs 6,068,112 events, centroid 19.26 vs 19.24, motion-centroid 37.02 vs 36.93.
+    // 295,151 events, centroid 24.81 vs 24.86, motion-centroid 40.77 vs 40.47; IMX636 6,059,860
+    // vs 6,020,653 events, centroid 19.26 vs 19.19, motion-centroid 37.02 vs 36.82.
     for camera in ["davis346", "imx636"] {
         let mut runs = Vec::new();
         for model in ["exact", "fast"] {
@@ -848,7 +848,7 @@ fn the_fast_pixel_model_s_exports_score_as_the_exact_one_s() {
                     camera,
                     "--set",
                 ])
-                .arg(format!("camera.sensor.model=\"{model}\""))
+                .arg(format!("camera.sensor.pixel_model=\"{model}\""))
                 .arg("--out")
                 .arg(&ds)
                 .output()

@@ -225,7 +225,7 @@ fn main() {
         };
         let mut walls = Vec::new();
         let fast = |c: EventCameraConfig| EventCameraConfig {
-            model: PixelModel::Fast,
+            pixel_model: PixelModel::Fast,
             ..c
         };
         for (name, config) in [
@@ -295,11 +295,21 @@ fn main() {
                 sim_s / tiled.wall_s,
                 one.wall_s / base.wall_s,
             );
-            walls.push((one.wall_s, one.evals, one.n()));
+            walls.push((name, (one.wall_s, one.evals, one.n())));
         }
         // The fast pixel model against the exact one, same scenes, same run.
-        for (name, exact, fast) in [("realistic", 0, 3), ("noise-free ideal", 1, 4)] {
-            let ((we, _, ne), (wf, _, nf)) = (walls[exact], walls[fast]);
+        let row = |name: &str| {
+            walls
+                .iter()
+                .find(|(n, _)| *n == name)
+                .map(|(_, w)| *w)
+                .expect("a bench row")
+        };
+        for (name, fast) in [
+            ("realistic", "fast, realistic"),
+            ("noise-free ideal", "fast, noise-free"),
+        ] {
+            let ((we, _, ne), (wf, _, nf)) = (row(name), row(fast));
             println!(
                 "  fast vs exact pixel model, {name:>16}: {:.2} vs {:.2} Mev/s per core ({:.2}x), {:+.2} % events",
                 nf as f64 / wf * 1e-6,
@@ -309,40 +319,37 @@ fn main() {
             );
         }
         // Where the full scene's cost lies: the same rally without the arm, without the ball.
-        let split = |shown: Shown| {
-            run(
-                stereo(
-                    preset,
-                    &Scene::table_tennis(),
-                    &if std::env::var("FASTSPLIT").is_ok() {
-                        fast(ideal.clone())
-                    } else {
-                        ideal.clone()
-                    },
-                    0,
-                ),
-                rally_us,
-                shown,
-                Threads::One,
-            )
-        };
-        let (no_arm, no_ball) = (
-            split(Shown::Scene(rally_without_arm)),
-            split(Shown::Scene(rally_without_ball)),
-        );
-        println!(
-            "  the full scene's cost (noise-free ideal, one thread): all {:.3} s wall, without the arm and bat {:.3} s ({} events), without the ball {:.3} s ({} events)",
-            walls[1].0,
-            no_arm.wall_s,
-            no_arm.n(),
-            no_ball.wall_s,
-            no_ball.n()
-        );
+        for (name, config, all) in [
+            ("exact", ideal.clone(), "noise-free ideal"),
+            ("fast", fast(ideal.clone()), "fast, noise-free"),
+        ] {
+            let split = |shown: Shown| {
+                run(
+                    stereo(preset, &Scene::table_tennis(), &config, 0),
+                    rally_us,
+                    shown,
+                    Threads::One,
+                )
+            };
+            let (no_arm, no_ball) = (
+                split(Shown::Scene(rally_without_arm)),
+                split(Shown::Scene(rally_without_ball)),
+            );
+            println!(
+                "  the full scene's cost ({name} pixel model, noise-free ideal, one thread): all {:.3} s wall, without the arm and bat {:.3} s ({} events), without the ball {:.3} s ({} events)",
+                row(all).0,
+                no_arm.wall_s,
+                no_arm.n(),
+                no_ball.wall_s,
+                no_ball.n()
+            );
+        }
+        let (all, every) = (row("noise-free ideal"), row("ideal, every step"));
         println!(
             "  the ball's interior in stretches of interior_step_px vs at every step (ideal): {:.2}x faster, {:.2}x fewer pixel evals, {:+.3} % events",
-            walls[2].0 / walls[1].0,
-            walls[2].1 as f64 / walls[1].1 as f64,
-            100.0 * (walls[1].2 as f64 / walls[2].2 as f64 - 1.0)
+            every.0 / all.0,
+            every.1 as f64 / all.1 as f64,
+            100.0 * (all.2 as f64 / every.2 as f64 - 1.0)
         );
         // The full-frame reference over a short window (it costs width x height per render step).
         let (w0, w1) = WINDOW_US;

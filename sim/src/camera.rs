@@ -426,6 +426,9 @@ impl EventCamera {
         if passes.is_empty() {
             passes.push(pass(Objects::Both, steps.ball_us.min(steps.arm_us)));
         }
+        // (the logo's edge moves up to a step between renders: under the fast model its band
+        // is grown by half the step beyond the exact model's)
+        let logo_margin_px = LOGO_MARGIN_PX + 0.5 * (steps.ball_pass_px - self.config.max_step_px).max(0.0);
         // The passes' plans, then every tile renders them (in parallel when there are several).
         let plans: Vec<Pass> = passes
             .into_iter()
@@ -435,7 +438,7 @@ impl EventCamera {
                 // is deferred in its own pass only.
                 let continues = views[0].ball.as_ref().map(|b| b.disk) == self.last_disk;
                 let defers = objects == Objects::Ball && self.defers_interior();
-                let compresses = objects == Objects::Ball && self.config.model == PixelModel::Fast;
+                let compresses = objects == Objects::Ball && self.config.pixel_model == PixelModel::Fast;
                 let mut flushes = Vec::new();
                 stretch_ends(
                     &instants,
@@ -450,10 +453,8 @@ impl EventCamera {
                     flushes,
                     defers,
                     compresses,
-                    // (the logo's edge moves up to a step between renders: the band is grown
-                    // by half the step beyond the exact model's)
-                    logo_margin_px: LOGO_MARGIN_PX
-                        + 0.5 * (self.config.ball_pass_step_px() - self.config.max_step_px).max(0.0),
+                    logo_margin_px,
+                    lowpass_piece_us: compresses.then_some(steps.ball_us),
                     continues,
                 }
             })

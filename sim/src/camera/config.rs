@@ -19,7 +19,7 @@ pub struct EventCameraConfig {
     /// What the refractory period does to the pixel. Default [`RefractoryModel::Circuit`].
     pub refractory_model: RefractoryModel,
     /// How the ball's own render pass is stepped. Default [`PixelModel::Exact`].
-    pub model: PixelModel,
+    pub pixel_model: PixelModel,
     /// Intensity of the static background (same arbitrary units as `ball_intensity`). Default 0.15.
     pub background: f64,
     /// Intensity of the ball's lit white surface. Default 1.0.
@@ -57,7 +57,7 @@ impl Default for EventCameraConfig {
             threshold_off: 0.2,
             refractory_us: 100,
             refractory_model: RefractoryModel::Circuit,
-            model: PixelModel::Exact,
+            pixel_model: PixelModel::Exact,
             background: 0.15,
             ball_intensity: 1.0,
             noise_rate_hz: 0.05,
@@ -117,14 +117,26 @@ impl PixelModel {
 }
 
 impl EventCameraConfig {
-    /// The largest motion (px) of the ball's rim and logo per step of the ball's own pass.
+    /// The largest motion (px) of the ball's rim and logo per step of the ball's own pass, at
+    /// most (`r_px` = infinity).
     pub(crate) fn ball_pass_step_px(&self) -> f64 {
-        self.max_step_px * self.model.coarsening()
+        self.max_step_px * self.pixel_model.coarsening()
+    }
+
+    /// [`Self::ball_pass_step_px`] for a ball of `r_px` (its largest radius over the call). Two
+    /// disks `m` apart leave a waist of their hull uncovered, `m^2 / (8 r)` wide, whose
+    /// pixels the ball crosses unseen between renders: the fast model's step keeps it no
+    /// wider than the exact step leaves on a 1 px ball, `m = max_step_px sqrt(r_px)`.
+    pub(crate) fn ball_pass_step_for_px(&self, r_px: f64) -> f64 {
+        match self.pixel_model {
+            PixelModel::Exact => self.max_step_px,
+            PixelModel::Fast => (self.max_step_px * r_px.max(1.0).sqrt()).min(self.ball_pass_step_px()),
+        }
     }
 
     /// The largest motion (px) of the ball's disk between renders of its smooth interior.
     pub(crate) fn interior_stretch_px(&self) -> f64 {
-        self.interior_step_px * self.model.coarsening()
+        self.interior_step_px * self.pixel_model.coarsening()
     }
 
     /// The refractory hold of the pixel circuit (us; 0 under ESIM's rule, which drops the

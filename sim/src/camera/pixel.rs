@@ -21,35 +21,51 @@ pub(super) fn log_intensity(intensity: f64) -> f64 {
     (LOG_EPS + intensity).ln()
 }
 
-/// One render segment of a pixel: log intensity `la` at `ta_us`, `lb` at `tb_us`, linear between.
+/// One render segment of a pixel: log intensity `la` at `ta_us`, `lb` at `tb_us`, and how it
+/// goes between.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Segment {
     pub ta_us: f64,
     pub la: f64,
     pub tb_us: f64,
     pub lb: f64,
+    pub ramp: Ramp,
+}
+
+/// How a segment's log intensity goes from its start to its end.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) enum Ramp {
+    /// Linear in `L` (the exact model's, between renders half a pixel of motion apart).
+    Log,
+    /// Linear in the intensity `eps + I`, from `ea` to `eb` (`L` = its log): an edge's coverage
+    /// ramp across a pixel, which the fast model renders as one segment, is linear in the
+    /// intensity, and most of its log change comes where the intensity is lowest.
+    Intensity { ea: f64, eb: f64 },
 }
 
 impl Segment {
-    /// The linear interpolation's level at `t_us` (clamped into the segment).
+    /// The interpolation's level at `t_us` (clamped into the segment).
     fn level_at(&self, t_us: f64) -> f64 {
         let span = self.tb_us - self.ta_us;
         if span <= 0.0 {
             return self.lb;
         }
-        self.la + (self.lb - self.la) * ((t_us - self.ta_us) / span).clamp(0.0, 1.0)
+        let s = ((t_us - self.ta_us) / span).clamp(0.0, 1.0);
+        match self.ramp {
+            Ramp::Log => self.la + (self.lb - self.la) * s,
+            Ramp::Intensity { ea, eb } => (ea + (eb - ea) * s).ln(),
+        }
     }
 
-    /// The instant (us) at which the linear interpolation reaches `level`, clamped into the
-    /// segment (a level already passed at `ta` crosses at `ta`).
+    /// The instant (us) at which the interpolation reaches `level`, clamped into the segment
+    /// (a level already passed at `ta` crosses at `ta`).
     fn crossing_time_us(&self, level: f64) -> f64 {
-        let dl = self.lb - self.la;
-        let frac = if dl == 0.0 {
-            1.0
-        } else {
-            ((level - self.la) / dl).clamp(0.0, 1.0)
+        let frac = match self.ramp {
+            _ if self.lb == self.la => 1.0,
+            Ramp::Log => (level - self.la) / (self.lb - self.la),
+            Ramp::Intensity { ea, eb } => (level.exp() - ea) / (eb - ea),
         };
-        self.ta_us + frac * (self.tb_us - self.ta_us)
+        self.ta_us + frac.clamp(0.0, 1.0) * (self.tb_us - self.ta_us)
     }
 }
 
@@ -247,6 +263,9 @@ pub(super) struct Circuit {
     pub rate_scale: f64,
     pub piece_us: f64,
     pub hold_us: f64,
+    /// Without the low-pass, a render's input is linear in the intensity rather than in its
+    /// log ([`Ramp::Intensity`]: the fast model's compressed edge ramps).
+    pub intensity_ramps: bool,
 }
 
 /// Renders pixel `i` over `[ta_us, tb_us]`, its input ramping from `a` to `b` (each linear and
@@ -293,6 +312,7 @@ pub(super) fn render_pixel(
                         la: lf_a,
                         tb_us: t1,
                         lb: lf,
+                        ramp: Ramp::Log,
                     },
                     (px.c_on, px.c_off),
                     lp.hold_us,
@@ -313,10 +333,25 @@ pub(super) fn render_pixel(
             la: lf_a,
             tb_us,
             lb: px.lf,
+            ramp: Ramp::Log,
         }
     } else {
         px.lf = lb;
-        Segment { ta_us, la, tb_us, lb }
+        let ramp = if lp.intensity_ramps {
+            Ramp::Intensity {
+                ea: LOG_EPS + ia,
+                eb: LOG_EPS + ib,
+            }
+        } else {
+            Ramp::Log
+        };
+        Segment {
+            ta_us,
+            la,
+            tb_us,
+            lb,
+            ramp,
+        }
     };
     (px.tf_us, px.l_in, px.i_in) = (tb_us, lb, ib);
     pixel_crossings(
@@ -365,6 +400,7 @@ mod tests {
                     la: l_at(ta),
                     tb_us: tb,
                     lb: l_at(tb),
+                    ramp: Ramp::Log,
                 };
                 let mut hold_end = NO_HOLD;
                 pixel_crossings(&mut l_ref, &mut hold_end, seg, (c, c), 0.0, |t, on| times.push((t, on)));
@@ -427,6 +463,7 @@ mod tests {
                     la: l0 + r_per_us * ta,
                     tb_us: tb,
                     lb: l0 + r_per_us * tb,
+                    ramp: Ramp::Log,
                 };
                 pixel_crossings(&mut l_ref, &mut hold_end, seg, (c, c), hold_us, |t, on| {
                     assert!(on);
@@ -581,6 +618,7 @@ mod tests {
                 rate_scale: lowpass_rate_scale(cutoff),
                 piece_us: piece,
                 hold_us: 0.0,
+                intensity_ramps: false,
             };
             let (mut got, mut active) = (Vec::new(), Vec::new());
             render_pixel(

@@ -86,8 +86,10 @@ pub(crate) fn render_instants_us(t0_us: i64, t1_us: i64, step_us: f64, instants:
 /// step), and the longest allowed stretch between renders of the ball's smooth interior.
 pub(crate) struct Steps {
     pub(crate) ball_us: f64,
-    /// The ball's own pass's step: `ball_us`, or coarser under the fast pixel model.
+    /// The ball's own pass's step: `ball_us`, or coarser under the fast pixel model, and the
+    /// motion (px) it was planned for.
     pub(crate) ball_pass_us: f64,
+    pub(crate) ball_pass_px: f64,
     pub(crate) arm_us: f64,
     pub(crate) interior_max_us: f64,
 }
@@ -152,6 +154,7 @@ impl StaticImage {
         let span_us = t1_us - t0_us;
         let n_probes = (span_us / PROBE_SPACING_US).clamp(MIN_PROBES, MAX_PROBES);
         let (mut ball_rate, mut disk_rate, mut arm_rate): (f64, f64, f64) = (0.0, 0.0, 0.0); // px per us
+        let mut r_max: f64 = 0.0;
         let mut previous = first;
         for i in 1..=n_probes {
             let t_us = t0_us as f64 + span_us as f64 * i as f64 / n_probes as f64;
@@ -170,6 +173,7 @@ impl StaticImage {
                     );
                 ball_rate = ball_rate.max(motion / dt);
                 disk_rate = disk_rate.max(disk / dt);
+                r_max = r_max.max(d.r_px.max(dp.r_px));
             }
             if let (Some(rp), Some(r)) = (&p.rim, &q.rim)
                 && let Some(m) = self.bat_rim_motion_px(rp, r)
@@ -190,7 +194,8 @@ impl StaticImage {
         (
             Steps {
                 ball_us: step(ball_rate),
-                ball_pass_us: grid_step_us(h_max(config.ball_pass_step_px(), ball_rate).min(span_us as f64)),
+                ball_pass_us: grid_step_us(h_max(config.ball_pass_step_for_px(r_max), ball_rate).min(span_us as f64)),
+                ball_pass_px: config.ball_pass_step_for_px(r_max),
                 arm_us: step(arm_rate),
                 interior_max_us: h_max(config.interior_stretch_px(), disk_rate),
             },

@@ -35,6 +35,10 @@ pub(crate) struct Pass {
     pub compresses: bool,
     /// The logo band's margin (px): `LOGO_MARGIN_PX`, grown with a coarser step.
     pub logo_margin_px: f64,
+    /// The longest piece (us) of a render over which the low-pass output is interpolated
+    /// linearly, if not the segment: the exact step's under the fast model (its segments
+    /// are as long as the photoreceptor's time constant).
+    pub lowpass_piece_us: Option<f64>,
     /// The ball's disk at the first instant is the one drawn at the end of the last call.
     pub continues: bool,
 }
@@ -355,7 +359,8 @@ impl Tile {
             cutoff,
             hold_us: call.hold_us,
             rate_scale: lowpass_rate_scale(cutoff),
-            piece_us: (tb_us - ta_us) * (1.0 + 1e-9),
+            piece_us: pass.lowpass_piece_us.map_or(tb_us - ta_us, |p| p.min(tb_us - ta_us)) * (1.0 + 1e-9),
+            intensity_ramps: pass.compresses,
         };
         let (keys, raw) = (&call.keys, &mut self.raw);
         let mut memo = ChordMemo::new();
@@ -462,7 +467,8 @@ impl Tile {
                     // output settles in closed form when next rendered, or on the active list).
                     continue;
                 }
-                let (t0, t1) = if pass.compresses {
+                // (the camera's first segment draws the objects afresh: a jump at `ta`)
+                let (t0, t1) = if pass.compresses && !first {
                     image.ball_change_window((va, vb), x, y, g, (ta_us, tb_us))
                 } else {
                     (ta_us, tb_us)

@@ -23,9 +23,6 @@ pub(crate) const BAT_MARGIN_PX: f64 = 1.0;
 /// beyond; the rest only absorbs rounding.
 pub(crate) const LINK_MARGIN_PX: f64 = 0.501;
 
-/// Half a pixel's diagonal: a pixel square is partly covered by the ball's disk only while the
-/// distance from its centre to the rim is within this.
-const RIM_RAMP_PX: f64 = std::f64::consts::FRAC_1_SQRT_2 + 1e-6;
 /// The shortest compressed ramp, as a fraction of its segment.
 const MIN_RAMP: f64 = 0.01;
 
@@ -37,6 +34,17 @@ fn ramp_window(da: f64, db: f64, half: f64) -> Option<(f64, f64)> {
     }
     let (s0, s1) = ((-half - da) / (db - da), (half - da) / (db - da));
     let (lo, hi) = (s0.min(s1).max(0.0), s0.max(s1).min(1.0));
+    (lo <= hi).then_some((lo, hi))
+}
+
+/// The fraction `(lo, hi)` of a segment over which a distance linear from `da` to `db` is at
+/// most `level`, if it is at all.
+fn below_window(da: f64, db: f64, level: f64) -> Option<(f64, f64)> {
+    if da == db {
+        return (da <= level).then_some((0.0, 1.0));
+    }
+    let s = (level - da) / (db - da);
+    let (lo, hi) = if db < da { (s.max(0.0), 1.0) } else { (0.0, s.min(1.0)) };
     (lo <= hi).then_some((lo, hi))
 }
 
@@ -534,27 +542,34 @@ impl StaticImage {
             return (ta, tb);
         };
         let (cx, cy) = (x as f64 + 0.5, y as f64 + 0.5);
-        // (the distance to the rim, and the half width of a straight edge's ramp across a
-        // pixel square along the rim's normal there: |n_x| / 2 + |n_y| / 2)
+        // The pixel square is partly covered while its nearest point lies inside the disk and
+        // its farthest corner outside: those two distances less the radius, each linear over
+        // the segment, bound the rim's ramp (the square's own extent, the disk's curvature).
         let rim = |d: &Disk| {
-            let (dx, dy) = (cx - d.u, cy - d.v);
-            let r = (dx * dx + dy * dy).sqrt();
-            let half = if r > 0.0 {
-                0.5 * (dx.abs() + dy.abs()) / r
-            } else {
-                RIM_RAMP_PX
-            };
-            (r - d.r_px, half)
+            let (dx, dy) = ((cx - d.u).abs(), (cy - d.v).abs());
+            let (nx, ny) = ((dx - 0.5).max(0.0), (dy - 0.5).max(0.0));
+            let (fx, fy) = (dx + 0.5, dy + 0.5);
+            ((nx * nx + ny * ny).sqrt() - d.r_px, (fx * fx + fy * fy).sqrt() - d.r_px)
         };
-        let ((rim_a, half_a), (rim_b, half_b)) = (rim(&a.disk), rim(&b.disk));
-        let mut window = ramp_window(rim_a, rim_b, 0.5 * (half_a + half_b));
-        // (off the ball at both ends, its logo does not show)
+        let ((near_a, far_a), (near_b, far_b)) = (rim(&a.disk), rim(&b.disk));
+        // (where the square reaches into the disk, and where it does not lie wholly inside it)
+        let touches = below_window(near_a, near_b, 0.0);
+        let sticks_out = below_window(-far_a, -far_b, 0.0);
+        let mut window = touches
+            .zip(sticks_out)
+            .map(|((a0, a1), (b0, b1))| (a0.max(b0), a1.min(b1)))
+            .filter(|(lo, hi)| lo <= hi);
+        // The logo's edge while the pixel sees the ball: not before the rim reaches it, nor
+        // after it has left (off the disk the logo's distance is a silhouette point's).
         if let (Some(la), Some(lb)) = (&a.logo, &b.logo)
-            && rim_a.min(rim_b) < RIM_RAMP_PX
+            && let Some((on0, on1)) = touches
         {
             let logo_a = la.edge_distance_px(&self.ball_normal(a, i));
             let logo_b = lb.edge_distance_px(&self.ball_normal(b, i));
-            if let Some((lo, hi)) = ramp_window(logo_a, logo_b, 0.5) {
+            if let Some((lo, hi)) = ramp_window(logo_a, logo_b, 0.5)
+                && lo.max(on0) <= hi.min(on1)
+            {
+                let (lo, hi) = (lo.max(on0), hi.min(on1));
                 window = Some(window.map_or((lo, hi), |(l, h)| (l.min(lo), h.max(hi))));
             }
         }
@@ -566,7 +581,7 @@ impl StaticImage {
             let mid = 0.5 * (t0 + t1);
             t0 = (mid - 0.5 * MIN_RAMP * h).max(ta);
             t1 = (t0 + MIN_RAMP * h).min(tb);
-            t0 = t1 - MIN_RAMP * h;
+            t0 = (t1 - MIN_RAMP * h).max(ta);
         }
         (t0, t1)
     }
