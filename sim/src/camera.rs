@@ -573,8 +573,9 @@ impl EventCamera {
         )
     }
 
-    /// Whether the ball's smooth interior is rendered over stretches of `interior_step_px`
-    /// (footprint path, a shaded or logo-bearing ball: a flat one's interior is skipped outright).
+    /// Whether the ball's smooth interior is rendered over stretches of `interior_step_px` (4x it
+    /// under the fast pixel model), longer than the ball pass's steps (footprint path, a shaded
+    /// or logo-bearing ball: a flat one's interior is skipped outright).
     fn defers_interior(&self) -> bool {
         let sc = &self.image.scene;
         !self.full_frame

@@ -27,14 +27,15 @@ pub struct EventCameraConfig {
     /// Shot-noise events per pixel per second, over the whole sensor (0 = none). Default 0.05.
     pub noise_rate_hz: f64,
     /// Largest motion (px) of the projected ball centre (plus its radius change, its logo's
-    /// surface, the bat's rim, the arm links' ends) per render step. Default 0.5.
+    /// surface, the bat's rim, the arm links' ends) per render step (the ball's own pass up to
+    /// 4x it under [`PixelModel::Fast`]). Default 0.5.
     pub max_step_px: f64,
     /// Largest motion (px) of the projected ball's disk (centre plus radius change) between two
     /// renders of its smooth interior: the pixels it covers fully, away from its logo's edge,
     /// whose input changes only with the ball's translation (the shading does not turn with
     /// the spin) and smoothly, so a longer linear segment times their crossings as well as
     /// the rim's fine steps do. At most `max_step_px`: the interior is rendered at every step.
-    /// Default 2.0.
+    /// 4x it under [`PixelModel::Fast`]. Default 2.0.
     pub interior_step_px: f64,
     /// Per-pixel threshold mismatch: std (log units) of each pixel's fixed `C_on` and `C_off`
     /// around the nominal values (floor 0.01). Default 0 (docs/reference.md §3: 0.02-0.05).
@@ -97,12 +98,13 @@ pub enum PixelModel {
     /// render step, each pixel's log intensity linear between renders.
     #[default]
     Exact,
-    /// The ball's own pass at steps 4x as coarse (`max_step_px` x 4, 2 px by default) and its
-    /// smooth interior over stretches 4x as long (`interior_step_px` x 4), each pixel's change
-    /// over a step compressed into the part of it where the ball's rim or its logo's edge
-    /// (their distances to the pixel's centre, linear over the step) crosses the pixel: a
-    /// ramp about as steep as the exact model's, placed from two distances per pixel instead
-    /// of four renders.
+    /// The ball's own pass at steps up to 4x as coarse (`max_step_px` x 4, 2 px by default;
+    /// less for a ball under 16 px in radius: see [`EventCameraConfig::ball_pass_step_for_px`])
+    /// and its smooth interior over stretches 4x as long (`interior_step_px` x 4), the logo's
+    /// band grown by half the step. Each pixel's change over a step is rendered only over the
+    /// part of it where the ball's rim or its logo's edge (their distances to the pixel, linear
+    /// over the step) crosses the pixel, linear in the intensity: a ramp about as steep as the
+    /// exact model's, placed from distances instead of renders.
     Fast,
 }
 

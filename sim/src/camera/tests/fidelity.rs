@@ -192,11 +192,13 @@ fn the_default_step_s_fidelity_against_a_converged_render() {
 ///
 /// | scene | DAVIS346 | IMX636 |
 /// |---|---|---|
-/// | full scene | +0.2 %, 1.8 %; 279 (236) us | +0.4 %, 3.2 %; 88 (70) us |
-/// | ball alone | +0.6 %, 5.7 %; 316 (189) us | +1.5 %, 10.5 %; 246 (85) us |
-/// | ball alone, low-pass | -1.0 %, 2.3 %; 261 (98) us | -0.1 %, 0.5 %; 47 (20) us |
+/// | full scene | +0.1 %, 1.0 %; 241 (236) us | +0.4 %, 3.2 %; 88 (70) us |
+/// | ball alone | +0.2 %, 3.0 %; 209 (189) us | +1.5 %, 10.5 %; 247 (85) us |
+/// | ball alone, low-pass | -0.2 %, 0.7 %; 109 (98) us | -0.1 %, 0.5 %; 47 (20) us |
 /// | spinning ball | | +0.03 %, 0.2 %; 1 (2) us |
 ///
+/// (The DAVIS346's 2 px ball is stepped at 0.74 px, its waist bound; the IMX636's 16 px one
+/// at 2 px.)
 /// Bounds: the count within 2 % of the exact model's; the histogram distance under twice the
 /// exact model's own from the converged render plus 2 %; the fast model's |dt| against the
 /// converged render at most 0.1 ms (median) and 0.2 ms (90th percentile) beyond the exact
