@@ -454,7 +454,7 @@ mod tests {
     #[test]
     fn each_preset_draws_the_speeds_the_paper_measured() {
         // 100,000 cycles of each condition's preset, through the configuration as a run
-        // builds it, against Fig. 5c's table: the tolerances (mean 2 %, std 10 %)
+        // builds it, against Fig. 5c's table: the tolerances (mean 2 %, std 10 %)
         // are 20-60 standard errors wide at this n, so they test the fit, not the luck
         for c in &CONDITIONS {
             let cfg = config::load(&Sources {
