@@ -191,17 +191,7 @@ impl Tile {
         for pass in call.passes {
             self.band_continues = false;
             for k in 1..pass.instants.len() {
-                let first = call.first_call && k == 1;
-                let defer = (pass.defers && !first).then_some(pass.flushes[k]);
-                let visited = self.render_segment(
-                    call,
-                    (pass.instants[k - 1], pass.instants[k]),
-                    (&pass.views[k - 1], &pass.views[k]),
-                    first,
-                    k > 1 || pass.continues,
-                    defer,
-                    pass,
-                );
+                let visited = self.render_segment(call, pass, k);
                 self.visited.push(visited);
             }
         }
@@ -231,28 +221,23 @@ impl Tile {
         self.band_continues = true;
     }
 
-    /// The crossings of one render segment `[ta_us, tb_us]` over the tile's part of its
-    /// footprint: the pixels near either end's ball disk and bat rim (all others keep a
-    /// constant input during the segment), or every pixel for the full-frame reference.
-    /// `first`: the camera's first segment, which draws the objects in view at its start
-    /// afresh. `continues`: the ball's disk at `ta` is the one drawn at the end of the
-    /// previous segment. `defer`: the ball's smooth interior (pixels it covers fully at both
-    /// ends, outside its logo's edge band) is not rendered at this step but over one stretch
-    /// up to its next flush, `Some(true)` if `tb` is one (or when the pixel leaves it); `None`
-    /// renders every pixel at every step. With `pass.compresses`, each pixel's change is
+    /// The crossings of segment `k` (from instant `k - 1` to `k`) of `pass`, `[ta_us, tb_us]`,
+    /// over the tile's part of its footprint: the pixels near either end's ball disk and bat
+    /// rim (all others keep a constant input during the segment), or every pixel for the
+    /// full-frame reference. `first`: the camera's first segment, which draws the objects in
+    /// view at its start afresh. `continues`: the ball's disk at `ta` is the one drawn at the
+    /// end of the previous segment. `defer`: the ball's smooth interior (pixels it covers fully
+    /// at both ends, outside its logo's edge band) is not rendered at this step but over one
+    /// stretch up to its next flush, `Some(true)` if `tb` is one (or when the pixel leaves it);
+    /// `None` renders every pixel at every step. With `pass.compresses`, each pixel's change is
     /// rendered over the part of the segment where the ball's rim or logo edge crosses it (the
     /// fast pixel model). Whether it visited a pixel.
-    #[allow(clippy::too_many_arguments)]
-    fn render_segment(
-        &mut self,
-        call: &Call,
-        (ta_us, tb_us): (f64, f64),
-        (va, vb): (&View, &View),
-        first: bool,
-        continues: bool,
-        defer: Option<bool>,
-        pass: &Pass,
-    ) -> bool {
+    fn render_segment(&mut self, call: &Call, pass: &Pass, k: usize) -> bool {
+        let (ta_us, tb_us) = (pass.instants[k - 1], pass.instants[k]);
+        let (va, vb) = (&pass.views[k - 1], &pass.views[k]);
+        let first = call.first_call && k == 1;
+        let continues = k > 1 || pass.continues;
+        let defer = (pass.defers && !first).then_some(pass.flushes[k]);
         let mut fp = std::mem::take(&mut self.footprint);
         fp.clear();
         let image = call.image;

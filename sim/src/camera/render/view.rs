@@ -29,11 +29,13 @@ const MIN_RAMP: f64 = 0.01;
 /// The fraction `(lo, hi)` of a segment over which a distance linear from `da` to `db` lies
 /// within `[-half, half]`, if it does at all.
 fn ramp_window(da: f64, db: f64, half: f64) -> Option<(f64, f64)> {
-    if da == db {
-        return (da.abs() <= half).then_some((0.0, 1.0));
-    }
-    let (s0, s1) = ((-half - da) / (db - da), (half - da) / (db - da));
-    let (lo, hi) = (s0.min(s1).max(0.0), s0.max(s1).min(1.0));
+    overlap(below_window(da, db, half), below_window(-da, -db, half))
+}
+
+/// The common part of two fractions of a segment, if any.
+fn overlap(a: Option<(f64, f64)>, b: Option<(f64, f64)>) -> Option<(f64, f64)> {
+    let ((a0, a1), (b0, b1)) = (a?, b?);
+    let (lo, hi) = (a0.max(b0), a1.min(b1));
     (lo <= hi).then_some((lo, hi))
 }
 
@@ -555,21 +557,15 @@ impl StaticImage {
         // (where the square reaches into the disk, and where it does not lie wholly inside it)
         let touches = below_window(near_a, near_b, 0.0);
         let sticks_out = below_window(-far_a, -far_b, 0.0);
-        let mut window = touches
-            .zip(sticks_out)
-            .map(|((a0, a1), (b0, b1))| (a0.max(b0), a1.min(b1)))
-            .filter(|(lo, hi)| lo <= hi);
+        let mut window = overlap(touches, sticks_out);
         // The logo's edge while the pixel sees the ball: not before the rim reaches it, nor
         // after it has left (off the disk the logo's distance is a silhouette point's).
         if let (Some(la), Some(lb)) = (&a.logo, &b.logo)
-            && let Some((on0, on1)) = touches
+            && touches.is_some()
         {
             let logo_a = la.edge_distance_px(&self.ball_normal(a, i));
             let logo_b = lb.edge_distance_px(&self.ball_normal(b, i));
-            if let Some((lo, hi)) = ramp_window(logo_a, logo_b, 0.5)
-                && lo.max(on0) <= hi.min(on1)
-            {
-                let (lo, hi) = (lo.max(on0), hi.min(on1));
+            if let Some((lo, hi)) = overlap(ramp_window(logo_a, logo_b, 0.5), touches) {
                 window = Some(window.map_or((lo, hi), |(l, h)| (l.min(lo), h.max(hi))));
             }
         }
