@@ -32,6 +32,10 @@ record() {
     step "batch oracle";  "${run[@]}" batch --trials 100 --seed 1 --perception oracle --out "$out/batch-oracle" > "$out/batch-oracle.stdout"
     step "batch ideal";   "${run[@]}" batch --trials 50 --set 'camera.distortion=[0, 0, 0, 0]' --out "$out/batch-ideal" > "$out/batch-ideal.stdout"
     step "batch ball";    "${run[@]}" batch --trials 30 --config "$(dirname "$0")/../experiments/configs/ball-scene.toml" --out "$out/batch-ball" > "$out/batch-ball.stdout"
+    step "batch fast";    "${run[@]}" batch --trials 50 --set 'camera.sensor.pixel_model="fast"' --out "$out/batch-fast" > "$out/batch-fast.stdout"
+    step "export imx636 fast"
+    "${run[@]}" export --sequences 1 --camera imx636 --scene full --set 'camera.sensor.pixel_model="fast"' \
+        --out "$out/export-imx636-fast" > "$out/export-imx636-fast.stdout"
     step "reproduce";     "${run[@]}" reproduce --batches 2 --out "$out/reproduce" > "$out/reproduce.stdout"
     step "export";        "${run[@]}" export --sequences 4 --scene full --stereo --out "$out/export" > "$out/export.stdout"
     # the stereo export's split lists both cameras' sequences (<seq>_left, <seq>_right)

@@ -1,7 +1,9 @@
 //! `cargo bench -p experiments --bench physics`: simulation speed on one core, as multiples of
 //! real time, with the ball-only rollout as the in-run baseline the others are compared to.
 //!
-//! Each figure is the median of 5 repetitions.
+//! Each figure is the median of 5 repetitions. The closed loop's scenes and pixel models
+//! (`closed loop, cameras draw ...`) run interleaved, repetition by repetition, so that a drift
+//! of the machine's speed moves them alike and their ratios hold.
 
 use experiments::config::{self, Sources};
 use experiments::trial::Rig;
@@ -29,10 +31,11 @@ fn speed(sim_s: f64, mut f: impl FnMut()) -> f64 {
     )
 }
 
-fn rig(preset: Option<&str>) -> Rig {
+fn rig(preset: Option<&str>, sets: &[String]) -> Rig {
     Rig::new(
         config::load(&Sources {
             perception: preset,
+            sets,
             ..Default::default()
         })
         .unwrap(),
@@ -40,8 +43,15 @@ fn rig(preset: Option<&str>) -> Rig {
     .unwrap()
 }
 
+/// Trials 0..n of batch seed 1 on `rig`: their simulated seconds.
+fn trials(rig: &Rig, n: usize) -> f64 {
+    (0..n)
+        .map(|i| std::hint::black_box(run_trial(rig, i, trial_seed(1, i as u64), None)).duration_s)
+        .sum()
+}
+
 fn main() {
-    let rig_o = rig(Some("oracle"));
+    let rig_o = rig(Some("oracle"), &[]);
     let dt = 1e-3;
     let steps = 5_000;
     let launch = BallState {
@@ -78,17 +88,36 @@ fn main() {
         std::hint::black_box(s);
     });
     let trial = |rig: &Rig| {
-        let sim_s: f64 = (0..4)
-            .map(|i| run_trial(rig, i, trial_seed(1, i as u64), None).duration_s)
-            .sum();
+        let sim_s = trials(rig, 4);
         speed(sim_s, || {
-            for i in 0..4 {
-                std::hint::black_box(run_trial(rig, i, trial_seed(1, i as u64), None));
-            }
+            trials(rig, 4);
         })
     };
     let loop_oracle = trial(&rig_o);
-    let loop_events = trial(&rig(None));
+    let loop_events = trial(&rig(None, &[]));
+    // The loop with event cameras on each scene and pixel model, 8 trials a repetition.
+    let cases: Vec<(&str, Rig)> = [
+        ("full scene, exact (default)", &[][..]),
+        ("full scene, fast", &["camera.sensor.pixel_model=\"fast\""][..]),
+        ("ball alone, exact", &["camera.scene=\"ball\""][..]),
+        ("ball alone, fast", &["camera.scene=\"ball\"", "camera.sensor.pixel_model=\"fast\""][..]),
+    ]
+    .into_iter()
+    .map(|(name, sets)| {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        (name, rig(None, &sets))
+    })
+    .collect();
+    let sim_s: Vec<f64> = cases.iter().map(|(_, r)| trials(r, 8)).collect();
+    let mut runs = vec![Vec::new(); cases.len()];
+    for _ in 0..5 {
+        for ((case, run), s) in cases.iter().zip(&mut runs).zip(&sim_s) {
+            let t = Instant::now();
+            trials(&case.1, 8);
+            run.push(s / t.elapsed().as_secs_f64());
+        }
+    }
+    let speeds: Vec<f64> = runs.into_iter().map(median).collect();
     println!("one core, multiples of real time (median of 5):");
     println!("  ball + table (baseline)              {ball:>10.0}x");
     println!(
@@ -103,4 +132,11 @@ fn main() {
         "  closed loop, event cameras + tracker {loop_events:>10.1}x   ({:.5} of the baseline)",
         loop_events / ball
     );
+    println!("closed loop with event cameras, trials 0-7 of batch seed 1, interleaved:");
+    for ((name, _), v) in cases.iter().zip(&speeds) {
+        println!(
+            "  cameras draw the {name:<28} {v:>6.1}x   ({:.2} of the full scene's, exact)",
+            v / speeds[0]
+        );
+    }
 }

@@ -445,13 +445,15 @@ impl Tile {
                 } else {
                     (self.px[i].i_in, self.px[i].l_in)
                 };
-                let b = image.pixel_intensity(vb, x, y, g, &mut memo);
+                let (ib, covered) = image.pixel_linear(vb, x, y, g, &mut memo);
                 evals += 1 + first as u64;
-                if !first && a == b {
+                if !first && a.0 == ib {
                     // An input constant since the last render: nothing to draw (a lagging
                     // output settles in closed form when next rendered, or on the active list).
+                    // (a stored log is its intensity's: equal intensities, equal logs)
                     continue;
                 }
+                let b = (ib, image.log_of(ib, covered, g));
                 // (the camera's first segment draws the objects afresh: a jump at `ta`)
                 let (t0, t1) = if pass.compresses && !first {
                     image.ball_change_window((va, vb), x, y, g, (ta_us, tb_us))

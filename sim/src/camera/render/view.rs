@@ -429,15 +429,31 @@ impl StaticImage {
         i: usize,
         memo: &mut ChordMemo,
     ) -> (f64, f64) {
+        let (intensity, covered) = self.pixel_linear(view, x, y, i, memo);
+        (intensity, self.log_of(intensity, covered, i))
+    }
+
+    /// The log intensity of pixel `i` of linear `intensity` (from [`Self::pixel_linear`]): the
+    /// static value where nothing covers it. Always `log_intensity(intensity)` exactly, so two
+    /// inputs with equal intensities have equal logs.
+    #[inline]
+    pub(crate) fn log_of(&self, intensity: f64, covered: bool, i: usize) -> f64 {
+        if covered { log_intensity(intensity) } else { self.l_static[i] }
+    }
+
+    /// [`Self::pixel_intensity`]'s linear intensity alone, and whether a moving object covers
+    /// the pixel (else it is the static scene's exactly).
+    #[inline]
+    pub(crate) fn pixel_linear(&self, view: &View, x: usize, y: usize, i: usize, memo: &mut ChordMemo) -> (f64, bool) {
         let mut intensity = self.i_static[i];
         // The ball alone (the ball's own pass): its coverage over the static scene.
         if let ([Layer::Ball], Some(b)) = (&view.layers[..], &view.ball) {
             let cov = pixel_coverage_memo(&b.disk, x, y, memo);
             if cov <= 0.0 {
-                return (intensity, self.l_static[i]);
+                return (intensity, false);
             }
             intensity += cov * (b.flat.unwrap_or_else(|| self.ball_radiance(b, i)) - intensity);
-            return (intensity, log_intensity(intensity));
+            return (intensity, true);
         }
         let mut covered = false;
         for layer in &view.layers {
@@ -486,11 +502,7 @@ impl StaticImage {
                 intensity += cov * (rad - intensity);
             }
         }
-        if covered {
-            (intensity, log_intensity(intensity))
-        } else {
-            (intensity, self.l_static[i])
-        }
+        (intensity, covered)
     }
 
     /// The ball's radiance along pixel `i`'s ray: Lambertian shading of the surface point the
