@@ -93,6 +93,8 @@ fn image_box(pinhole: &Pinhole, lo: Vector3<f64>, hi: Vector3<f64>, margin_px: f
 #[derive(Clone, Debug, Default)]
 pub struct Silhouette {
     parts: Vec<(ImageBox, CamPart)>,
+    /// The union of the parts' boxes: most events (the ball's) lie outside it.
+    bounds: ImageBox,
     /// The margin in m per m of depth (`margin_px / fx`).
     margin_per_m: f64,
 }
@@ -137,6 +139,10 @@ impl Silhouette {
                 (image_box(pinhole, c - r, c + r, margin_px), part)
             }
         }));
+        self.bounds = self.parts.iter().fold(
+            [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY],
+            |u, (b, _)| [u[0].min(b[0]), u[1].max(b[1]), u[2].min(b[2]), u[3].max(b[3])],
+        );
     }
 
     /// Whether the ray along `d` (camera frame, unit length, from the camera's centre) meets
@@ -201,9 +207,13 @@ impl Silhouette {
     /// centre undistorted) sees the body.
     pub fn covers_ray(&self, pinhole: &Pinhole, (xn, yn): (f64, f64)) -> bool {
         let (u, v) = (pinhole.fx * xn + pinhole.cx, pinhole.fy * yn + pinhole.cy);
+        let inside = |b: &ImageBox| !(u < b[0] || u > b[1] || v < b[2] || v > b[3]);
+        if !inside(&self.bounds) {
+            return false;
+        }
         let mut ray = None;
         self.parts.iter().any(|(b, part)| {
-            if u < b[0] || u > b[1] || v < b[2] || v > b[3] {
+            if !inside(b) {
                 return false;
             }
             let d = ray.get_or_insert_with(|| Vector3::new(xn, yn, 1.0).normalize());

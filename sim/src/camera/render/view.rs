@@ -472,7 +472,16 @@ impl StaticImage {
                     let p = Vector3::new(r[0], r[1], 1.0);
                     let qp = bat.conic * p;
                     let f = p.dot(&qp);
-                    let grad = 2.0 * (qp.x * qp.x + qp.y * qp.y).sqrt();
+                    let g2 = qp.x * qp.x + qp.y * qp.y;
+                    // Most pixels evaluated lie in the links' bands, far outside the bat: there
+                    // d_px = f fx / (2 sqrt(g2)) >= 0.5, i.e. (f fx)^2 >= g2, and the coverage is
+                    // zero; decided without the root and the division, with room for their
+                    // rounding (the pixels that pass are evaluated as before).
+                    let ffx = f * self.pinhole.fx;
+                    if f > 0.0 && ffx * ffx > g2 * (1.0 + 1e-9) {
+                        continue;
+                    }
+                    let grad = 2.0 * g2.sqrt();
                     let d_px = if grad > 0.0 {
                         f / grad * self.pinhole.fx
                     } else if f < 0.0 {
