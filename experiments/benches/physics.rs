@@ -100,7 +100,10 @@ fn main() {
         ("full scene, exact (default)", &[][..]),
         ("full scene, fast", &["camera.sensor.pixel_model=\"fast\""][..]),
         ("ball alone, exact", &["camera.scene=\"ball\""][..]),
-        ("ball alone, fast", &["camera.scene=\"ball\"", "camera.sensor.pixel_model=\"fast\""][..]),
+        (
+            "ball alone, fast",
+            &["camera.scene=\"ball\"", "camera.sensor.pixel_model=\"fast\""][..],
+        ),
     ]
     .into_iter()
     .map(|(name, sets)| {

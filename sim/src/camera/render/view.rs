@@ -438,7 +438,11 @@ impl StaticImage {
     /// inputs with equal intensities have equal logs.
     #[inline]
     pub(crate) fn log_of(&self, intensity: f64, covered: bool, i: usize) -> f64 {
-        if covered { log_intensity(intensity) } else { self.l_static[i] }
+        if covered {
+            log_intensity(intensity)
+        } else {
+            self.l_static[i]
+        }
     }
 
     /// [`Self::pixel_intensity`]'s linear intensity alone, and whether a moving object covers
