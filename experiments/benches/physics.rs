@@ -94,7 +94,6 @@ fn main() {
         })
     };
     let loop_oracle = trial(&rig_o);
-    let loop_events = trial(&rig(None, &[]));
     // The loop with event cameras on each scene and pixel model, 8 trials a repetition.
     let cases: Vec<(&str, Rig)> = [
         ("full scene, exact (default)", &[][..]),
@@ -131,14 +130,11 @@ fn main() {
         "  closed loop, oracle perception       {loop_oracle:>10.1}x   ({:.5} of the baseline)",
         loop_oracle / ball
     );
-    println!(
-        "  closed loop, event cameras + tracker {loop_events:>10.1}x   ({:.5} of the baseline)",
-        loop_events / ball
-    );
     println!("closed loop with event cameras, trials 0-7 of batch seed 1, interleaved:");
     for ((name, _), v) in cases.iter().zip(&speeds) {
         println!(
-            "  cameras draw the {name:<28} {v:>6.1}x   ({:.2} of the full scene's, exact)",
+            "  cameras draw the {name:<28} {v:>6.1}x   ({:.5} of the baseline, {:.2}x the default's)",
+            v / ball,
             v / speeds[0]
         );
     }
