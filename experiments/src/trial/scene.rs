@@ -179,15 +179,15 @@ impl ArmTrack {
             return (None, ArmPose::default());
         };
         let lerp = |p: &Point3<f64>, q: &Point3<f64>| p + (q - p) * s;
-        let skeleton: Vec<Point3<f64>> = fa.skeleton.iter().zip(&fb.skeleton).map(|(p, q)| lerp(p, q)).collect();
-        let n_seg = skeleton.len().saturating_sub(1);
-        let links = skeleton
-            .windows(2)
-            .enumerate()
-            .filter(|(_, w)| (w[1] - w[0]).norm() > 1e-3)
-            .map(|(k, w)| Capsule {
-                a: w[0],
-                b: w[1],
+        // (per probe and render instant: the joints are interpolated in place, no buffer)
+        let joint = |k: usize| lerp(&fa.skeleton[k], &fb.skeleton[k]);
+        let n_seg = fa.skeleton.len().min(fb.skeleton.len()).saturating_sub(1);
+        let links = (0..n_seg)
+            .map(|k| (k, joint(k), joint(k + 1)))
+            .filter(|(_, a, b)| (b - a).norm() > 1e-3)
+            .map(|(k, a, b)| Capsule {
+                a,
+                b,
                 radius_m: self.segment_radius(k, n_seg),
             });
         let bat = BatPose {
