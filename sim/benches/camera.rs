@@ -13,7 +13,9 @@
 //! (`interior_step_px = max_step_px`) against its stretches, and where the full scene's cost
 //! lies: the same rally without the arm and bat, and without the ball. The fast pixel model
 //! (`PixelModel::Fast`) runs the realistic and noise-free configurations too, its events per
-//! second and count against the exact model's printed from the same run.
+//! second and count against the exact model's printed from the same run. The one-thread runs
+//! of the configurations are repeated `REPS` times, interleaved (a drift of the machine's speed
+//! moves them alike), each wall time their median; their ratios are the figures to compare.
 //!
 //! `CAMERA_BENCH_MS` shortens the rally, `CAMERA_BENCH_PRESET=imx636` or `davis346` runs one
 //! preset, `CAMERA_BENCH_PROFILE=1` runs each configuration once on one thread and skips the
@@ -24,6 +26,14 @@ use sim::camera::{ArmPose, BatPose, Capsule, EventCamera, EventCameraConfig, Pix
 use sim::optics::SensorPreset;
 use std::time::Instant;
 use vocabulary::Event;
+
+/// Interleaved repetitions of the one-thread runs (their median wall times are reported).
+const REPS: usize = 3;
+
+fn median(mut xs: Vec<f64>) -> f64 {
+    xs.sort_by(f64::total_cmp);
+    xs[xs.len() / 2]
+}
 
 /// The reference window: the ball near the robot's end, the bat swinging (2 cameras).
 const WINDOW_US: (i64, i64) = (370_000, 375_000);
@@ -196,7 +206,11 @@ fn main() {
     let tiles: Option<usize> = std::env::var("CAMERA_BENCH_TILES").ok().and_then(|s| s.parse().ok());
     let sim_s = rally_us as f64 * 1e-6;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    println!("camera benchmark: stereo pair, {sim_s} s of rally, 1 ms advance calls ({cores} cores available)");
+    let reps = if profile { 1 } else { REPS };
+    println!(
+        "camera benchmark: stereo pair, {sim_s} s of rally, 1 ms advance calls ({cores} cores available; \
+         one-thread walls: the median of {reps} interleaved runs)"
+    );
     for preset in [SensorPreset::Imx636, SensorPreset::Davis346] {
         if only
             .as_deref()
@@ -228,20 +242,37 @@ fn main() {
             pixel_model: PixelModel::Fast,
             ..c
         };
-        for (name, config) in [
+        let configs = [
             ("realistic", EventCameraConfig::realistic()),
             ("noise-free ideal", ideal.clone()),
             ("ideal, every step", every_step),
             ("fast, realistic", fast(EventCameraConfig::realistic())),
             ("fast, noise-free", fast(ideal.clone())),
-        ] {
-            let table = Scene::table_tennis();
-            let one = run(
-                stereo(preset, &table, &config, 0),
-                rally_us,
-                Shown::Scene(rally),
-                Threads::One,
-            );
+        ];
+        // One thread: each configuration once per repetition, in turn (the same events each time).
+        let table = Scene::table_tennis();
+        let mut ones: Vec<Run> = Vec::new();
+        let mut one_walls = vec![Vec::new(); configs.len()];
+        for rep in 0..reps {
+            for (k, (_, config)) in configs.iter().enumerate() {
+                let r = run(
+                    stereo(preset, &table, config, 0),
+                    rally_us,
+                    Shown::Scene(rally),
+                    Threads::One,
+                );
+                one_walls[k].push(r.wall_s);
+                if rep == 0 {
+                    ones.push(r);
+                } else {
+                    assert!(r.events == ones[k].events, "a repetition changed the events");
+                }
+            }
+        }
+        for (one, w) in ones.iter_mut().zip(one_walls) {
+            one.wall_s = median(w);
+        }
+        for ((name, config), one) in configs.into_iter().zip(ones) {
             let skipped = || Run {
                 events: one.events.clone(),
                 wall_s: f64::NAN,
