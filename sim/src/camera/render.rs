@@ -14,5 +14,5 @@ pub(super) use steps::{Probe, render_instants_us, stretch_ends};
 pub(super) use steps::{Steps, grid_step_us, ladder_step_us};
 pub(super) use tile::{Call, LOGO_MARGIN_PX, Pass, Tile};
 #[cfg(test)]
-pub(super) use view::DISK_MARGIN_PX;
+pub(super) use view::{BAT_MARGIN_PX, DISK_MARGIN_PX, Layer};
 pub(super) use view::{Objects, View};

@@ -50,6 +50,25 @@ fn below_window(da: f64, db: f64, level: f64) -> Option<(f64, f64)> {
     (lo <= hi).then_some((lo, hi))
 }
 
+/// The distance from `(x, y)` to the closed polygon `poly`'s edges.
+fn polygon_distance(poly: &[(f64, f64)], x: f64, y: f64) -> f64 {
+    let n = poly.len();
+    let mut best = f64::INFINITY;
+    for k in 0..n {
+        let (p, q) = (poly[k], poly[(k + 1) % n]);
+        let (dx, dy, cx, cy) = (q.0 - p.0, q.1 - p.1, x - p.0, y - p.1);
+        let len2 = dx * dx + dy * dy;
+        let s = if len2 > 0.0 {
+            ((cx * dx + cy * dy) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let (ex, ey) = (cx - s * dx, cy - s * dy);
+        best = best.min(ex * ex + ey * ey);
+    }
+    best.sqrt()
+}
+
 /// A rectangle in pixel coordinates (continuous, unclipped).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct BoxPx {
@@ -486,13 +505,20 @@ impl StaticImage {
                         continue;
                     }
                     let grad = 2.0 * g2.sqrt();
-                    let d_px = if grad > 0.0 {
+                    let mut d_px = if grad > 0.0 {
                         f / grad * self.pinhole.fx
                     } else if f < 0.0 {
                         f64::NEG_INFINITY
                     } else {
                         f64::INFINITY
                     };
+                    // Outside the conic its first-order distance can fall far short of the true
+                    // one (a nearly edge-on bat's conic is nearly a line pair); the rim polygon
+                    // lies within 0.1 px of the rim, so its distance less 0.1 px bounds the true
+                    // distance from below, as the footprint's band around it assumes.
+                    if f > 0.0 && d_px < 0.5 {
+                        d_px = d_px.max(polygon_distance(&bat.rim_px, x as f64 + 0.5, y as f64 + 0.5) - 0.1);
+                    }
                     (
                         (0.5 - d_px).clamp(0.0, 1.0),
                         self.scene.bat_intensity * self.scene.light_level,

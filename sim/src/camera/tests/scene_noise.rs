@@ -274,6 +274,94 @@ fn camera_bat_fires_at_its_rim_only() {
     }
 }
 
+/// The bat covers no pixel beyond the band its footprint renders (centres within
+/// `BAT_MARGIN_PX` of the rim polygon) however it is tilted, up to nearly edge-on, where its
+/// conic is nearly a line pair and the conic's first-order distance alone reads pixels far
+/// along that line as within the coverage ramp (without the rim polygon's bound: 15 pixels up
+/// to 4.0 px beyond the band at 89 degrees, 766 up to 216 px at 89.9). Inside the band the
+/// coverage is the conic's: a bat seen face-on covers its disk's area.
+#[test]
+fn camera_bat_covers_nothing_beyond_its_band() {
+    use super::render::{BAT_MARGIN_PX, Layer, View};
+    let pin = imx_close();
+    let cam = EventCamera::with_scene(
+        pin.clone(),
+        Distortion::none(),
+        Scene::table_tennis(),
+        noise_free_config(),
+        1,
+        0,
+    );
+    let image = &cam.image;
+    let (w, h) = (pin.width as usize, pin.height as usize);
+    for tilt_deg in [0.0f64, 60.0, 85.0, 89.0, 89.9] {
+        let t = tilt_deg.to_radians();
+        let bat = BatPose {
+            center: Point3::new(0.0, 0.0, 0.1),
+            normal: Vector3::new(t.sin(), -t.cos(), 0.0),
+            radius_m: 0.075,
+        };
+        let bat = image.bat_view(&bat).unwrap();
+        let rim = bat.rim_px.clone();
+        let view = View {
+            ball: None,
+            bat: Some(bat),
+            links: Vec::new(),
+            layers: vec![Layer::Bat],
+        };
+        let (mut covered, mut beyond, mut farthest) = (0usize, 0usize, 0.0f64);
+        let mut memo = super::geometry::ChordMemo::new();
+        for y in 0..h {
+            for x in 0..w {
+                let i = y * w + x;
+                let (intensity, _) = image.pixel_intensity(&view, x, y, i, &mut memo);
+                if intensity == image.i_static[i] {
+                    continue;
+                }
+                covered += 1;
+                let (u, v) = (x as f64 + 0.5, y as f64 + 0.5);
+                let inside = {
+                    // (the polygon is convex: inside if on the same side of every edge)
+                    let side = |k: usize| {
+                        let (p, q) = (rim[k], rim[(k + 1) % rim.len()]);
+                        (q.0 - p.0) * (v - p.1) - (q.1 - p.1) * (u - p.0)
+                    };
+                    let s0 = side(0).signum();
+                    (0..rim.len()).all(|k| side(k) * s0 >= 0.0)
+                };
+                let d = (0..rim.len())
+                    .map(|k| {
+                        let (p, q) = (rim[k], rim[(k + 1) % rim.len()]);
+                        let (dx, dy) = (q.0 - p.0, q.1 - p.1);
+                        let s = (((u - p.0) * dx + (v - p.1) * dy) / (dx * dx + dy * dy)).clamp(0.0, 1.0);
+                        (u - p.0 - s * dx).hypot(v - p.1 - s * dy)
+                    })
+                    .fold(f64::INFINITY, f64::min);
+                if !inside && d > BAT_MARGIN_PX {
+                    beyond += 1;
+                    farthest = farthest.max(d);
+                }
+            }
+        }
+        println!(
+            "bat tilted {tilt_deg} deg: {covered} pixels covered, {beyond} beyond the band (up to {farthest:.1} px)"
+        );
+        assert_eq!(
+            beyond, 0,
+            "tilt {tilt_deg}: {beyond} covered pixels up to {farthest:.1} px beyond the band"
+        );
+        if tilt_deg == 0.0 {
+            // face-on: a disk of r = fx 0.075 / 1.5 px, all its pixels and its rim's ramp
+            let r = pin.fx * 0.075 / 1.5;
+            let area = std::f64::consts::PI * r * r;
+            assert!(
+                (covered as f64 - area).abs() < 2.0 * std::f64::consts::PI * r,
+                "{covered} vs {area:.0}"
+            );
+        }
+    }
+}
+
 /// The bat's rim polygon stays within 0.1 px of the rim's image (its conic) however the
 /// bat is tilted: every chord's midpoint, the farthest point of a chord, lies inside the
 /// conic by at most ~0.1 px (first-order distance, the one the coverage ramp reads).
