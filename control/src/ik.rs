@@ -261,6 +261,26 @@ pub fn max_speed(chain: &Chain, limits: &Limits, q: &[f64], n: &Vector3<f64>) ->
     solve_qp(&diagonal(&vec![0.0; nv]), &cost, &eq, &ineq, &[0.0; 3], &b).map_or(0.0, |x| x[dof].max(0.0))
 }
 
+/// A lower bound on [`max_speed`] in closed form: the joint velocities of least norm in
+/// limit-scaled units, `qd = W J^T (J W J^T)^-1 n` (`J` the linear rows of the Jacobian, `W` =
+/// diag(v_i^2)), give the bat centre a unit velocity along `n`; scaled up until one meets the
+/// LP's box |qd_i| <= 0.98 v_i, they are a feasible point of its LP, whose optimum is no lower.
+/// 0 where `J W J^T` is singular.
+pub fn max_speed_lower_bound(chain: &Chain, limits: &Limits, q: &[f64], n: &Vector3<f64>) -> f64 {
+    let (_, j) = chain.jacobian(q);
+    let lin = j.rows(0, 3);
+    let w = DVector::from_iterator(q.len(), limits.velocity.iter().map(|v| v * v));
+    let jw = DMatrix::from_fn(3, q.len(), |r, c| lin[(r, c)] * w[c]);
+    let Some(inv) = Matrix3::from_fn(|r, c| (0..q.len()).map(|k| jw[(r, k)] * lin[(c, k)]).sum()).try_inverse() else {
+        return 0.0;
+    };
+    let y = inv * n;
+    let worst = (0..q.len())
+        .map(|i| (jw.column(i).dot(&y) / (0.98 * limits.velocity[i])).abs())
+        .fold(0.0, f64::max);
+    if worst > 0.0 { 1.0 / worst } else { 0.0 }
+}
+
 /// Joint velocities giving the bat centre the linear velocity `v` at `q`, least-norm in
 /// limit-scaled velocities (a QP solved by clarabel: min sum (qd_i / v_i)^2 s.t.
 /// J_lin qd = v, |qd_i| <= 0.98 v_i). The face may turn as it swings: at the contact instant
@@ -336,6 +356,47 @@ mod tests {
         assert!(s_max > v.norm());
         assert!(solve_velocity(&chain, &lim, &q, &(0.999 * s_max * n)).is_some());
         assert!(solve_velocity(&chain, &lim, &q, &(1.01 * s_max * n)).is_none());
+    }
+
+    /// The closed-form bound never exceeds the LP's top speed (the planner skips the LP when
+    /// the swing needs no more than 0.8 x 0.999 of it), and is near it: over 400 poses within
+    /// the limits and directions all round, at 0.68 of it at worst, 0.84 at the median.
+    #[test]
+    fn max_speed_lower_bound_lies_below_the_lp_and_near_it() {
+        let (chain, lim) = rm65();
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut unit = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut ratios = Vec::new();
+        for _ in 0..400 {
+            let q: Vec<f64> = (0..6)
+                .map(|i| lim.lower[i] + (lim.upper[i] - lim.lower[i]) * unit())
+                .collect();
+            let n = Vector3::new(unit() - 0.5, unit() - 0.5, unit() - 0.5).normalize();
+            let (lb, lp) = (
+                max_speed_lower_bound(&chain, &lim, &q, &n),
+                max_speed(&chain, &lim, &q, &n),
+            );
+            assert!(
+                lb <= lp * (1.0 + 1e-6) + 1e-9,
+                "q {q:?} n {n:?}: bound {lb} above the LP's {lp}"
+            );
+            if lp > 0.0 {
+                ratios.push(lb / lp);
+            }
+        }
+        ratios.sort_by(f64::total_cmp);
+        let median = ratios[ratios.len() / 2];
+        println!(
+            "bound / LP over {} poses: min {:.3}, median {median:.3}",
+            ratios.len(),
+            ratios[0]
+        );
+        assert!(median > 0.75 && ratios[0] > 0.5, "{median}, {}", ratios[0]);
     }
 
     /// Poses along a path through the workspace (joint targets within the limits).

@@ -307,8 +307,16 @@ impl Planner {
         let mut pose = self.hit_pose(&self.ready_q, &p_hit, &n);
         // The arm's joint speeds cap the bat's: if the swing needs more than the arm can give
         // at the hit pose (with 20 % to spare for timing), re-aim the face for the speed it has.
-        let s_max = 0.8 * ik::max_speed(&self.chain, &self.limits, pose.as_ref().unwrap_or_else(|q| q), &n);
-        if s > s_max {
+        // (the LP only where the swing may need more: a closed-form lower bound on the top
+        // speed clears most hits, with room for the LP's tolerance)
+        let s_max = {
+            let q_hit = pose.as_ref().unwrap_or_else(|q| q);
+            let clear = s <= 0.8 * 0.999 * ik::max_speed_lower_bound(&self.chain, &self.limits, q_hit, &n);
+            (!clear).then(|| 0.8 * ik::max_speed(&self.chain, &self.limits, q_hit, &n))
+        };
+        if let Some(s_max) = s_max
+            && s > s_max
+        {
             s = s_max;
             if let Some(n2) = normal_for_speed(&at.p, &at.v, s, e, &target, &prev.map_or(n, |p| p.normal)) {
                 n = n2;
