@@ -274,6 +274,29 @@ fn camera_bat_fires_at_its_rim_only() {
     }
 }
 
+/// A noise-free IMX636 camera at [`imx_close`] on the table-tennis scene.
+fn imx_close_table() -> EventCamera {
+    EventCamera::with_scene(
+        imx_close(),
+        Distortion::none(),
+        Scene::table_tennis(),
+        noise_free_config(),
+        1,
+        0,
+    )
+}
+
+/// A bat 0.1 m above the origin, its normal turned `tilt_deg` from facing the camera about z
+/// (at 90 degrees its plane holds the camera's centre: edge-on).
+fn tilted_bat(tilt_deg: f64, radius_m: f64) -> BatPose {
+    let t = tilt_deg.to_radians();
+    BatPose {
+        center: Point3::new(0.0, 0.0, 0.1),
+        normal: Vector3::new(t.sin(), -t.cos(), 0.0),
+        radius_m,
+    }
+}
+
 /// The bat covers no pixel beyond the band its footprint renders (centres within
 /// `BAT_MARGIN_PX` of the rim polygon) however it is tilted, up to nearly edge-on, where its
 /// conic is nearly a line pair and the conic's first-order distance alone reads pixels far
@@ -283,25 +306,11 @@ fn camera_bat_fires_at_its_rim_only() {
 #[test]
 fn camera_bat_covers_nothing_beyond_its_band() {
     use super::render::{BAT_MARGIN_PX, Layer, View};
-    let pin = imx_close();
-    let cam = EventCamera::with_scene(
-        pin.clone(),
-        Distortion::none(),
-        Scene::table_tennis(),
-        noise_free_config(),
-        1,
-        0,
-    );
+    let (pin, cam) = (imx_close(), imx_close_table());
     let image = &cam.image;
     let (w, h) = (pin.width as usize, pin.height as usize);
     for tilt_deg in [0.0f64, 60.0, 85.0, 89.0, 89.9] {
-        let t = tilt_deg.to_radians();
-        let bat = BatPose {
-            center: Point3::new(0.0, 0.0, 0.1),
-            normal: Vector3::new(t.sin(), -t.cos(), 0.0),
-            radius_m: 0.075,
-        };
-        let bat = image.bat_view(&bat).unwrap();
+        let bat = image.bat_view(&tilted_bat(tilt_deg, 0.075)).unwrap();
         let rim = bat.rim_px.clone();
         let view = View {
             ball: None,
@@ -367,28 +376,13 @@ fn camera_bat_covers_nothing_beyond_its_band() {
 /// conic by at most ~0.1 px (first-order distance, the one the coverage ramp reads).
 #[test]
 fn camera_bat_rim_polygon_within_a_tenth_of_a_pixel() {
-    let pin = imx_close();
-    let cam = EventCamera::with_scene(
-        pin.clone(),
-        Distortion::none(),
-        Scene::table_tennis(),
-        noise_free_config(),
-        1,
-        0,
-    );
+    let (pin, cam) = (imx_close(), imx_close_table());
     // a full-size bat (~80 px across) and a small one (~10 px: 4 px chords were 0.2 px off)
     for (radius_m, tilt_deg) in [0.075, 0.009]
         .into_iter()
         .flat_map(|r| [0.0f64, 50.0, 75.0, 85.0].map(|t| (r, t)))
     {
-        // the camera looks along +y at the origin: a normal tilted from -y about z
-        let t = tilt_deg.to_radians();
-        let bat = BatPose {
-            center: Point3::new(0.0, 0.0, 0.1),
-            normal: Vector3::new(t.sin(), -t.cos(), 0.0),
-            radius_m,
-        };
-        let view = cam.image.bat_view(&bat).unwrap();
+        let view = cam.image.bat_view(&tilted_bat(tilt_deg, radius_m)).unwrap();
         let d_px = |(u, v): (f64, f64)| {
             let p = Vector3::new((u - pin.cx) / pin.fx, (v - pin.cy) / pin.fy, 1.0);
             let qp = view.conic * p;
