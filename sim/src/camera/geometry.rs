@@ -10,4 +10,4 @@ pub(super) use capsule::TaperedCapsule;
 #[cfg(test)]
 pub(super) use coverage::pixel_coverage;
 pub(super) use coverage::{ChordMemo, Disk, pixel_coverage_memo};
-pub(super) use footprint::{Footprint, Rows, Span, polygon_band_centres};
+pub(super) use footprint::{Footprint, Rows, Span, polygon_band_centres, polygon_distance};

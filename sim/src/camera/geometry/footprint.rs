@@ -53,6 +53,26 @@ impl Rows {
     }
 }
 
+/// The distance from `(x, y)` to the closed polygon `poly`'s edges: the one [`polygon_band`]'s
+/// margin is measured by.
+pub(crate) fn polygon_distance(poly: &[(f64, f64)], x: f64, y: f64) -> f64 {
+    let n = poly.len();
+    let mut best = f64::INFINITY;
+    for k in 0..n {
+        let (p, q) = (poly[k], poly[(k + 1) % n]);
+        let (dx, dy, cx, cy) = (q.0 - p.0, q.1 - p.1, x - p.0, y - p.1);
+        let len2 = dx * dx + dy * dy;
+        let s = if len2 > 0.0 {
+            ((cx * dx + cy * dy) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let (ex, ey) = (cx - s * dx, cy - s * dy);
+        best = best.min(ex * ex + ey * ey);
+    }
+    best.sqrt()
+}
+
 /// Calls `f(y, x0, x1)` for row spans (clipped to a `width x height` image and to `rows`,
 /// overlapping freely) that together hold exactly the pixels whose centre `(x + 0.5, y + 0.5)`
 /// lies within `margin` px of the closed polygon's edges: per edge and row, the run of such

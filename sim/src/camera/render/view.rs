@@ -5,7 +5,7 @@
 use nalgebra::{Matrix3, Point3, Vector3};
 
 use super::image::StaticImage;
-use crate::camera::geometry::{ChordMemo, Disk, TaperedCapsule, pixel_coverage_memo};
+use crate::camera::geometry::{ChordMemo, Disk, TaperedCapsule, pixel_coverage_memo, polygon_distance};
 use crate::camera::pixel::log_intensity;
 use crate::camera::scene::{BatPose, Capsule, SceneState};
 
@@ -48,25 +48,6 @@ fn below_window(da: f64, db: f64, level: f64) -> Option<(f64, f64)> {
     let s = (level - da) / (db - da);
     let (lo, hi) = if db < da { (s.max(0.0), 1.0) } else { (0.0, s.min(1.0)) };
     (lo <= hi).then_some((lo, hi))
-}
-
-/// The distance from `(x, y)` to the closed polygon `poly`'s edges.
-fn polygon_distance(poly: &[(f64, f64)], x: f64, y: f64) -> f64 {
-    let n = poly.len();
-    let mut best = f64::INFINITY;
-    for k in 0..n {
-        let (p, q) = (poly[k], poly[(k + 1) % n]);
-        let (dx, dy, cx, cy) = (q.0 - p.0, q.1 - p.1, x - p.0, y - p.1);
-        let len2 = dx * dx + dy * dy;
-        let s = if len2 > 0.0 {
-            ((cx * dx + cy * dy) / len2).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        let (ex, ey) = (cx - s * dx, cy - s * dy);
-        best = best.min(ex * ex + ey * ey);
-    }
-    best.sqrt()
 }
 
 /// A rectangle in pixel coordinates (continuous, unclipped).

@@ -338,14 +338,7 @@ fn camera_bat_covers_nothing_beyond_its_band() {
                     let s0 = side(0).signum();
                     (0..rim.len()).all(|k| side(k) * s0 >= 0.0)
                 };
-                let d = (0..rim.len())
-                    .map(|k| {
-                        let (p, q) = (rim[k], rim[(k + 1) % rim.len()]);
-                        let (dx, dy) = (q.0 - p.0, q.1 - p.1);
-                        let s = (((u - p.0) * dx + (v - p.1) * dy) / (dx * dx + dy * dy)).clamp(0.0, 1.0);
-                        (u - p.0 - s * dx).hypot(v - p.1 - s * dy)
-                    })
-                    .fold(f64::INFINITY, f64::min);
+                let d = super::geometry::polygon_distance(&rim, u, v);
                 if !inside && d > BAT_MARGIN_PX {
                     beyond += 1;
                     farthest = farthest.max(d);
